@@ -1,0 +1,99 @@
+# assembly_line_nav: one-command set-up, build, test, demo and experiments on Debian 12.
+#
+#   make demo                  set up everything, then run the main job (the traverse experiment)
+#   make test                  set up everything, then lint + unit tests + rostests; ends "N passed, N failed"
+#   make experiment SCENARIO=traverse|traverse_fast|hold_on|hold_straddle|...
+#   make bench                 benchmarks (print numbers, assert nothing)
+#
+# Set-up is idempotent: apt packages are installed only when missing, the venv only when
+# requirements change, and catkin_make is incremental.
+
+SHELL := /bin/bash
+.ONESHELL:
+.SHELLFLAGS := -eo pipefail -c
+
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+VENV := $(ROOT)/.venv
+WS ?= $(ROOT)/.ws
+PY := $(VENV)/bin/python
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+export ROS_PYTHON_VERSION := 3
+export PYTHONDONTWRITEBYTECODE := 1
+
+# Debian 12's ROS 1 (Noetic-era) packages the package builds, runs and tests with.
+APT_PACKAGES := catkin ros-core-dev python3-rospy python3-tf2-ros python3-rostest python3-rosunit \
+  python3-roslaunch python3-rosbag python3-nose python3-venv python3-numpy python3-scipy \
+  python3-serial python3-yaml python3-matplotlib python3-catkin-pkg python3-lxml \
+  ros-robot-state-publisher liburdfdom-tools ros-message-generation ros-message-runtime \
+  ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-nav-msgs ros-diagnostic-msgs ros-std-srvs \
+  ros-rosgraph-msgs ros-tf2-msgs python3-tf2-geometry-msgs python3-diagnostic-updater
+# Only for `make screenshot` (rviz under Xvfb).
+APT_VIEW_PACKAGES := rviz xvfb x11-apps imagemagick
+
+SCENARIO ?= traverse
+
+# Run a command inside the built workspace with the venv's interpreter first on PATH.
+WSRUN = source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH &&
+
+.PHONY: setup apt venv build lint urdf test demo experiment experiments bench clean screenshot
+
+setup: apt venv build
+
+apt:
+	@missing=""; for p in $(APT_PACKAGES); do \
+	  dpkg-query -W -f='$${db:Status-Status}' $$p 2>/dev/null | grep -qx installed || missing="$$missing $$p"; done
+	if [ -n "$$missing" ]; then
+	  echo "apt: installing$$missing"
+	  $(SUDO) apt-get update -qq
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $(APT_PACKAGES) >/dev/null
+	fi
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: requirements.txt requirements-dev.txt
+	[ -x $(PY) ] || /usr/bin/python3 -m venv --system-site-packages $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements-dev.txt 2>&1 | grep -v "is ignored" || true
+	$(PY) -c "import mujoco, filterpy, rospy, tf2_ros, serial, numpy"
+	touch $@
+
+build: venv
+	mkdir -p $(WS)/src
+	[ -L $(WS)/src/assembly_line_nav ] || ln -sfn $(ROOT) $(WS)/src/assembly_line_nav
+	# catkin_python_setup() keeps PYTHONPATH in the env cache; the dist-packages dir must exist first
+	mkdir -p $(WS)/devel/lib/python3/dist-packages
+	cd $(WS) && catkin_make -DPYTHON_EXECUTABLE=$(PY) -DNOSETESTS="$(PY) -m nose" \
+	  -DCATKIN_ENABLE_TESTING=ON -DCMAKE_BUILD_TYPE=Release > $(WS)/build.log 2>&1 \
+	  || { tail -40 $(WS)/build.log; exit 1; }
+
+urdf: venv
+	$(VENV)/bin/xacro urdf/rob_work3.urdf.xacro -o urdf/rob_work3.urdf
+
+lint: venv
+	$(VENV)/bin/ruff check src scripts test bench experiments
+	$(VENV)/bin/catkin_lint -W2 --strict $(ROOT) --ignore missing_directory
+	check_urdf urdf/rob_work3.urdf > /dev/null && echo "check_urdf: ok"
+
+test: setup lint
+	rm -rf $(WS)/build/test_results
+	$(WSRUN) cd $(WS) && catkin_make run_tests -j1 > $(WS)/test.log 2>&1 || true
+	$(WSRUN) $(PY) $(ROOT)/tools/test_summary.py $(WS)/build/test_results
+
+demo: setup
+	$(WSRUN) $(PY) experiments/run_experiment.py --scenario traverse --summary
+
+experiment: setup
+	$(WSRUN) $(PY) experiments/run_experiment.py --scenario $(SCENARIO)
+
+experiments: setup
+	$(WSRUN) for s in traverse traverse_fast hold_on hold_straddle; do $(PY) experiments/run_experiment.py --scenario $$s; done
+
+bench: setup
+	$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
+
+screenshot: setup
+	missing=""; for p in $(APT_VIEW_PACKAGES); do dpkg-query -W $$p >/dev/null 2>&1 || missing="$$missing $$p"; done
+	[ -z "$$missing" ] || { $(SUDO) apt-get update -qq; DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $(APT_VIEW_PACKAGES) >/dev/null; }
+	$(WSRUN) tools/rviz_screenshot.sh
+
+clean:
+	rm -rf $(WS) $(VENV) results

@@ -1,0 +1,8 @@
+"""Python package setup for catkin (called through catkin_python_setup())."""
+from catkin_pkg.python_setup import generate_distutils_setup
+from setuptools import setup
+
+setup(**generate_distutils_setup(
+    packages=['assembly_line_nav'],
+    package_dir={'': 'src'},
+))
