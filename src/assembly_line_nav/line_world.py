@@ -61,8 +61,9 @@ class LineGeometry:
 class SpeedProfile:
     """The line's speed over time: on/off switches with linear ramps and a slow variation.
 
-    ``schedule`` is a list of ``(t_s, on)`` switch times in ascending order; before the first the
-    line is off. While on, the speed is ``on_speed * (1 + variation * sin(2 pi t / period + phase))``.
+    ``schedule`` is a list of ``(t_s, on)`` switch times in ascending order; before the first
+    the line is off. While on, the speed is
+    ``on_speed * (1 + variation * sin(2 pi t / period + phase))``.
     """
 
     on_speed: float
@@ -115,7 +116,8 @@ class SpeedProfile:
     @classmethod
     def from_dict(cls, cfg, rng=None):
         try:
-            schedule = tuple((float(t), _parse_on(s)) for t, s in cfg.get('schedule', [[0.0, 'on']]))
+            switches = cfg.get('schedule', [[0.0, 'on']])
+            schedule = tuple((float(t), _parse_on(s)) for t, s in switches)
             phase = float(rng.uniform(0, 2 * math.pi)) if rng is not None else 0.0
             return cls(on_speed=float(cfg['on_speed']),
                        ramp_time=float(cfg.get('ramp_time', 1.0)),
