@@ -1,0 +1,33 @@
+# Parameters of the surface-aware undercarriage controller (node twist_controller, ns /base).
+# SI units. Defaults are the Rob@Work 3 values; a missing key takes the default in
+# src/assembly_line_nav/undercarriage_controller.py (ControllerConfig). Unknown keys are an error.
+
+# Algorithm 1: subtract the absolute surface velocity under each wheel. false = nominal cob
+# behaviour (the surface velocity topic is not subscribed).
+compensate: true
+
+# Steering loop: cob "virtual" spring-damper (raw3_base_controller.yaml gains).
+# omega_n = sqrt(spring / virt_mass) = 12.2 rad/s, zeta = damp / (2 sqrt(spring virt_mass)) = 1.12
+steer_ctrl:
+  spring: 15.0          # steering stiffness
+  damp: 2.75            # steering damping
+  virt_mass: 0.1        # virtual inertia
+  d_phi_max: 12.0       # rad/s, loop velocity cap
+  dd_phi_max: 40.0      # rad/s^2, loop acceleration cap
+
+limits:
+  max_linear_speed: 1.2       # m/s, on the norm of (vx, vy): the robot's maximum
+  max_angular_speed: 1.5      # rad/s
+  max_linear_accel: 1.0       # m/s^2
+  max_angular_accel: 2.0      # rad/s^2
+  max_wheel_accel: 2.0        # m/s^2, slew of each wheel's velocity command (edge crossings,
+                              # line start/stop); 2 m/s^2 needs ~5 N m per drive, limit 40 N m
+  align_full_speed_error: 0.5 # rad, wheels drive at full speed up to this steering error
+  align_zero_speed_error: 1.3 # rad, ... and not at all from this one
+  wheel_deadband: 0.002       # m/s, a wheel with a smaller command holds its angle and stops
+  twist_deadband: 0.0001      # m/s, rad/s
+
+safety:
+  cmd_timeout: 0.5            # s, no twist for this long -> zero twist (hold position)
+  surface_timeout: 0.25       # s, surface velocity older than this -> brake
+  joint_state_timeout: 0.2    # s, no joint states for this long -> zero wheel commands

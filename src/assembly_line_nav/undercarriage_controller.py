@@ -1,0 +1,330 @@
+"""Surface-aware undercarriage controller: the paper's modified cob_undercarriage_ctrl.
+
+A twist of base_footprint becomes, for every steering module, a velocity at its contact point
+(eq. 1). With compensation on (Algorithm 1) the absolute surface velocity under the wheel is
+subtracted, so the wheel is commanded relative to the floor it stands on. The velocity becomes a
+steering angle (psi or psi + pi, with hysteresis) tracked by the cob spring-damper steering loop,
+and a drive rate: the command's component along the wheel's *measured* heading.
+
+What cob lacks and is added here: a common gain that slows all wheels while one is far from its
+steering target; a per-wheel deadband that holds the wheel angles at zero command; a norm limit
+on the linear speed and an angular limit; acceleration limits on the twist; a slew limit on each
+wheel's velocity command, so a wheel crossing the line's edge or a line starting under it never
+sees a step that saturates its motors; all wheels scaled together when one saturates.
+
+Safety: non-finite commands are refused; a command timeout brings the twist to zero; stale
+surface data (or a wheel on the line flagged stale) brakes every wheel relative to its floor.
+
+The class is pure: time is passed in, nothing here imports rospy.
+"""
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .swerve_kinematics import choose_steering, contact_velocities, wrap_angle
+
+# Status levels, in the order of diagnostic_msgs/DiagnosticStatus.
+OK, WARN, ERROR = 0, 1, 2
+
+
+class ControllerConfigError(ValueError):
+    """A controller parameter is out of range; the message names it and its valid range."""
+
+
+@dataclass
+class ControllerConfig:
+    """Controller parameters (SI units). Defaults are the Rob@Work 3 values.
+
+    Steering loop (cob "virtual" spring-damper; Rob@Work 3 gains from raw3_base_controller.yaml):
+    """
+
+    spring: float = 15.0                 # 1/s^2 * virt_mass, steering stiffness
+    damp: float = 2.75                   # steering damping
+    virt_mass: float = 0.1               # virtual inertia of the steering loop
+    d_phi_max: float = 12.0              # rad/s, steering-loop velocity cap
+    dd_phi_max: float = 40.0             # rad/s^2, steering-loop acceleration cap
+    # Twist limits (robot maximum 1.2 m/s).
+    max_linear_speed: float = 1.2        # m/s, limit on the norm of (vx, vy)
+    max_angular_speed: float = 1.5       # rad/s
+    max_linear_accel: float = 1.0        # m/s^2, on the norm of the twist's change
+    max_angular_accel: float = 2.0       # rad/s^2
+    # Wheel-level limits.
+    max_wheel_accel: float = 2.0         # m/s^2, slew limit of each wheel's velocity command
+    align_full_speed_error: float = 0.5  # rad, steering error up to which wheels drive full speed
+    align_zero_speed_error: float = 1.3  # rad, steering error at which the drive gain is zero
+    wheel_deadband: float = 0.002        # m/s, below it a wheel holds its angle and stops
+    twist_deadband: float = 1e-4         # m/s or rad/s, twists below it count as zero
+    # Safety.
+    cmd_timeout: float = 0.5             # s, no command for this long -> zero twist
+    surface_timeout: float = 0.25        # s, surface velocity older than this is stale
+    max_dt: float = 0.1                  # s, longer gaps between cycles reset the loop state
+    # Steering candidate hysteresis (cob getWeightedDelta).
+    flip_weight_measured: float = 0.6
+    flip_weight_previous: float = 0.4
+
+    def validate(self):
+        positive = ('spring', 'damp', 'virt_mass', 'd_phi_max', 'dd_phi_max', 'max_linear_speed',
+                    'max_angular_speed', 'max_linear_accel', 'max_angular_accel',
+                    'max_wheel_accel', 'cmd_timeout', 'surface_timeout', 'max_dt')
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ControllerConfigError(f'{name} must be a finite number > 0, got {value}')
+        for name in ('wheel_deadband', 'twist_deadband'):
+            if not getattr(self, name) >= 0:
+                raise ControllerConfigError(f'{name} must be >= 0')
+        if not 0 <= self.align_full_speed_error < self.align_zero_speed_error <= math.pi:
+            raise ControllerConfigError(
+                'need 0 <= align_full_speed_error < align_zero_speed_error <= pi, got '
+                f'{self.align_full_speed_error}, {self.align_zero_speed_error}')
+        if not (self.flip_weight_measured >= 0 and self.flip_weight_previous >= 0):
+            raise ControllerConfigError('flip weights must be >= 0')
+        return self
+
+    @classmethod
+    def from_dict(cls, values):
+        """Build from a parameter dict; unknown keys are an error (catches typos)."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ControllerConfigError(f'unknown controller parameters {unknown}; '
+                                        f'known: {sorted(known)}')
+        try:
+            cfg = cls(**{k: float(v) for k, v in values.items()})
+        except (TypeError, ValueError) as exc:
+            raise ControllerConfigError(f'controller parameters must be numbers: {exc}') from None
+        return cfg.validate()
+
+
+@dataclass
+class WheelCommandArrays:
+    """One control cycle's output, arrays (N,) in wheel order."""
+
+    steer_position: np.ndarray    # rad, target steering angle
+    steer_velocity: np.ndarray    # rad/s, steering rate command
+    steer_error: np.ndarray       # rad, wrap(target - measured)
+    drive_velocity: np.ndarray    # rad/s, drive rate command
+    wheel_velocity: np.ndarray    # (N, 2) m/s, wheel velocity relative to its floor (commanded)
+    twist: np.ndarray             # (3,) the rate-limited twist the cycle used
+    status: int                   # OK, WARN or ERROR
+    message: str                  # what the status means
+
+
+def _hermite_gain(error, full, zero):
+    """1 for error <= full, 0 for error >= zero, smooth in between."""
+    s = np.clip((error - full) / (zero - full), 0.0, 1.0)
+    return 1.0 - s * s * (3.0 - 2.0 * s)
+
+
+class UndercarriageController:
+    """The controller core for N steered wheels.
+
+    :param axes_xy: (N, 2) steering-axis positions in base_footprint, m
+    :param wheel_radius: m
+    :param steer_rate_limit: rad/s, the steering motors' limit
+    :param drive_rate_limit: rad/s, the drive motors' limit
+    :param config: :class:`ControllerConfig`
+    :param compensate: apply Algorithm 1 (False: the nominal controller, surface data ignored)
+    """
+
+    def __init__(self, axes_xy, wheel_radius, steer_rate_limit, drive_rate_limit,
+                 config=None, compensate=True):
+        self.axes = np.asarray(axes_xy, dtype=float)
+        self.n = len(self.axes)
+        if self.n < 3 or self.axes.shape != (self.n, 2):
+            raise ControllerConfigError('need at least 3 wheels with (x, y) steering axes')
+        if not (wheel_radius > 0 and steer_rate_limit > 0 and drive_rate_limit > 0):
+            raise ControllerConfigError('wheel radius and rate limits must be > 0')
+        self.radius = float(wheel_radius)
+        self.steer_rate_limit = float(steer_rate_limit)
+        self.drive_rate_limit = float(drive_rate_limit)
+        self.config = (config or ControllerConfig()).validate()
+        self.compensate = bool(compensate)
+
+        self._cmd = np.zeros(3)
+        self._cmd_time = None
+        self._surface = np.zeros((self.n, 2))
+        self._surface_on_line = np.zeros(self.n, dtype=bool)
+        self._surface_stale = np.zeros(self.n, dtype=bool)
+        self._surface_time = None
+        self.refused_commands = 0
+        self.refused_surface = 0
+        self.timeouts = 0
+        self._timed_out = False
+        self.reset()
+
+    # ----- inputs -------------------------------------------------------------------------
+    def set_command(self, now, vx, vy, wz):
+        """Store a commanded twist received at ``now``. Returns False (and keeps the previous
+        command, which then times out) when a component is NaN or infinite."""
+        twist = np.array([vx, vy, wz], dtype=float)
+        if not np.all(np.isfinite(twist)):
+            self.refused_commands += 1
+            return False
+        self._cmd = twist
+        self._cmd_time = float(now)
+        self._timed_out = False
+        return True
+
+    def set_surface_velocity(self, now, velocity_xy, on_line, stale=None):
+        """Store the absolute surface velocity (N, 2) at each contact point, in base_footprint,
+        valid at ``now``. ``on_line``/``stale`` are (N,) flags. Returns False when refused."""
+        v = np.asarray(velocity_xy, dtype=float)
+        if v.shape != (self.n, 2) or not np.all(np.isfinite(v)):
+            self.refused_surface += 1
+            return False
+        self._surface = v
+        self._surface_on_line = np.asarray(on_line, dtype=bool).reshape(self.n)
+        self._surface_stale = (np.zeros(self.n, dtype=bool) if stale is None
+                               else np.asarray(stale, dtype=bool).reshape(self.n))
+        self._surface_time = float(now)
+        return True
+
+    def reset(self):
+        """Forget the loop state (after a pause, a time jump or an emergency stop)."""
+        self._last_time = None
+        self._twist = np.zeros(3)
+        self._wheel_cmd = np.zeros((self.n, 2))
+        self._steer_u = np.zeros(self.n)
+        self._prev_target = None
+        self._gain = 1.0
+
+    # ----- the control cycle --------------------------------------------------------------
+    def update(self, now, steer_angles, drive_rates=None):
+        """Run one cycle at time ``now`` (s) with the measured steering angles (N,), rad.
+
+        ``drive_rates`` (measured, rad/s) are accepted for interface symmetry; the drive loop
+        itself runs in the motor controllers. Returns :class:`WheelCommandArrays`.
+        """
+        cfg = self.config
+        measured = wrap_angle(np.asarray(steer_angles, dtype=float))
+        if measured.shape != (self.n,) or not np.all(np.isfinite(measured)):
+            return self._stop(measured, ERROR, 'measured steering angles are missing or NaN')
+        if self._last_time is None:
+            dt = 0.0
+        else:
+            dt = float(now) - self._last_time
+            if dt < 0 or dt > cfg.max_dt:
+                self.reset()
+                dt = 0.0
+        self._last_time = float(now)
+        if self._prev_target is None:
+            self._prev_target = measured.copy()
+
+        status, message = OK, 'running'
+        # Command timeout: bring the twist to zero (still compensating if the surface is known).
+        target = self._cmd
+        if self._cmd_time is None or now - self._cmd_time > cfg.cmd_timeout:
+            if self._cmd_time is not None and not self._timed_out:
+                self.timeouts += 1
+                self._timed_out = True
+            target = np.zeros(3)
+            status, message = OK, 'no command (timeout): holding position'
+
+        # Surface velocity for Algorithm 1.
+        surface = np.zeros((self.n, 2))
+        if self.compensate:
+            fresh = (self._surface_time is not None
+                     and now - self._surface_time <= cfg.surface_timeout)
+            if not fresh:
+                return self._brake(measured, ERROR, 'surface velocity stale or missing: braking')
+            if np.any(self._surface_on_line & self._surface_stale):
+                return self._brake(measured, ERROR,
+                                   'a wheel on the line has no trustworthy surface velocity: '
+                                   'braking')
+            surface = self._surface
+
+        twist = self._limit_twist(target, dt)
+        # Eq. 1 at the contact points, the nominal part slowed while wheels are misaligned.
+        nominal = contact_velocities(self.axes, twist * self._gain)
+        desired = nominal - surface                       # Algorithm 1
+        desired = self._scale_to_limits(desired)
+        wheel = self._slew_wheels(desired, dt)
+
+        speed = np.hypot(wheel[:, 0], wheel[:, 1])
+        moving = speed > cfg.wheel_deadband
+        steer_target, _ = choose_steering(wheel, measured, self._prev_target,
+                                          cfg.flip_weight_measured, cfg.flip_weight_previous)
+        # A wheel without a meaningful command holds its last target angle (deadband).
+        steer_target = np.where(moving, steer_target, self._prev_target)
+        self._prev_target = steer_target
+        error = wrap_angle(steer_target - measured)
+
+        steer_vel = self._steering_loop(error, dt)
+        heading = np.stack([np.cos(measured), np.sin(measured)], axis=-1)
+        drive = np.where(moving, np.sum(wheel * heading, axis=1) / self.radius, 0.0)
+        drive = np.clip(drive, -self.drive_rate_limit, self.drive_rate_limit)
+
+        worst = float(np.max(np.abs(error[moving]))) if np.any(moving) else 0.0
+        self._gain = float(_hermite_gain(worst, cfg.align_full_speed_error,
+                                         cfg.align_zero_speed_error))
+        return WheelCommandArrays(steer_target, steer_vel, error, drive, wheel, twist,
+                                  status, message)
+
+    # ----- pieces of the cycle ------------------------------------------------------------
+    def _limit_twist(self, target, dt):
+        cfg = self.config
+        t = target.copy()
+        lin = math.hypot(t[0], t[1])
+        if lin > cfg.max_linear_speed:
+            t[:2] *= cfg.max_linear_speed / lin
+        t[2] = float(np.clip(t[2], -cfg.max_angular_speed, cfg.max_angular_speed))
+        if abs(t[0]) < cfg.twist_deadband and abs(t[1]) < cfg.twist_deadband:
+            t[:2] = 0.0
+        if abs(t[2]) < cfg.twist_deadband:
+            t[2] = 0.0
+        # Acceleration limits: the linear change limited as a vector, the angular on its own.
+        delta = t - self._twist
+        dlin = math.hypot(delta[0], delta[1])
+        max_dlin = cfg.max_linear_accel * dt
+        if dlin > max_dlin:
+            delta[:2] *= max_dlin / dlin
+        delta[2] = float(np.clip(delta[2], -cfg.max_angular_accel * dt,
+                                 cfg.max_angular_accel * dt))
+        self._twist = self._twist + delta
+        return self._twist.copy()
+
+    def _scale_to_limits(self, wheel):
+        """Scale all wheels together so that none exceeds the drive motors' speed."""
+        speed = np.hypot(wheel[:, 0], wheel[:, 1])
+        limit = self.drive_rate_limit * self.radius
+        peak = float(np.max(speed)) if len(speed) else 0.0
+        if peak > limit:
+            wheel = wheel * (limit / peak)
+        return wheel
+
+    def _slew_wheels(self, desired, dt):
+        """Move each wheel's velocity command toward ``desired`` at most max_wheel_accel."""
+        step = desired - self._wheel_cmd
+        size = np.hypot(step[:, 0], step[:, 1])
+        max_step = self.config.max_wheel_accel * dt
+        scale = np.where(size > max_step, max_step / np.maximum(size, 1e-12), 1.0)
+        self._wheel_cmd = self._wheel_cmd + step * scale[:, None]
+        return self._wheel_cmd.copy()
+
+    def _steering_loop(self, error, dt):
+        """cob virtual spring-damper: integrate a = (k e - d u) / m into the steering rate."""
+        cfg = self.config
+        accel = (cfg.spring * error - cfg.damp * self._steer_u) / cfg.virt_mass
+        accel = np.clip(accel, -cfg.dd_phi_max, cfg.dd_phi_max)
+        self._steer_u = np.clip(self._steer_u + dt * accel, -cfg.d_phi_max, cfg.d_phi_max)
+        return np.clip(self._steer_u, -self.steer_rate_limit, self.steer_rate_limit)
+
+    def _brake(self, measured, status, message):
+        """Stop every wheel relative to the floor under it and hold the steering angles."""
+        self.reset()
+        self._last_time = None
+        self._prev_target = measured.copy()
+        return self._stop(measured, status, message)
+
+    def _stop(self, measured, status, message):
+        zeros = np.zeros(self.n)
+        angles = measured if measured.shape == (self.n,) else zeros
+        angles = np.where(np.isfinite(angles), angles, 0.0)
+        return WheelCommandArrays(angles, zeros, zeros.copy(), zeros.copy(),
+                                  np.zeros((self.n, 2)), np.zeros(3), status, message)
+
+    def zero_command(self):
+        """Zero steering and drive rates, for shutdown and watchdogs."""
+        return np.zeros(self.n), np.zeros(self.n)

@@ -1,0 +1,277 @@
+"""The controller core: Algorithm 1, limits, deadband, steering loop, timeout, NaN, staleness."""
+import math
+import unittest
+
+import numpy as np
+
+from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.swerve_kinematics import contact_velocities, wrap_angle
+from assembly_line_nav.undercarriage_controller import (
+    ERROR,
+    OK,
+    ControllerConfig,
+    ControllerConfigError,
+    UndercarriageController,
+)
+
+GEOMETRY = load_urdf(default_urdf_path())
+DT = 0.02
+
+
+def make_controller(compensate=True, **overrides):
+    cfg = ControllerConfig(**overrides)
+    return UndercarriageController(GEOMETRY.steer_axes_xy, GEOMETRY.wheel_radius,
+                                   GEOMETRY.steer_rate_limit, GEOMETRY.drive_rate_limit,
+                                   cfg, compensate=compensate)
+
+
+class IdealSteering:
+    """Steering joints that follow the commanded rate exactly (a test double for the motors)."""
+
+    def __init__(self, angles=None):
+        self.angles = np.zeros(4) if angles is None else np.asarray(angles, dtype=float)
+
+    def apply(self, out, dt):
+        self.angles = wrap_angle(self.angles + out.steer_velocity * dt)
+
+
+def run(ctrl, seconds, twist=None, surface=None, on_line=None, steering=None, t0=0.0):
+    """Drive the controller for a while with a steady command and surface; return last output."""
+    steering = steering or IdealSteering()
+    t = t0
+    out = None
+    for _ in range(int(round(seconds / DT))):
+        if twist is not None:
+            ctrl.set_command(t, *twist)
+        if surface is not None:
+            ctrl.set_surface_velocity(t, surface, on_line if on_line is not None
+                                      else np.ones(4, dtype=bool))
+        out = ctrl.update(t, steering.angles)
+        steering.apply(out, DT)
+        t += DT
+    return out, steering, t
+
+
+def wheel_ground_velocity(out, steering):
+    """Velocity of each wheel relative to its floor produced by the drive command."""
+    r = GEOMETRY.wheel_radius
+    return np.stack([out.drive_velocity * r * np.cos(steering.angles),
+                     out.drive_velocity * r * np.sin(steering.angles)], axis=-1)
+
+
+class TestAlgorithm1(unittest.TestCase):
+    def test_zero_twist_on_moving_surface_commands_minus_surface(self):
+        ctrl = make_controller()
+        v_s = np.tile([0.15, -0.05], (4, 1))
+        out, steering, _ = run(ctrl, 2.0, twist=(0, 0, 0), surface=v_s)
+        np.testing.assert_allclose(wheel_ground_velocity(out, steering), -v_s, atol=1e-4)
+        self.assertEqual(out.status, OK)
+
+    def test_split_surface_only_wheels_on_line_compensate(self):
+        ctrl = make_controller()
+        v_s = np.array([[0.2, 0.0], [0.2, 0.0], [0.0, 0.0], [0.0, 0.0]])   # fl, bl on the line
+        twist = (0.0, -0.3, 0.0)
+        out, steering, _ = run(ctrl, 2.0, twist=twist, surface=v_s,
+                               on_line=[True, True, False, False])
+        expected = contact_velocities(GEOMETRY.steer_axes_xy, twist) - v_s
+        np.testing.assert_allclose(wheel_ground_velocity(out, steering), expected, atol=1e-4)
+
+    def test_nominal_controller_ignores_the_surface(self):
+        ctrl = make_controller(compensate=False)
+        twist = (0.3, 0.1, 0.2)
+        out, steering, _ = run(ctrl, 2.0, twist=twist, surface=np.tile([0.2, 0.0], (4, 1)))
+        expected = contact_velocities(GEOMETRY.steer_axes_xy, twist)
+        np.testing.assert_allclose(wheel_ground_velocity(out, steering), expected, atol=1e-4)
+
+    def test_surface_step_is_slewed_not_jumped(self):
+        ctrl = make_controller(max_wheel_accel=2.0)
+        steering = IdealSteering()
+        t = 0.0
+        for _ in range(50):
+            ctrl.set_command(t, 0.3, 0.0, 0.0)
+            ctrl.set_surface_velocity(t, np.zeros((4, 2)), np.zeros(4, dtype=bool))
+            out = ctrl.update(t, steering.angles)
+            steering.apply(out, DT)
+            t += DT
+        before = out.wheel_velocity.copy()
+        # The line starts under every wheel at once: 0.2 m/s sideways.
+        v_s = np.tile([0.0, 0.2], (4, 1))
+        ctrl.set_command(t, 0.3, 0.0, 0.0)
+        ctrl.set_surface_velocity(t, v_s, np.ones(4, dtype=bool))
+        out = ctrl.update(t, steering.angles)
+        step = np.hypot(*(out.wheel_velocity - before).T)
+        np.testing.assert_allclose(step, 2.0 * DT, rtol=1e-9)
+        out, steering, _ = run(ctrl, 1.0, twist=(0.3, 0, 0), surface=v_s, steering=steering,
+                               t0=t + DT)
+        np.testing.assert_allclose(out.wheel_velocity, [[0.3, -0.2]] * 4, atol=1e-9)
+
+
+class TestLimits(unittest.TestCase):
+    def test_linear_speed_norm_limited(self):
+        ctrl = make_controller(compensate=False)
+        out, _, _ = run(ctrl, 4.0, twist=(1.0, 1.0, 0.0))
+        self.assertAlmostEqual(math.hypot(*out.twist[:2]), 1.2, places=9)
+        np.testing.assert_allclose(out.twist[:2] / np.linalg.norm(out.twist[:2]),
+                                   [math.sqrt(0.5)] * 2)
+
+    def test_acceleration_limited(self):
+        ctrl = make_controller(compensate=False, max_linear_accel=1.0)
+        ctrl.set_command(0.0, 1.0, 0.0, 0.0)
+        ctrl.update(0.0, np.zeros(4))
+        ctrl.set_command(DT, 1.0, 0.0, 0.0)
+        out = ctrl.update(DT, np.zeros(4))
+        self.assertAlmostEqual(out.twist[0], 1.0 * DT)
+
+    def test_all_wheels_scaled_together_when_one_saturates(self):
+        # Fast rotation plus translation: the farthest wheel exceeds the drive limit.
+        ctrl = make_controller(compensate=False, max_angular_speed=10.0, max_angular_accel=1e3,
+                               max_linear_accel=1e3, max_wheel_accel=1e3)
+        twist = (1.2, 0.0, 3.0)
+        out, _, _ = run(ctrl, 1.0, twist=twist)
+        wanted = contact_velocities(GEOMETRY.steer_axes_xy, twist)
+        speeds = np.hypot(*out.wheel_velocity.T)
+        limit = GEOMETRY.drive_rate_limit * GEOMETRY.wheel_radius
+        self.assertAlmostEqual(speeds.max(), limit, places=6)
+        ratio = speeds / np.hypot(*wanted.T)
+        np.testing.assert_allclose(ratio, ratio[0], rtol=1e-9)   # a common scale
+        np.testing.assert_allclose(out.wheel_velocity, wanted * ratio[0], atol=1e-9)
+
+    def test_drive_slowed_while_steering_far_from_target(self):
+        ctrl = make_controller(compensate=False)
+        ctrl.set_command(0.0, 0.0, 0.5, 0.0)     # sideways; wheels start at 0 deg
+        for i in range(5):
+            out = ctrl.update(i * DT, np.zeros(4))   # wheels stuck at 0 deg
+            ctrl.set_command(i * DT, 0.0, 0.5, 0.0)
+        np.testing.assert_allclose(out.drive_velocity, 0.0, atol=1e-12)
+        self.assertTrue(np.all(np.abs(out.steer_error) > 1.5))
+
+
+class TestDeadbandAndSteering(unittest.TestCase):
+    def test_zero_command_holds_wheel_angles(self):
+        ctrl = make_controller(compensate=False)
+        start = np.radians([30.0, -45.0, 100.0, 170.0])
+        out, steering, _ = run(ctrl, 1.0, twist=(0.0, 0.0, 0.0),
+                               steering=IdealSteering(start))
+        np.testing.assert_allclose(steering.angles, start, atol=1e-12)
+        np.testing.assert_allclose(out.drive_velocity, 0.0)
+        out, steering, _ = run(ctrl, 1.0, twist=(1e-5, 0.0, 0.0), steering=steering)
+        np.testing.assert_allclose(steering.angles, start, atol=1e-12)
+
+    def test_steering_loop_converges_without_overshoot_past_target(self):
+        ctrl = make_controller(compensate=False)
+        steering = IdealSteering()
+        t, errors = 0.0, []
+        for _ in range(100):
+            ctrl.set_command(t, 0.2, 0.2, 0.0)   # target 45 deg
+            out = ctrl.update(t, steering.angles)
+            steering.apply(out, DT)
+            errors.append(out.steer_error.copy())
+            t += DT
+        np.testing.assert_allclose(steering.angles, math.pi / 4, atol=1e-3)
+        # Overdamped (zeta ~ 1.1): the error never changes sign by more than a hair.
+        self.assertGreater(np.min(np.array(errors)), -0.01)
+
+    def test_shortest_path_across_pi(self):
+        ctrl = make_controller(compensate=False)
+        steering = IdealSteering(np.radians([170.0] * 4))
+        ang = math.radians(-170.0)
+        out, steering, _ = run(ctrl, 0.06, twist=(0.2 * math.cos(ang), 0.2 * math.sin(ang), 0),
+                               steering=steering)
+        # Turning +20 deg through pi, not -340 deg: the steering rate is positive.
+        self.assertTrue(np.all(out.steer_velocity > 0))
+
+
+class TestSafety(unittest.TestCase):
+    def test_nan_and_inf_commands_are_refused(self):
+        ctrl = make_controller(compensate=False)
+        self.assertTrue(ctrl.set_command(0.0, 0.2, 0.0, 0.0))
+        self.assertFalse(ctrl.set_command(0.01, float('nan'), 0.0, 0.0))
+        self.assertFalse(ctrl.set_command(0.01, 0.0, float('inf'), 0.0))
+        self.assertEqual(ctrl.refused_commands, 2)
+        out = ctrl.update(0.02, np.zeros(4))
+        self.assertTrue(np.all(np.isfinite(out.drive_velocity)))
+        self.assertTrue(np.all(np.isfinite(out.steer_velocity)))
+
+    def test_nan_surface_is_refused(self):
+        ctrl = make_controller()
+        bad = np.full((4, 2), np.nan)
+        self.assertFalse(ctrl.set_surface_velocity(0.0, bad, np.ones(4, dtype=bool)))
+        self.assertEqual(ctrl.refused_surface, 1)
+
+    def test_command_timeout_stops_the_robot(self):
+        ctrl = make_controller(compensate=False, cmd_timeout=0.5)
+        steering = IdealSteering()
+        t = 0.0
+        for _ in range(100):
+            ctrl.set_command(t, 0.5, 0.0, 0.0)
+            out = ctrl.update(t, steering.angles)
+            steering.apply(out, DT)
+            t += DT
+        self.assertGreater(out.drive_velocity.min(), 5.0)
+        for _ in range(int(0.5 / DT) - 1):          # silence shorter than the timeout
+            out = ctrl.update(t, steering.angles)
+            t += DT
+        self.assertGreater(out.drive_velocity.min(), 5.0)
+        for _ in range(100):                        # past the timeout: decelerate to zero
+            out = ctrl.update(t, steering.angles)
+            t += DT
+        np.testing.assert_allclose(out.drive_velocity, 0.0, atol=1e-9)
+        self.assertEqual(ctrl.timeouts, 1)
+
+    def test_stale_surface_brakes(self):
+        ctrl = make_controller(surface_timeout=0.25)
+        v_s = np.tile([0.2, 0.0], (4, 1))
+        out, steering, t = run(ctrl, 1.0, twist=(0, 0, 0), surface=v_s)
+        self.assertGreater(np.abs(out.drive_velocity).min(), 1.0)
+        for _ in range(20):                         # surface data stops arriving
+            ctrl.set_command(t, 0.0, 0.0, 0.0)
+            out = ctrl.update(t, steering.angles)
+            t += DT
+        self.assertEqual(out.status, ERROR)
+        np.testing.assert_allclose(out.drive_velocity, 0.0)
+        np.testing.assert_allclose(out.steer_velocity, 0.0)
+
+    def test_wheel_on_line_flagged_stale_brakes(self):
+        ctrl = make_controller()
+        ctrl.set_command(0.0, 0.2, 0.0, 0.0)
+        ctrl.set_surface_velocity(0.0, np.zeros((4, 2)), [True, False, False, False],
+                                  stale=[True, False, False, False])
+        out = ctrl.update(0.0, np.zeros(4))
+        self.assertEqual(out.status, ERROR)
+        np.testing.assert_allclose(out.drive_velocity, 0.0)
+        # Stale flag on a wheel that is NOT on the line does not stop the robot.
+        ctrl.set_surface_velocity(0.02, np.zeros((4, 2)), [False] * 4, stale=[True] * 4)
+        out = ctrl.update(0.02, np.zeros(4))
+        self.assertEqual(out.status, OK)
+
+    def test_nan_steering_measurement_stops(self):
+        ctrl = make_controller(compensate=False)
+        ctrl.set_command(0.0, 0.2, 0.0, 0.0)
+        out = ctrl.update(0.0, [0.0, np.nan, 0.0, 0.0])
+        self.assertEqual(out.status, ERROR)
+        np.testing.assert_allclose(out.drive_velocity, 0.0)
+
+    def test_time_jump_backwards_resets_instead_of_integrating(self):
+        ctrl = make_controller(compensate=False)
+        run(ctrl, 1.0, twist=(0.5, 0, 0), t0=100.0)
+        ctrl.set_command(5.0, 0.5, 0.0, 0.0)
+        out = ctrl.update(5.0, np.zeros(4))           # clock went back (bag loop, sim reset)
+        np.testing.assert_allclose(out.twist, 0.0)      # restarts from rest, no negative dt
+
+
+class TestConfig(unittest.TestCase):
+    def test_bad_values_are_named(self):
+        with self.assertRaisesRegex(ControllerConfigError, 'spring'):
+            ControllerConfig(spring=-1.0).validate()
+        with self.assertRaisesRegex(ControllerConfigError, 'unknown.*sprin'):
+            ControllerConfig.from_dict({'sprin': 3.0})
+        with self.assertRaisesRegex(ControllerConfigError, 'numbers'):
+            ControllerConfig.from_dict({'spring': 'stiff'})
+
+    def test_from_dict(self):
+        cfg = ControllerConfig.from_dict({'spring': 9.5, 'damp': 2.25})
+        self.assertEqual(cfg.spring, 9.5)
+
+
+if __name__ == '__main__':
+    unittest.main()
