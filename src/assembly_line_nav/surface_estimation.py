@@ -1,0 +1,429 @@
+"""Absolute surface velocity under each wheel from the optic-flow sensors (paper Sec. IV-A).
+
+Pure core of the ``surface_velocity_estimator`` node: numpy arrays and floats in, time passed in,
+no rospy. Frames: ``base_footprint`` (x forward, y left) for the robot, ``map`` for the line.
+
+Per sensor measurement (velocity of the GROUND relative to the SENSOR, in the sensor's frame):
+
+1. rotate it into base_footprint with the sensor's mounting rotation (vectors: rotation only);
+2. eq. 2b with the rotation term: the sensor moves at ``v_robot + w x r_sensor``, so the
+   absolute ground velocity at the sensor is ``v_abs = R v_rel + v_robot + w x r_sensor``
+   (still expressed in base_footprint axes); its covariance adds the robot twist's covariance
+   mapped to the sensor point;
+3. place the sensor in map with the robot's pose and sort it: over the line (inside the line's
+   rectangle shrunk by ``sensor_margin_m``), over the static floor (outside it grown by the
+   margin), or on the edge band (ignored);
+4. over the line, split ``v_abs`` into the component along the line's known direction of motion
+   (the measurement of the belt speed: the belt is a rigid translating surface that can only
+   move along its length, which the estimator uses as a constraint) and the component across
+   it, which must be zero: a measurement whose cross component is more than ``cross_gate_sigma``
+   standard deviations off is rejected as inconsistent and counted.
+
+At each ``update(t)`` the accepted along-line measurements since the last update are fused into
+one (information-weighted), the steady-state Kalman filter (surface_kalman) is stepped and the
+CUSUM detector (line_state) decides whether the line moves. Each wheel whose contact point (its
+steering axis) lies over the line, with hysteresis, gets the belt velocity (zero while the
+line is at rest), the others zero with a small covariance. A wheel on the line is ``stale`` when
+no accepted measurement from a sensor over the line is younger than ``max_age_s``, or when the
+robot's pose/velocity source is older than ``max_odom_age_s`` (then every wheel is stale):
+the controller then stops the robot.
+"""
+import bisect
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from assembly_line_nav.line_state import LineStateDetector
+from assembly_line_nav.surface_kalman import (
+    SteadyStateSurfaceFilter,
+    SurfaceFilterConfig,
+    fuse_measurements,
+    quality_weight,
+)
+
+# reasons add_measurement gives back; every one but ACCEPTED / FLOOR loses the measurement
+ACCEPTED = 'accepted'             # over the line, used for the belt speed
+FLOOR = 'floor'                   # over the static floor: consistency check only
+EDGE = 'edge'                     # too close to the line's edge to tell: ignored
+NO_TRANSFORM = 'no_transform'     # the sensor's mounting pose is not known yet
+NOT_FINITE = 'not_finite'         # NaN/inf velocity or covariance
+LOW_QUALITY = 'low_quality'       # quality below min_quality
+NO_ROBOT_STATE = 'no_robot_state'  # no robot pose/velocity near the measurement's stamp
+INCONSISTENT = 'inconsistent'     # the belt cannot move sideways: cross component too large
+REJECT_REASONS = (NO_TRANSFORM, NOT_FINITE, LOW_QUALITY, NO_ROBOT_STATE, INCONSISTENT)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Parameters of :class:`SurfaceVelocityEstimator` (SI units; see the node's docstring)."""
+
+    filter: SurfaceFilterConfig = field(default_factory=SurfaceFilterConfig)
+    detect_speed_mps: float = 0.05
+    detect_threshold: float = 20.0
+    bidirectional: bool = True
+    max_age_s: float = 0.3
+    max_odom_age_s: float = 0.2
+    default_measurement_sigma_mps: float = 0.03
+    min_measurement_sigma_mps: float = 0.005
+    min_quality: int = 0
+    full_quality: int = 0
+    wheel_hysteresis_m: float = 0.02
+    sensor_margin_m: float = 0.02
+    cross_gate_sigma: float = 5.0
+    cross_line_sigma_mps: float = 0.002
+    off_line_sigma_mps: float = 0.001
+    gate_output_by_line_state: bool = True
+    odom_history: int = 100
+
+    def __post_init__(self):
+        positive = ('detect_speed_mps', 'detect_threshold', 'max_age_s', 'max_odom_age_s',
+                    'default_measurement_sigma_mps', 'min_measurement_sigma_mps',
+                    'cross_gate_sigma', 'cross_line_sigma_mps', 'off_line_sigma_mps')
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
+        for name in ('wheel_hysteresis_m', 'sensor_margin_m'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f'{name} must be >= 0, got {value!r}')
+        if not 0 <= self.min_quality <= 255 or not 0 <= self.full_quality <= 255:
+            raise ValueError('min_quality and full_quality must lie in 0..255')
+        if self.odom_history < 2:
+            raise ValueError('odom_history must be >= 2')
+
+
+@dataclass
+class SensorStatus:
+    """Running health of one optic-flow sensor, for /diagnostics."""
+
+    name: str
+    received: int = 0
+    accepted: int = 0
+    floor: int = 0
+    edge: int = 0
+    rejected: dict = field(default_factory=lambda: dict.fromkeys(REJECT_REASONS, 0))
+    last_stamp: float = None          # s, last measurement received
+    last_used_stamp: float = None     # s, last measurement accepted over the line
+    last_quality: int = None
+    last_sigma_mps: float = None      # sqrt of the largest eigenvalue of its covariance
+    last_status: str = None
+    last_abs_velocity: np.ndarray = None   # (2,) m/s in base_footprint
+    over_line: bool = False
+    mean_interval_s: float = None     # EMA of the time between measurements
+    consistency: float = 1.0          # EMA of the normalised squared residual (1 when healthy)
+
+    @property
+    def rate_hz(self):
+        if not self.mean_interval_s:
+            return 0.0
+        return 1.0 / self.mean_interval_s
+
+    def age(self, t):
+        return math.inf if self.last_stamp is None else t - self.last_stamp
+
+
+@dataclass(frozen=True)
+class SurfaceEstimate:
+    """Output of :meth:`SurfaceVelocityEstimator.update`, arrays in wheel order."""
+
+    stamp: float
+    wheel_names: tuple
+    velocity: np.ndarray        # (N, 2) m/s, absolute surface velocity in base_footprint
+    covariance: np.ndarray      # (N, 2, 2) m^2/s^2
+    on_line: np.ndarray         # (N,) bool
+    line_moving: np.ndarray     # (N,) bool: on the line and the line is sensed as moving
+    stale: np.ndarray           # (N,) bool
+    line_state_moving: bool     # the detector's state
+    line_speed: float           # m/s, filtered belt speed along its direction (unfiltered
+    line_speed_var: float       # by the on/off gate), and its variance
+    raw_speed: float            # m/s, the fused measurement of this update (nan if none)
+    raw_speed_var: float
+    line_direction: np.ndarray  # (2,) unit direction of the belt in base_footprint (nan if
+    odom_fresh: bool            # no robot pose)
+    line_fresh: bool            # an accepted over-line measurement is younger than max_age_s
+    line_age_s: float           # age of the newest accepted over-line measurement (inf: never)
+
+
+def _rot2(yaw):
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def _wrap(a):
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _psd_floor(cov, min_var):
+    """Symmetrise a 2x2 covariance and raise its eigenvalues to at least ``min_var``."""
+    cov = 0.5 * (cov + cov.T)
+    lam, vec = np.linalg.eigh(cov)
+    lam = np.maximum(lam, min_var)
+    return (vec * lam) @ vec.T
+
+
+def absolute_surface_velocity(v_rel_base, sensor_xy, twist):
+    """Eq. 2b with the rotation term, in base_footprint axes.
+
+    :param v_rel_base: (2,) velocity of the ground relative to the sensor, base axes (m/s)
+    :param sensor_xy: (2,) sensor position in base_footprint (m)
+    :param twist: (vx, vy, wz) robot's absolute velocity in base_footprint (m/s, rad/s)
+    :return: (2,) absolute ground velocity at the sensor, base axes (m/s)
+    """
+    vx, vy, wz = twist
+    return np.array([v_rel_base[0] + vx - wz * sensor_xy[1],
+                     v_rel_base[1] + vy + wz * sensor_xy[0]])
+
+
+def point_velocity_jacobian(point_xy):
+    """(2, 3) Jacobian of the velocity of a body point with respect to (vx, vy, wz)."""
+    return np.array([[1.0, 0.0, -point_xy[1]], [0.0, 1.0, point_xy[0]]])
+
+
+class SurfaceVelocityEstimator:
+    """Per-wheel absolute surface velocity, on-line flags, line state and staleness.
+
+    :param wheel_names: names in output order (RobotGeometry.wheel_names)
+    :param wheel_xy: (N, 2) wheel contact points (steering axes) in base_footprint (m)
+    :param line: line_world.LineGeometry of the moving line, in map
+    :param config: :class:`EstimatorConfig`
+    """
+
+    def __init__(self, wheel_names, wheel_xy, line, config=None):
+        self.config = config or EstimatorConfig()
+        self.wheel_names = tuple(wheel_names)
+        self.wheel_xy = np.asarray(wheel_xy, dtype=float).reshape(len(self.wheel_names), 2)
+        self.line = line
+        self.filter = SteadyStateSurfaceFilter(self.config.filter)
+        self.detector = LineStateDetector(self.config.detect_speed_mps,
+                                          self.config.detect_threshold,
+                                          self.config.bidirectional)
+        self.sensors = {}            # name -> SensorStatus
+        self._mounts = {}            # name -> (R (3, 3), xy (2,))
+        self._pending = []           # (t, along, r_along) accepted since the last update
+        self._odom_t = []            # ascending stamps
+        self._odom = []              # (x, y, yaw, vx, vy, wz, twist_cov (3, 3) or None)
+        self._on_line = np.zeros(len(self.wheel_names), dtype=bool)
+        self._last_used_t = None
+        self.updates = 0
+
+    # ----------------------------------------------------------------------------- inputs
+    def set_sensor_pose(self, name, rotation, position):
+        """Mounting pose of sensor ``name`` in base_footprint: rotation (3, 3), position (3,)."""
+        rotation = np.asarray(rotation, dtype=float).reshape(3, 3)
+        position = np.asarray(position, dtype=float).reshape(3)
+        if not (np.all(np.isfinite(rotation)) and np.all(np.isfinite(position))):
+            raise ValueError(f'sensor {name}: mounting pose is not finite')
+        if not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6):
+            raise ValueError(f'sensor {name}: mounting rotation is not orthonormal')
+        self._mounts[name] = (rotation, position[:2].copy())
+        self.sensors.setdefault(name, SensorStatus(name))
+
+    def has_sensor_pose(self, name):
+        return name in self._mounts
+
+    def add_robot_state(self, t, pose, twist, twist_cov=None):
+        """Robot pose (x, y, yaw) in map and absolute twist (vx, vy, wz) in base_footprint at t.
+
+        ``twist_cov`` is the (3, 3) covariance of (vx, vy, wz), or None. Returns False (and
+        keeps nothing) for non-finite input.
+        """
+        values = (float(t), *map(float, pose), *map(float, twist))
+        if not all(math.isfinite(v) for v in values):
+            return False
+        if twist_cov is not None:
+            twist_cov = np.asarray(twist_cov, dtype=float).reshape(3, 3)
+            if not np.all(np.isfinite(twist_cov)) or np.any(np.diag(twist_cov) < 0):
+                twist_cov = None
+        t = values[0]
+        i = bisect.bisect_left(self._odom_t, t)
+        if i < len(self._odom_t) and self._odom_t[i] == t:
+            self._odom[i] = (*values[1:], twist_cov)
+        else:
+            self._odom_t.insert(i, t)
+            self._odom.insert(i, (*values[1:], twist_cov))
+        excess = len(self._odom_t) - self.config.odom_history
+        if excess > 0:
+            del self._odom_t[:excess]
+            del self._odom[:excess]
+        return True
+
+    def robot_state_at(self, t):
+        """Interpolated (or briefly extrapolated) robot state at t, or None.
+
+        :return: ``(x, y, yaw, vx, vy, wz, twist_cov)`` or None when no sample lies within
+            ``max_odom_age_s`` of t.
+        """
+        if not self._odom_t:
+            return None
+        max_age = self.config.max_odom_age_s
+        i = bisect.bisect_left(self._odom_t, t)
+        if i == len(self._odom_t):
+            t0 = self._odom_t[-1]
+            if t - t0 > max_age:
+                return None
+            x, y, yaw, vx, vy, wz, cov = self._odom[-1]
+            dt = t - t0
+            dxy = _rot2(yaw) @ np.array([vx, vy]) * dt
+            return (x + dxy[0], y + dxy[1], _wrap(yaw + wz * dt), vx, vy, wz, cov)
+        if i == 0 or self._odom_t[i] == t:
+            if self._odom_t[i] - t > max_age:
+                return None
+            return self._odom[i]
+        t0, t1 = self._odom_t[i - 1], self._odom_t[i]
+        a = (t - t0) / (t1 - t0)
+        s0, s1 = self._odom[i - 1], self._odom[i]
+        x = s0[0] + a * (s1[0] - s0[0])
+        y = s0[1] + a * (s1[1] - s0[1])
+        yaw = _wrap(s0[2] + a * _wrap(s1[2] - s0[2]))
+        vx, vy, wz = (s0[k] + a * (s1[k] - s0[k]) for k in (3, 4, 5))
+        cov = s1[6] if s1[6] is not None else s0[6]
+        return (x, y, yaw, vx, vy, wz, cov)
+
+    def add_measurement(self, name, t, v_rel, cov=None, quality=None):
+        """One optic-flow measurement.
+
+        :param name: sensor (frame) name, e.g. ``optic_fl``
+        :param t: stamp (s)
+        :param v_rel: (2,) or (3,) velocity of the ground relative to the sensor, sensor frame
+        :param cov: (2, 2) or (3, 3) covariance of v_rel in the sensor frame (m^2/s^2); None,
+            all zeros or a negative diagonal mean unknown: ``default_measurement_sigma_mps``
+        :param quality: sensor quality 0..255, or None if unknown
+        :return: one of the status strings of this module (ACCEPTED, FLOOR, EDGE or a reason)
+        """
+        cfg = self.config
+        status = self.sensors.setdefault(name, SensorStatus(name))
+        status.received += 1
+        if status.last_stamp is not None and t > status.last_stamp:
+            dt = t - status.last_stamp
+            status.mean_interval_s = (dt if status.mean_interval_s is None
+                                      else 0.9 * status.mean_interval_s + 0.1 * dt)
+        status.last_stamp = t if status.last_stamp is None else max(status.last_stamp, t)
+        status.last_quality = quality
+
+        def reject(reason):
+            status.rejected[reason] += 1
+            status.last_status = reason
+            return reason
+
+        if name not in self._mounts:
+            return reject(NO_TRANSFORM)
+        v3 = np.zeros(3)
+        v_rel = np.asarray(v_rel, dtype=float).reshape(-1)
+        v3[:min(3, v_rel.size)] = v_rel[:3]
+        v3[2] = 0.0                     # the flow measures the floor plane only
+        if not (math.isfinite(t) and np.all(np.isfinite(v3))):
+            return reject(NOT_FINITE)
+        weight = quality_weight(quality, cfg.min_quality, cfg.full_quality)
+        if weight <= 0.0:
+            return reject(LOW_QUALITY)
+        rot, sensor_xy = self._mounts[name]
+        cov3 = np.zeros((3, 3))
+        if cov is not None:
+            c = np.asarray(cov, dtype=float)
+            n = min(2, c.shape[0])
+            cov3[:n, :n] = c[:n, :n]
+        if not np.all(np.isfinite(cov3)):
+            return reject(NOT_FINITE)
+        if not np.any(cov3) or np.any(np.diag(cov3)[:2] < 0):
+            cov3[:2, :2] = np.eye(2) * cfg.default_measurement_sigma_mps ** 2
+        v_base = (rot @ v3)[:2]
+        cov_base = _psd_floor((rot @ cov3 @ rot.T)[:2, :2], cfg.min_measurement_sigma_mps ** 2)
+        cov_base = cov_base / weight
+        robot = self.robot_state_at(t)
+        if robot is None:
+            return reject(NO_ROBOT_STATE)
+        x, y, yaw, vx, vy, wz, twist_cov = robot
+        v_abs = absolute_surface_velocity(v_base, sensor_xy, (vx, vy, wz))
+        if twist_cov is not None:
+            jac = point_velocity_jacobian(sensor_xy)
+            cov_base = cov_base + jac @ twist_cov @ jac.T
+        status.last_abs_velocity = v_abs
+        status.last_sigma_mps = float(math.sqrt(np.linalg.eigvalsh(cov_base)[-1]))
+
+        rot_map = _rot2(yaw)
+        p_map = np.array([x, y]) + rot_map @ sensor_xy
+        inner = bool(self.line.contains(p_map, margin=-cfg.sensor_margin_m)[0])
+        outer = bool(self.line.contains(p_map, margin=cfg.sensor_margin_m)[0])
+        status.over_line = inner
+        if not inner and outer:
+            status.edge += 1
+            status.last_status = EDGE
+            return EDGE
+        if not inner:
+            # static floor: the absolute velocity must be zero (checks the robot's velocity)
+            nis = float(v_abs @ np.linalg.solve(cov_base, v_abs)) / 2.0
+            status.consistency = 0.98 * status.consistency + 0.02 * nis
+            status.floor += 1
+            status.last_status = FLOOR
+            return FLOOR
+        d_base = rot_map.T @ self.line.direction
+        n_base = rot_map.T @ self.line.normal
+        along = float(d_base @ v_abs)
+        cross = float(n_base @ v_abs)
+        r_along = float(d_base @ cov_base @ d_base)
+        r_cross = float(n_base @ cov_base @ n_base)
+        nis_cross = cross * cross / r_cross
+        status.consistency = 0.98 * status.consistency + 0.02 * nis_cross
+        if nis_cross > cfg.cross_gate_sigma ** 2:
+            return reject(INCONSISTENT)
+        self._pending.append((t, along, r_along))
+        status.accepted += 1
+        status.last_used_stamp = t
+        status.last_status = ACCEPTED
+        if self._last_used_t is None or t > self._last_used_t:
+            self._last_used_t = t
+        return ACCEPTED
+
+    # ----------------------------------------------------------------------------- output
+    def update(self, t):
+        """Step the filter and the detector to time t and compute the per-wheel output."""
+        cfg = self.config
+        n = len(self.wheel_names)
+        raw, raw_var = math.nan, math.nan
+        if self._pending:
+            _, values, variances = zip(*self._pending, strict=True)
+            self._pending = []
+            z, r = fuse_measurements(values, variances)
+            self.filter.step(t, z, r)
+            self.detector.update(t, z, r)
+            raw, raw_var = z, r
+        else:
+            self.filter.step(t)
+        self.updates += 1
+        speed_var = self.filter.variance(t)
+        moving = self.detector.moving
+        speed = self.filter.speed if (moving or not cfg.gate_output_by_line_state) else 0.0
+        line_age = math.inf if self._last_used_t is None else t - self._last_used_t
+        line_fresh = line_age <= cfg.max_age_s
+
+        robot = self.robot_state_at(t)
+        odom_fresh = robot is not None
+        velocity = np.zeros((n, 2))
+        covariance = np.tile(np.eye(2) * cfg.off_line_sigma_mps ** 2, (n, 1, 1))
+        direction = np.full(2, math.nan)
+        if odom_fresh:
+            x, y, yaw = robot[:3]
+            rot_map = _rot2(yaw)
+            wheels_map = np.array([x, y]) + self.wheel_xy @ rot_map.T
+            half = 0.5 * cfg.wheel_hysteresis_m
+            enter = self.line.contains(wheels_map, margin=-half)
+            stay = self.line.contains(wheels_map, margin=half)
+            self._on_line = np.where(self._on_line, stay, enter)
+            direction = rot_map.T @ self.line.direction
+            normal = rot_map.T @ self.line.normal
+            cov_on = (speed_var * np.outer(direction, direction)
+                      + cfg.cross_line_sigma_mps ** 2 * np.outer(normal, normal))
+            velocity[self._on_line] = speed * direction
+            covariance[self._on_line] = cov_on
+            stale = self._on_line & (not line_fresh)
+        else:
+            stale = np.ones(n, dtype=bool)
+        on_line = self._on_line.copy()
+        return SurfaceEstimate(
+            stamp=t, wheel_names=self.wheel_names, velocity=velocity, covariance=covariance,
+            on_line=on_line, line_moving=on_line & moving, stale=stale,
+            line_state_moving=moving, line_speed=self.filter.speed, line_speed_var=speed_var,
+            raw_speed=raw, raw_speed_var=raw_var, line_direction=direction,
+            odom_fresh=odom_fresh, line_fresh=line_fresh, line_age_s=line_age)
