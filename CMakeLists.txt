@@ -2,37 +2,38 @@ cmake_minimum_required(VERSION 3.0.2)
 project(assembly_line_nav)
 
 find_package(catkin REQUIRED COMPONENTS
+  geometry_msgs
   message_generation
   std_msgs
-  geometry_msgs
 )
 
 catkin_python_setup()
 
 add_message_files(
   FILES
+  OpticalFlowRaw.msg
+  SurfaceVelocityArray.msg
   WheelCommands.msg
   WheelSurfaceVelocity.msg
-  SurfaceVelocityArray.msg
-  OpticalFlowRaw.msg
 )
 
 generate_messages(
   DEPENDENCIES
-  std_msgs
   geometry_msgs
+  std_msgs
 )
 
 catkin_package(
-  CATKIN_DEPENDS message_runtime std_msgs geometry_msgs
+  CATKIN_DEPENDS geometry_msgs message_runtime std_msgs
 )
 
-file(GLOB _node_scripts RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/scripts/*)
-catkin_install_python(PROGRAMS ${_node_scripts}
+# ROS nodes (thin adapters over src/assembly_line_nav); catkin_lint checks none is forgotten.
+catkin_install_python(PROGRAMS
+  scripts/undercarriage_controller
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY config launch urdf rviz firmware
+install(DIRECTORY config firmware launch rviz urdf
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
 

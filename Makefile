@@ -14,7 +14,9 @@ SHELL := /bin/bash
 
 ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 VENV := $(ROOT)/.venv
-WS ?= $(ROOT)/.ws
+# The catkin workspace lives outside the checkout (a workspace inside it would make the package
+# contain itself through the src/ symlink, which rospack and rosrun crawl).
+WS ?= $(HOME)/.cache/assembly_line_nav/ws-$(shell echo '$(ROOT)' | md5sum | cut -c1-10)
 PY := $(VENV)/bin/python
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export ROS_PYTHON_VERSION := 3
@@ -70,7 +72,7 @@ urdf: venv
 
 lint: venv
 	$(VENV)/bin/ruff check src scripts test bench experiments
-	$(VENV)/bin/catkin_lint -W2 --strict $(ROOT) --ignore missing_directory
+	$(VENV)/bin/catkin_lint -W2 --strict $(WS)/src/assembly_line_nav 2>&1 | grep -v rosdep
 	check_urdf urdf/rob_work3.urdf > /dev/null && echo "check_urdf: ok"
 
 test: setup lint
