@@ -176,6 +176,17 @@ def absolute_surface_velocity(v_rel_base, sensor_xy, twist):
                      v_rel_base[1] + vy + wz * sensor_xy[0]])
 
 
+def relative_ground_velocity(v_surface_base, sensor_xy, twist):
+    """Inverse of :func:`absolute_surface_velocity`: what a sensor at ``sensor_xy`` sees.
+
+    :return: (2,) velocity of the ground relative to the sensor, base axes (m/s); rotate it with
+        the sensor's mounting rotation transposed to get the sensor-frame reading.
+    """
+    vx, vy, wz = twist
+    return np.array([v_surface_base[0] - vx + wz * sensor_xy[1],
+                     v_surface_base[1] - vy - wz * sensor_xy[0]])
+
+
 def point_velocity_jacobian(point_xy):
     """(2, 3) Jacobian of the velocity of a body point with respect to (vx, vy, wz)."""
     return np.array([[1.0, 0.0, -point_xy[1]], [0.0, 1.0, point_xy[0]]])

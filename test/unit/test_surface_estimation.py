@@ -1,0 +1,343 @@
+"""Surface velocity estimator core: transform, eq. 2b, on-line flags, line state, staleness."""
+import math
+
+import numpy as np
+
+from assembly_line_nav.line_state import LineStateDetector
+from assembly_line_nav.line_world import LineGeometry
+from assembly_line_nav.robot_geometry import OPTIC_NAMES, default_urdf_path, load_urdf
+from assembly_line_nav.surface_estimation import (
+    ACCEPTED,
+    EDGE,
+    FLOOR,
+    INCONSISTENT,
+    LOW_QUALITY,
+    NO_ROBOT_STATE,
+    NO_TRANSFORM,
+    NOT_FINITE,
+    EstimatorConfig,
+    SurfaceVelocityEstimator,
+    absolute_surface_velocity,
+    relative_ground_velocity,
+)
+
+GEOMETRY = load_urdf(default_urdf_path())
+SIGMA = 0.03
+COV = np.eye(2) * SIGMA ** 2
+# a belt along map +x, 1.5 m wide, centred on the origin (as config/worlds/assembly_hall.yaml)
+LINE = LineGeometry(center=np.array([0.0, 0.0]), length=40.0, width=1.5, yaw=0.0)
+
+
+def make_estimator(line=LINE, **kwargs):
+    est = SurfaceVelocityEstimator(GEOMETRY.wheel_names, GEOMETRY.steer_axes_xy, line,
+                                   EstimatorConfig(**kwargs))
+    for name in OPTIC_NAMES:
+        frame = GEOMETRY.frame(name)
+        est.set_sensor_pose(name, frame.rotation, frame.xyz)
+    return est
+
+
+def sensor_reading(name, pose, twist, line, line_speed):
+    """Noise-free reading (sensor frame) of the ground relative to sensor ``name``."""
+    frame = GEOMETRY.frame(name)
+    xy = frame.xyz[:2]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    rot = np.array([[c, -s], [s, c]])
+    p_map = np.asarray(pose[:2]) + rot @ xy
+    v_map = line.surface_velocity(p_map[None, :], line_speed)[0]
+    v_rel_base = relative_ground_velocity(rot.T @ v_map, xy, twist)
+    return (frame.rotation.T @ np.r_[v_rel_base, 0.0])[:2]
+
+
+def feed(est, t, pose, twist, line_speed, rng=None, line=LINE, names=OPTIC_NAMES):
+    statuses = {}
+    for name in names:
+        v = sensor_reading(name, pose, twist, line, line_speed)
+        if rng is not None:
+            v = v + rng.normal(0.0, SIGMA, 2)
+        statuses[name] = est.add_measurement(name, t, v, COV, quality=200)
+    return statuses
+
+
+def run(est, t0, t1, pose, twist, speed_of_t, rng, rate_hz=100.0, update_hz=50.0,
+        names=OPTIC_NAMES):
+    """Sensors at rate_hz, odometry and updates at update_hz; returns the estimates."""
+    out = []
+    n = int(round((t1 - t0) * rate_hz))
+    every = int(round(rate_hz / update_hz))
+    for k in range(1, n + 1):
+        t = t0 + k / rate_hz
+        if k % every == 0:
+            est.add_robot_state(t, pose, twist)
+        feed(est, t, pose, twist, speed_of_t(t), rng, names=names)
+        if k % every == 0:
+            out.append(est.update(t))
+    return out
+
+
+# ---------------------------------------------------------------------------- geometry, eq. 2b
+def test_optic_frame_rotation_maps_sensor_axes_to_base_axes():
+    """optic_xx looks down (roll pi): sensor +x = base +x, sensor +y = base -y."""
+    est = make_estimator(line=LineGeometry(np.array([100.0, 100.0]), 1.0, 1.0, 0.0))
+    est.add_robot_state(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert est.add_measurement('optic_fl', 0.0, [0.1, 0.2], COV) == FLOOR
+    assert np.allclose(est.sensors['optic_fl'].last_abs_velocity, [0.1, -0.2])
+
+
+def test_eq_2b_includes_the_rotation_term():
+    sensor = np.array([0.5, 0.3])
+    twist = (0.2, -0.1, 0.5)
+    v_sensor = np.array([0.2 - 0.5 * 0.3, -0.1 + 0.5 * 0.5])      # v + w x r
+    v_rel = np.array([0.03, 0.04])
+    assert np.allclose(absolute_surface_velocity(v_rel, sensor, twist), v_rel + v_sensor)
+    assert np.allclose(relative_ground_velocity(v_rel + v_sensor, sensor, twist), v_rel)
+
+
+def test_static_floor_reads_zero_while_the_robot_drives_and_turns():
+    est = make_estimator(line=LineGeometry(np.array([100.0, 100.0]), 1.0, 1.0, 0.0))
+    pose, twist = (1.0, 2.0, 0.7), (0.3, -0.2, 0.8)
+    est.add_robot_state(0.0, pose, twist)
+    statuses = feed(est, 0.0, pose, twist, 0.0)
+    assert set(statuses.values()) == {FLOOR}
+    for name in OPTIC_NAMES:
+        assert np.allclose(est.sensors[name].last_abs_velocity, 0.0, atol=1e-12)
+        assert est.sensors[name].over_line is False
+
+
+def test_belt_speed_is_recovered_on_a_turning_robot_and_a_skewed_line():
+    line = LineGeometry(center=np.array([1.0, -2.0]), length=40.0, width=4.0,
+                        yaw=math.radians(30.0))
+    est = make_estimator(line=line)
+    pose, twist = (1.0, -2.0, 1.1), (0.25, 0.1, -0.6)
+    est.add_robot_state(1.0, pose, twist)
+    assert set(feed(est, 1.0, pose, twist, 0.15, line=line).values()) == {ACCEPTED}
+    for name in OPTIC_NAMES:
+        v_abs = est.sensors[name].last_abs_velocity
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        v_map = np.array([[c, -s], [s, c]]) @ v_abs
+        assert np.allclose(v_map, 0.15 * line.direction, atol=1e-12), name
+
+
+# ---------------------------------------------------------------------------- filter, output
+def test_steady_state_on_the_line_at_the_belt_speed():
+    est = make_estimator()
+    rng = np.random.default_rng(3)
+    pose, twist = (0.0, 0.0, 0.4), (0.0, 0.0, 0.0)
+    out = run(est, 0.0, 10.0, pose, twist, lambda t: 0.2, rng)
+    last = out[-1]
+    assert last.on_line.all() and last.line_moving.all() and not last.stale.any()
+    speeds = np.array([o.line_speed for o in out[50:]])
+    err = speeds - 0.2
+    assert abs(err.mean()) < 0.002
+    assert np.sqrt(np.mean(err ** 2)) < 0.006          # four sensors at 100 Hz
+    # the reported variance is of the order of the actual error (steady-state KF)
+    assert 0.3 < np.var(err) / last.line_speed_var < 3.0
+    # each wheel gets the belt velocity along the belt's direction, in base_footprint
+    c, s = math.cos(-pose[2]), math.sin(-pose[2])
+    d_base = np.array([c, s])
+    assert np.allclose(last.line_direction, d_base)
+    for i in range(4):
+        assert np.allclose(last.velocity[i], last.line_speed * d_base)
+        cov = last.covariance[i]
+        assert math.isclose(d_base @ cov @ d_base, last.line_speed_var, rel_tol=1e-9)
+        assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+
+def test_straddling_uses_only_the_sensors_over_the_line():
+    """Robot across the belt's upper edge: front wheels and sensors on it, the back ones off."""
+    est = make_estimator()
+    rng = np.random.default_rng(4)
+    pose, twist = (0.0, 0.75, math.pi / 2), (0.0, 0.0, 0.0)   # heading +y, centre on the edge
+    out = run(est, 0.0, 3.0, pose, twist, lambda t: 0.2, rng)
+    last = out[-1]
+    names = GEOMETRY.wheel_names
+    on = dict(zip(names, last.on_line, strict=True))
+    assert on == {'fl': False, 'bl': True, 'br': True, 'fr': False}, on
+    over = {n: est.sensors[n].over_line for n in OPTIC_NAMES}
+    assert over == {'optic_fl': False, 'optic_bl': True, 'optic_br': True, 'optic_fr': False}
+    assert est.sensors['optic_fl'].accepted == 0 and est.sensors['optic_fl'].floor > 0
+    assert abs(last.line_speed - 0.2) < 0.02
+    for i, name in enumerate(names):
+        if on[name]:
+            assert last.line_moving[i] and np.linalg.norm(last.velocity[i]) > 0.15
+        else:
+            assert not last.line_moving[i] and not last.stale[i]
+            assert np.allclose(last.velocity[i], 0.0)
+            assert np.allclose(last.covariance[i], np.eye(2) * 0.001 ** 2)
+
+
+def test_on_line_flags_have_hysteresis():
+    est = make_estimator(wheel_hysteresis_m=0.04)
+    # heading +x; the fl wheel is at y = +0.184: put it 1 cm outside the edge (y = 0.75)
+    y0 = 0.75 + 0.01 - GEOMETRY.steer_axes_xy[0, 1]
+    fl = GEOMETRY.wheel_names.index('fl')
+
+    def on_at(t, y):
+        est.add_robot_state(t, (0.0, y, 0.0), (0.0, 0.0, 0.0))
+        return bool(est.update(t).on_line[fl])
+
+    assert not on_at(0.0, y0)             # 1 cm outside: off
+    assert not on_at(0.1, y0 - 0.025)     # 1.5 cm inside, less than half the band: still off
+    assert on_at(0.2, y0 - 0.04)          # 3 cm inside: on
+    assert on_at(0.3, y0 - 0.0)           # 1 cm outside: stays on (within half the band)
+    assert not on_at(0.4, y0 + 0.02)      # 3 cm outside: off
+
+
+def test_line_on_and_off_detected_promptly_without_false_alarms():
+    est = make_estimator()
+    rng = np.random.default_rng(5)
+    pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+
+    def speed(t):                         # rest 0-20 s, 1 s ramps, on 21-30 s, rest from 31 s
+        if t < 20.0:
+            return 0.0
+        if t < 21.0:
+            return 0.2 * (t - 20.0)
+        if t < 30.0:
+            return 0.2
+        return max(0.0, 0.2 * (31.0 - t))
+
+    out = run(est, 0.0, 35.0, pose, twist, speed, rng)
+    t = np.array([o.stamp for o in out])
+    moving = np.array([o.line_state_moving for o in out])
+    assert not moving[t < 20.0].any()                      # no false alarm at rest
+    t_on = t[(t >= 20.0) & moving][0]
+    assert t_on - 20.0 < 0.3, t_on                         # from the start of the motion
+    t_off = t[(t >= 30.0) & ~moving][0]
+    assert t_off - 31.0 < 0.3, t_off                       # from the line coming to rest
+    assert moving[(t > t_on) & (t < 30.0)].all()
+    assert not moving[t > t_off].any()
+    # while the line rests the output is exactly zero; while it moves it follows the belt
+    rest = [o for o in out if o.stamp < 20.0]
+    assert all(np.all(o.velocity == 0.0) for o in rest)
+    on = [o for o in out if 22.0 < o.stamp < 30.0]
+    assert np.sqrt(np.mean([(o.velocity[0, 0] - 0.2) ** 2 for o in on])) < 0.01
+
+
+def test_detector_is_direction_aware():
+    det = LineStateDetector(0.05, 10.0)
+    for k in range(10):
+        det.update(0.01 * k, -0.2, SIGMA ** 2)
+    assert det.moving and det.direction == -1
+    det1 = LineStateDetector(0.05, 10.0, bidirectional=False)
+    for k in range(100):
+        det1.update(0.01 * k, -0.2, SIGMA ** 2)
+    assert not det1.moving
+
+
+# ---------------------------------------------------------------------------- bad input, stale
+def test_wheel_on_the_line_goes_stale_when_its_sensors_go_quiet():
+    est = make_estimator(max_age_s=0.3)
+    rng = np.random.default_rng(6)
+    pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    out = run(est, 0.0, 2.0, pose, twist, lambda t: 0.2, rng)
+    assert not out[-1].stale.any()
+    # sensors silent, odometry still fresh
+    t = 2.0
+    stale_at = None
+    for k in range(1, 30):
+        t = 2.0 + 0.02 * k
+        est.add_robot_state(t, pose, twist)
+        e = est.update(t)
+        if e.stale.all() and stale_at is None:
+            stale_at = t
+        if t - 2.0 < 0.3 - 1e-9:
+            assert not e.stale.any(), t
+    assert stale_at is not None and stale_at - 2.0 < 0.33
+    # the variance of the coasting estimate grows while stale
+    assert e.line_speed_var > out[-1].line_speed_var
+    # measurements back: fresh again at once
+    feed(est, t + 0.01, pose, twist, 0.2, rng)
+    est.add_robot_state(t + 0.02, pose, twist)
+    assert not est.update(t + 0.02).stale.any()
+
+
+def test_low_quality_only_sensors_leave_the_wheel_stale():
+    est = make_estimator(min_quality=100)
+    pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    for k in range(1, 50):
+        t = 0.02 * k
+        est.add_robot_state(t, pose, twist)
+        for name in OPTIC_NAMES:
+            v = sensor_reading(name, pose, twist, LINE, 0.2)
+            assert est.add_measurement(name, t, v, COV, quality=60) == LOW_QUALITY
+        e = est.update(t)
+    assert e.stale.all() and e.on_line.all()
+    assert est.sensors['optic_fl'].rejected[LOW_QUALITY] == 49
+
+
+def test_stale_odometry_makes_every_wheel_stale():
+    est = make_estimator(max_odom_age_s=0.2)
+    pose = (0.0, 5.0, 0.0)            # well off the line: no wheel on it
+    est.add_robot_state(0.0, pose, (0.0, 0.0, 0.0))
+    e = est.update(0.1)
+    assert not e.on_line.any() and not e.stale.any() and e.odom_fresh
+    e = est.update(0.5)
+    assert e.stale.all() and not e.odom_fresh
+    # and measurements without a robot state near their stamp are refused
+    v = sensor_reading('optic_fl', pose, (0, 0, 0), LINE, 0.0)
+    assert est.add_measurement('optic_fl', 0.5, v, COV) == NO_ROBOT_STATE
+
+
+def test_bad_measurements_are_counted_and_never_used():
+    est = make_estimator()
+    pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    est.add_robot_state(0.0, pose, twist)
+    assert est.add_measurement('optic_xx', 0.0, [0.1, 0.0], COV) == NO_TRANSFORM
+    assert est.add_measurement('optic_fl', 0.0, [math.nan, 0.0], COV) == NOT_FINITE
+    assert est.add_measurement('optic_fl', 0.0, [0.1, 0.0], COV * math.nan) == NOT_FINITE
+    # the belt cannot move sideways: 0.5 m/s across it is a broken reading
+    assert est.add_measurement('optic_fl', 0.0, [0.0, 0.5], COV) == INCONSISTENT
+    s = est.sensors['optic_fl']
+    assert s.rejected[NOT_FINITE] == 2 and s.rejected[INCONSISTENT] == 1 and s.accepted == 0
+    assert est.sensors['optic_xx'].rejected[NO_TRANSFORM] == 1
+    assert math.isnan(est.update(0.01).raw_speed)
+    assert est.add_robot_state(0.0, (math.nan, 0.0, 0.0), twist) is False
+
+
+def test_sensor_in_the_edge_band_is_ignored():
+    est = make_estimator(sensor_margin_m=0.02)
+    # fl sensor at y = +0.285 from the centre: put it 1 cm inside the edge at y = 0.75
+    pose = (0.0, 0.75 - 0.01 - GEOMETRY.frame('optic_fl').xyz[1], 0.0)
+    est.add_robot_state(0.0, pose, (0.0, 0.0, 0.0))
+    v = sensor_reading('optic_fl', pose, (0, 0, 0), LINE, 0.2)
+    assert est.add_measurement('optic_fl', 0.0, v, COV) == EDGE
+
+
+def test_missing_covariance_uses_the_default_sigma_and_sigma_is_floored():
+    est = make_estimator(default_measurement_sigma_mps=0.04, min_measurement_sigma_mps=0.01)
+    pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    est.add_robot_state(0.0, pose, twist)
+    v = sensor_reading('optic_fl', pose, twist, LINE, 0.2)
+    est.add_measurement('optic_fl', 0.0, v, None)
+    assert math.isclose(est.sensors['optic_fl'].last_sigma_mps, 0.04)
+    est.add_measurement('optic_fl', 0.0, v, np.eye(2) * -1.0)
+    assert math.isclose(est.sensors['optic_fl'].last_sigma_mps, 0.04)
+    est.add_measurement('optic_fl', 0.0, v, np.eye(2) * 1e-8)
+    assert math.isclose(est.sensors['optic_fl'].last_sigma_mps, 0.01)
+
+
+def test_robot_state_is_interpolated_at_the_measurement_stamp():
+    est = make_estimator()
+    est.add_robot_state(1.0, (0.0, 0.0, 3.1), (0.1, 0.0, 0.0))
+    est.add_robot_state(1.1, (0.01, 0.02, -3.1), (0.3, 0.0, 0.2))
+    x, y, yaw, vx, vy, wz, _ = est.robot_state_at(1.05)
+    assert math.isclose(x, 0.005) and math.isclose(y, 0.01)
+    assert math.isclose(abs(yaw), math.pi, abs_tol=1e-9)       # across the wrap, not through 0
+    assert math.isclose(vx, 0.2) and math.isclose(wz, 0.1)
+    # briefly extrapolated past the newest sample, refused beyond max_odom_age_s
+    x, y, yaw, *_ = est.robot_state_at(1.15)
+    assert math.isclose(x, 0.01 + math.cos(-3.1) * 0.3 * 0.05)
+    assert math.isclose(y, 0.02 + math.sin(-3.1) * 0.3 * 0.05)
+    assert math.isclose(yaw, -3.1 + 0.2 * 0.05)
+    assert est.robot_state_at(1.5) is None
+
+
+def test_config_is_validated():
+    for kwargs in ({'max_age_s': 0.0}, {'detect_speed_mps': math.nan},
+                   {'min_quality': 300}, {'sensor_margin_m': -0.1}):
+        try:
+            EstimatorConfig(**kwargs)
+        except ValueError:
+            continue
+        raise AssertionError(f'accepted {kwargs}')
