@@ -1,0 +1,283 @@
+"""Multi-resolution log-odds occupancy grid for hector-style scan matching.
+
+Each level is its own grid (cell size doubling per level, level 0 the finest) updated directly
+from the scans. The matcher reads the occupancy probability ``M = e^l / (1 + e^l)`` through
+bilinear interpolation of the cell centres, with the gradient of that interpolant (the correct
+one: d/dx uses the y weights and d/dy the x weights; hector_mapping swaps them, issue #16).
+
+Coordinates are metres in the map frame. Cell ``(row, col)`` covers
+``[ox + col * res, ox + (col + 1) * res) x [oy + row * res, oy + (row + 1) * res)``; rows grow
+with y (nav_msgs/OccupancyGrid order, not image order).
+
+Thread model: one writer (the map update, typically in a background thread) and any number of
+readers. A level's readable state (probabilities, free-space mask) lives in an immutable
+:class:`LevelSnapshot` that the writer replaces in one assignment, so a match never sees a
+half-written map.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+
+class GridConfigError(ValueError):
+    """The grid configuration is malformed; the message says what to fix."""
+
+
+def logit(p):
+    p = np.asarray(p, dtype=float)
+    return np.log(p / (1.0 - p))
+
+
+@dataclass(frozen=True)
+class GridUpdateModel:
+    """Log-odds update rule (hector's defaults: free 0.4, occupied 0.9), with clamping."""
+
+    p_free: float = 0.4              # probability a traversed cell is occupied
+    p_occupied: float = 0.9          # probability an end cell is occupied
+    log_odds_min: float = -4.0       # clamp (hector leaves free updates unclamped)
+    log_odds_max: float = 6.0
+    free_threshold: float = -1.0     # log-odds below which a cell counts as known free
+    occupied_threshold: float = 0.5  # log-odds above which a cell counts as occupied
+    free_clearance_m: float = 0.25   # known free only this far from any occupied cell
+
+    def __post_init__(self):
+        if not 0.0 < self.p_free < 0.5:
+            raise GridConfigError(f'p_free must be in (0, 0.5), got {self.p_free}')
+        if not 0.5 < self.p_occupied < 1.0:
+            raise GridConfigError(f'p_occupied must be in (0.5, 1), got {self.p_occupied}')
+        if not self.log_odds_min < 0.0 < self.log_odds_max:
+            raise GridConfigError('need log_odds_min < 0 < log_odds_max')
+        if self.free_clearance_m < 0:
+            raise GridConfigError('free_clearance_m must be >= 0')
+
+    @property
+    def l_free(self):
+        return float(logit(self.p_free))
+
+    @property
+    def l_occupied(self):
+        return float(logit(self.p_occupied))
+
+
+@dataclass(frozen=True)
+class LevelSnapshot:
+    """Read-only view of one level: flattened, padded probabilities and the free mask."""
+
+    prob: np.ndarray         # (rows, cols) float64, M in [0, 1]; border cells are 0.5
+    known_free: np.ndarray   # (rows, cols) bool: observed free and clear of occupied cells
+    version: int
+
+
+class GridLevel:
+    """One resolution level: log-odds cells plus the snapshot the matcher reads."""
+
+    def __init__(self, origin_xy, resolution, shape, model, smoothing_sigma_cells=0.0):
+        self.origin = np.asarray(origin_xy, dtype=float).reshape(2)
+        self.resolution = float(resolution)
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.model = model
+        self.smoothing_sigma_cells = float(smoothing_sigma_cells)
+        self.log_odds = np.zeros(self.shape, dtype=np.float32)
+        self._version = 0
+        self.snapshot = None
+        self.refresh()
+
+    # -- reading -------------------------------------------------------------------------
+    def world_to_cell(self, points_xy):
+        """Continuous cell coordinates (col, row) of map points (N, 2); cell centres are
+        integers."""
+        return (np.asarray(points_xy, dtype=float) - self.origin) / self.resolution - 0.5
+
+    def cell_centers(self, rows, cols):
+        """Map coordinates (N, 2) of the centres of cells (rows, cols)."""
+        return self.origin + (np.stack([cols, rows], axis=-1) + 0.5) * self.resolution
+
+    def interpolate(self, points_xy, snapshot=None):
+        """Bilinear M at map points (N, 2), its gradient dM/d(x, y) per metre and validity.
+
+        Points closer than one cell to the grid edge are invalid: M = 0.5, gradient 0.
+        Returns ``(values (N,), gradient (N, 2), valid (N,) bool)``.
+        """
+        snap = snapshot or self.snapshot
+        uv = self.world_to_cell(points_xy)
+        rows, cols = self.shape
+        i0 = np.floor(uv).astype(np.int64)
+        valid = ((i0[:, 0] >= 0) & (i0[:, 0] < cols - 1)
+                 & (i0[:, 1] >= 0) & (i0[:, 1] < rows - 1))
+        i0c = np.where(valid[:, None], i0, 0)
+        fx = np.where(valid, uv[:, 0] - i0c[:, 0], 0.0)
+        fy = np.where(valid, uv[:, 1] - i0c[:, 1], 0.0)
+        flat = snap.prob.reshape(-1)
+        base = i0c[:, 1] * cols + i0c[:, 0]
+        m00 = flat[base]
+        m10 = flat[base + 1]
+        m01 = flat[base + cols]
+        m11 = flat[base + cols + 1]
+        gx, gy = 1.0 - fx, 1.0 - fy
+        values = gy * (gx * m00 + fx * m10) + fy * (gx * m01 + fx * m11)
+        dmdx = (gy * (m10 - m00) + fy * (m11 - m01)) / self.resolution
+        dmdy = (gx * (m01 - m00) + fx * (m11 - m10)) / self.resolution
+        values = np.where(valid, values, 0.5)
+        grad = np.stack([np.where(valid, dmdx, 0.0), np.where(valid, dmdy, 0.0)], axis=-1)
+        return values, grad, valid
+
+    def cell_indices(self, points_xy):
+        """Integer (row, col) of the cells holding map points (N, 2) and an inside mask."""
+        rc = np.floor((np.asarray(points_xy, dtype=float) - self.origin)
+                      / self.resolution).astype(np.int64)
+        rows, cols = self.shape
+        inside = (rc[:, 0] >= 0) & (rc[:, 0] < cols) & (rc[:, 1] >= 0) & (rc[:, 1] < rows)
+        return rc[:, 1], rc[:, 0], inside
+
+    def is_known_free(self, points_xy, snapshot=None):
+        """True for map points (N, 2) in cells observed free and clear of occupied cells."""
+        snap = snapshot or self.snapshot
+        r, c, inside = self.cell_indices(points_xy)
+        out = np.zeros(len(r), dtype=bool)
+        out[inside] = snap.known_free[r[inside], c[inside]]
+        return out
+
+    # -- writing -------------------------------------------------------------------------
+    def refresh(self):
+        """Recompute the snapshot (probabilities, free mask) from the log-odds."""
+        lo = self.log_odds.astype(np.float64)
+        prob = 1.0 / (1.0 + np.exp(-lo))
+        if self.smoothing_sigma_cells > 0:
+            prob = ndimage.gaussian_filter(prob, self.smoothing_sigma_cells, mode='nearest')
+        prob[0, :] = prob[-1, :] = 0.5
+        prob[:, 0] = prob[:, -1] = 0.5
+        occupied = lo > self.model.occupied_threshold
+        radius = int(math.ceil(self.model.free_clearance_m / self.resolution))
+        if radius > 0 and occupied.any():
+            near = ndimage.maximum_filter(occupied, size=2 * radius + 1, mode='constant')
+        else:
+            near = occupied
+        known_free = (lo < self.model.free_threshold) & ~near
+        self._version += 1
+        self.snapshot = LevelSnapshot(prob=prob, known_free=known_free, version=self._version)
+
+    def update(self, origins_xy, endpoints_xy, ray_origin_index, refresh=True):
+        """Integrate rays: cells traversed get the free update, end cells the occupied one.
+
+        ``origins_xy`` (K, 2) are ray origins (one per scanner), ``endpoints_xy`` (N, 2) the
+        endpoints and ``ray_origin_index`` (N,) which origin each ray starts from. Every cell is
+        updated at most once per call; a cell both traversed and hit counts as hit. Vectorised:
+        each ray is sampled at one-cell steps up to one cell before its end.
+        """
+        endpoints_xy = np.asarray(endpoints_xy, dtype=float)
+        if len(endpoints_xy) == 0:
+            return
+        starts = np.asarray(origins_xy, dtype=float)[np.asarray(ray_origin_index)]
+        rows, cols = self.shape
+        res = self.resolution
+        delta = endpoints_xy - starts
+        length = np.hypot(delta[:, 0], delta[:, 1])
+        n_samples = np.maximum(np.floor(length / res).astype(np.int64) - 1, 0)
+        total = int(n_samples.sum())
+        flat = self.log_odds.reshape(-1)
+        r, c, inside = self.cell_indices(endpoints_xy)
+        occ_flat = r[inside] * cols + c[inside]
+        occ_before = flat[occ_flat]
+        m = self.model
+        if total:
+            ray = np.repeat(np.arange(len(length)), n_samples)
+            first = np.cumsum(n_samples) - n_samples
+            k = np.arange(total, dtype=np.float64) - np.repeat(first, n_samples)
+            frac = (k * res) / np.maximum(length[ray], 1e-9)
+            pts = starts[ray] + delta[ray] * frac[:, None]
+            r, c, inside = self.cell_indices(pts)
+            free_flat = r[inside] * cols + c[inside]
+            # fancy assignment with repeated indices writes the same value: once per scan
+            flat[free_flat] = np.maximum(flat[free_flat] + m.l_free, m.log_odds_min)
+        # a cell traversed and hit in the same scan counts as hit only
+        flat[occ_flat] = np.minimum(occ_before + m.l_occupied, m.log_odds_max)
+        if refresh:
+            self.refresh()
+
+    def set_probabilities(self, prob, unknown_mask=None):
+        """Replace the cells by probabilities (rows, cols); ``unknown_mask`` cells get l = 0."""
+        prob = np.clip(np.asarray(prob, dtype=float), 1e-6, 1 - 1e-6)
+        if prob.shape != self.shape:
+            raise GridConfigError(f'map of shape {prob.shape} does not fit level {self.shape}')
+        lo = np.clip(logit(prob), self.model.log_odds_min, self.model.log_odds_max)
+        if unknown_mask is not None:
+            lo[unknown_mask] = 0.0
+        self.log_odds[:] = lo
+        self.refresh()
+
+
+class MultiResolutionGrid:
+    """A stack of :class:`GridLevel` covering the same area, level 0 the finest.
+
+    :param origin_xy: map coordinates (m) of the lower-left corner of the grid.
+    :param size_xy: extent (m) along map x and y.
+    :param resolution: finest cell size (m); level i has ``resolution * 2**i``.
+    :param levels: number of levels (>= 1).
+    """
+
+    def __init__(self, origin_xy, size_xy, resolution, levels=3, model=None,
+                 smoothing_sigma_cells=0.0):
+        if not resolution > 0:
+            raise GridConfigError(f'map resolution must be > 0 m, got {resolution}')
+        if not 1 <= int(levels) <= 6:
+            raise GridConfigError(f'map levels must be 1..6, got {levels}')
+        size_xy = np.asarray(size_xy, dtype=float).reshape(2)
+        if np.any(size_xy <= 4 * resolution * 2 ** (levels - 1)):
+            raise GridConfigError(f'map size {size_xy.tolist()} m is too small for '
+                                  f'{levels} levels of {resolution} m')
+        self.model = model or GridUpdateModel()
+        self.origin = np.asarray(origin_xy, dtype=float).reshape(2)
+        self.size = size_xy
+        self.levels = []
+        for i in range(int(levels)):
+            res = resolution * 2 ** i
+            shape = (int(math.ceil(size_xy[1] / res)), int(math.ceil(size_xy[0] / res)))
+            self.levels.append(GridLevel(self.origin, res, shape, self.model,
+                                         smoothing_sigma_cells))
+
+    @property
+    def finest(self):
+        return self.levels[0]
+
+    @property
+    def resolution(self):
+        return self.levels[0].resolution
+
+    def update(self, origins_xy, endpoints_xy, ray_origin_index):
+        """Integrate one set of rays into every level (see :meth:`GridLevel.update`)."""
+        for level in self.levels:
+            level.update(origins_xy, endpoints_xy, ray_origin_index)
+
+    def set_finest_probabilities(self, prob, unknown_mask=None):
+        """Load a map (probabilities on the finest level's cells) into every level.
+
+        Coarser levels take the maximum probability of the cells they cover (an occupied
+        cell stays occupied), unknown where all covered cells are unknown.
+        """
+        prob = np.asarray(prob, dtype=float)
+        unknown = (np.zeros(prob.shape, dtype=bool) if unknown_mask is None
+                   else np.asarray(unknown_mask, dtype=bool))
+        self.levels[0].set_probabilities(prob, unknown)
+        for i, level in enumerate(self.levels[1:], start=1):
+            f = 2 ** i
+            rows, cols = level.shape
+            pad_p = np.full((rows * f, cols * f), 0.5)
+            pad_u = np.ones((rows * f, cols * f), dtype=bool)
+            r0, c0 = min(prob.shape[0], rows * f), min(prob.shape[1], cols * f)
+            pad_p[:r0, :c0] = prob[:r0, :c0]
+            pad_u[:r0, :c0] = unknown[:r0, :c0]
+            known_p = np.where(pad_u, 0.0, pad_p)
+            block_p = known_p.reshape(rows, f, cols, f).max(axis=(1, 3))
+            block_u = pad_u.reshape(rows, f, cols, f).all(axis=(1, 3))
+            level.set_probabilities(np.where(block_u, 0.5, block_p), block_u)
+
+    def occupancy_values(self, level=0):
+        """nav_msgs/OccupancyGrid data (int8, row-major from the lower-left): -1 unknown,
+        else 0..100 from the log-odds probability."""
+        lo = self.levels[level].log_odds.astype(np.float64)
+        p = 1.0 / (1.0 + np.exp(-lo))
+        out = np.rint(p * 100).astype(np.int8)
+        out[np.abs(lo) < 1e-3] = -1
+        return out

@@ -1,0 +1,150 @@
+"""Laser scans as numpy arrays: beam tables, REP 117 validity, projection, self-filtering.
+
+Also a tiny 2D ray caster against upright boxes, for synthetic scans in tests and benchmarks
+(the simulator has its own).
+
+Scanner poses are 4x4 transforms ``T_target_laser`` (from tf), so an upside-down mount
+(roll pi, as on the Rob@Work 3) mirrors the beams without any special case here.
+"""
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+
+@lru_cache(maxsize=16)
+def beam_table(angle_min, angle_increment, count):
+    """Cached (count, 2) array of (cos, sin) of the beam angles (rad) in the laser frame."""
+    angles = angle_min + angle_increment * np.arange(count)
+    table = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+    table.setflags(write=False)
+    return table
+
+
+def valid_ranges(ranges, range_min, range_max):
+    """REP 117: a reading is usable iff range_min <= r <= range_max (rejects NaN and +-Inf)."""
+    r = np.asarray(ranges, dtype=float)
+    with np.errstate(invalid='ignore'):
+        return (r >= range_min) & (r <= range_max)
+
+
+@dataclass(frozen=True)
+class ProjectedScan:
+    """One scan's endpoints in a target frame, with the ray origin and the scan stamp."""
+
+    points: np.ndarray      # (M, 2) m, endpoints in the target frame
+    origin: np.ndarray      # (2,) m, the scanner's position in the target frame
+    beam_index: np.ndarray  # (M,) index of each point's beam in the scan
+    stamp: float            # s
+    rejected_invalid: int   # beams dropped by REP 117 validity
+    rejected_self: int      # beams dropped by the footprint filter
+
+
+def project_scan(ranges, angle_min, angle_increment, range_min, range_max, transform,
+                 stamp=0.0, footprint=None):
+    """Project a LaserScan's ranges into the target frame of ``transform`` (4x4 T_target_laser).
+
+    Points inside the convex ``footprint`` polygon (K, 2, in the target frame), if given, are
+    dropped (the robot's own body). Returns a :class:`ProjectedScan`.
+    """
+    ranges = np.asarray(ranges, dtype=float)
+    table = beam_table(float(angle_min), float(angle_increment), len(ranges))
+    ok = valid_ranges(ranges, range_min, range_max)
+    idx = np.flatnonzero(ok)
+    local = table[idx] * ranges[idx, None]
+    t = np.asarray(transform, dtype=float)
+    pts = local @ t[:2, :2].T + t[:2, 3]
+    n_self = 0
+    if footprint is not None and len(pts):
+        inside = points_in_convex_polygon(pts, footprint)
+        n_self = int(inside.sum())
+        pts, idx = pts[~inside], idx[~inside]
+    return ProjectedScan(points=pts, origin=t[:2, 3].copy(), beam_index=idx, stamp=float(stamp),
+                         rejected_invalid=int(len(ranges) - len(np.flatnonzero(ok))),
+                         rejected_self=n_self)
+
+
+def points_in_convex_polygon(points_xy, polygon):
+    """Boolean mask of points (N, 2) inside a convex polygon (K, 2) given in CCW order."""
+    pts = np.asarray(points_xy, dtype=float)
+    poly = np.asarray(polygon, dtype=float)
+    edges = np.roll(poly, -1, axis=0) - poly
+    rel = pts[:, None, :] - poly[None, :, :]
+    cross = edges[None, :, 0] * rel[:, :, 1] - edges[None, :, 1] * rel[:, :, 0]
+    return np.all(cross >= 0.0, axis=1)
+
+
+def planar_transform(x, y, yaw):
+    """4x4 homogeneous transform of a planar pose."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    t = np.eye(4)
+    t[:2, :2] = [[c, -s], [s, c]]
+    t[0, 3], t[1, 3] = x, y
+    return t
+
+
+def transform_points(pose, points_xy):
+    """Apply a planar pose (x, y, yaw) to points (N, 2)."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    p = np.asarray(points_xy, dtype=float)
+    return np.stack([c * p[:, 0] - s * p[:, 1] + x, s * p[:, 0] + c * p[:, 1] + y], axis=-1)
+
+
+def box_segments(center, size, yaw):
+    """(4, 2, 2) wall segments of an upright box (centre, size (sx, sy), yaw)."""
+    hx, hy = size[0] / 2, size[1] / 2
+    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    corners = corners @ np.array([[c, s], [-s, c]]) + np.asarray(center, dtype=float)
+    return np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)
+
+
+class RayCaster2D:
+    """Ray casting against a set of 2D segments (upright walls), vectorised over beams."""
+
+    def __init__(self, segments):
+        seg = np.asarray(segments, dtype=float).reshape(-1, 2, 2)
+        self.a = seg[:, 0, :]
+        self.d = seg[:, 1, :] - seg[:, 0, :]
+
+    @classmethod
+    def from_boxes(cls, boxes):
+        """``boxes``: iterable of (center (2,), size (2,), yaw)."""
+        segs = [box_segments(c, s, y) for c, s, y in boxes]
+        return cls(np.concatenate(segs) if segs else np.zeros((0, 2, 2)))
+
+    def cast(self, origin_xy, directions_xy, max_range):
+        """Distance along each unit direction (N, 2) from ``origin_xy`` to the first segment;
+        +inf where nothing is hit within ``max_range``."""
+        o = np.asarray(origin_xy, dtype=float)
+        r = np.asarray(directions_xy, dtype=float)
+        out = np.full(len(r), np.inf)
+        if len(self.a) == 0:
+            return out
+        # o + t r = a + u d  ->  solve for t, u per beam and segment
+        denom = r[:, None, 0] * self.d[None, :, 1] - r[:, None, 1] * self.d[None, :, 0]
+        ao = self.a[None, :, :] - o[None, None, :]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t = (ao[..., 0] * self.d[None, :, 1] - ao[..., 1] * self.d[None, :, 0]) / denom
+            u = (ao[..., 0] * r[:, None, 1] - ao[..., 1] * r[:, None, 0]) / denom
+        hit = (np.abs(denom) > 1e-12) & (t > 1e-9) & (u >= 0.0) & (u <= 1.0)
+        t = np.where(hit, t, np.inf)
+        best = t.min(axis=1)
+        out = np.where(best <= max_range, best, np.inf)
+        return out
+
+
+def simulate_scan(caster, base_pose, laser_transform, angle_min, angle_increment, count,
+                  range_max, noise_std=0.0, rng=None):
+    """Ranges (count,) a laser mounted at ``laser_transform`` (4x4 T_base_laser) would read
+    with the robot at ``base_pose`` (x, y, yaw in map); +inf for no return (REP 117)."""
+    t_map_laser = planar_transform(*base_pose) @ np.asarray(laser_transform, dtype=float)
+    dirs = beam_table(float(angle_min), float(angle_increment), int(count)) @ t_map_laser[:2, :2].T
+    ranges = caster.cast(t_map_laser[:2, 3], dirs, range_max)
+    if noise_std > 0:
+        rng = rng or np.random.default_rng()
+        finite = np.isfinite(ranges)
+        ranges[finite] += rng.normal(0.0, noise_std, int(finite.sum()))
+    return ranges

@@ -1,0 +1,296 @@
+"""Hector-style scan-to-map matching: Gauss-Newton, coarse to fine, on a log-odds grid.
+
+The pose xi = (x, y, yaw) of base_footprint in map minimises
+``sum_i w_i (1 - M(S_i(xi)))^2`` with ``S_i = R(yaw) p_i + t`` over the endpoints ``p_i`` of
+every scan (two S300s jointly, each already placed in base_footprint at the match stamp with
+its own origin and stamp, see :func:`compensate_motion`). Differences from hector_mapping:
+
+- the bilinear gradient is the correct one (:mod:`occupancy_grid`);
+- a robust loss (Huber or Cauchy on the residual), a step clamp, iteration limits per level and a
+  convergence test, all parameters;
+- points over the moving line (and whatever rides on it) and points that fall in known free
+  space are rejected before matching and never reach the map;
+- the covariance is ``s * sigma^2 * H^-1`` in metres and radians (not the raw Hessian), with
+  floors; directions the scan constrains poorly (eigenvalues of the scaled Hessian below a
+  ratio of the largest) are flagged degenerate, not updated (the prior is kept along them) and
+  given a large variance.
+
+Everything works on numpy arrays with time passed in; nothing here imports rospy.
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from assembly_line_nav.scan_geometry import transform_points
+
+
+class MatcherConfigError(ValueError):
+    """A matcher parameter is out of range; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class MatcherConfig:
+    """Parameters of :func:`match_points` (units in the names or comments)."""
+
+    iterations: tuple = (4, 4, 6)           # GN iterations per level, coarsest first
+    max_step_m: float = 0.2                 # translation clamp per iteration
+    max_step_rad: float = 0.2               # rotation clamp per iteration (hector: 0.2)
+    converge_m: float = 1e-4                # stop a level when the step is below both
+    converge_rad: float = 1e-4
+    robust_loss: str = 'cauchy'             # 'cauchy', 'huber' or 'none'
+    robust_scale: float = 0.5               # residual (1 - M) scale of the robust loss
+    inlier_residual: float = 0.8            # residual below which a point counts as matched
+    line_margin_m: float = 0.25             # grow the line polygon by this for rejection
+    free_space_weight: float = 0.0          # weight of points in known free space (0 rejects)
+    degeneracy_ratio: float = 0.02          # eigenvalue ratio below which a direction is weak
+    covariance_scale: float = 1.0           # inflation of sigma^2 H^-1 (correlated residuals)
+    position_std_floor_m: float = 0.003
+    heading_std_floor_rad: float = 0.001
+    degenerate_std_m: float = 1.0           # std given along a degenerate direction
+    min_points: int = 20                    # fewer matched points -> match refused
+
+    def __post_init__(self):
+        if not self.iterations or any(int(n) < 1 for n in self.iterations):
+            raise MatcherConfigError(f'iterations must be >= 1 per level, got {self.iterations}')
+        if self.robust_loss not in ('cauchy', 'huber', 'none'):
+            raise MatcherConfigError(f"robust_loss must be cauchy, huber or none, got "
+                                     f"{self.robust_loss!r}")
+        for name in ('max_step_m', 'max_step_rad', 'robust_scale',
+                     'covariance_scale', 'degenerate_std_m'):
+            if not getattr(self, name) > 0:
+                raise MatcherConfigError(f'{name} must be > 0, got {getattr(self, name)}')
+        if not 0 < self.degeneracy_ratio < 1:
+            raise MatcherConfigError('degeneracy_ratio must be in (0, 1)')
+        if not 0 <= self.free_space_weight <= 1:
+            raise MatcherConfigError('free_space_weight must be in [0, 1]')
+        if not 0 < self.inlier_residual <= 1:
+            raise MatcherConfigError('inlier_residual must be in (0, 1]')
+
+    @classmethod
+    def from_dict(cls, cfg):
+        """Build from a parameter dict (unknown keys are an error, so typos are caught)."""
+        cfg = dict(cfg or {})
+        known = set(cls.__dataclass_fields__)
+        unknown = set(cfg) - known
+        if unknown:
+            raise MatcherConfigError(f'unknown matcher parameters {sorted(unknown)}; '
+                                     f'known: {sorted(known)}')
+        if 'iterations' in cfg:
+            cfg['iterations'] = tuple(int(n) for n in cfg['iterations'])
+        try:
+            return cls(**cfg)
+        except TypeError as exc:
+            raise MatcherConfigError(str(exc)) from None
+
+
+@dataclass
+class MatchResult:
+    """Outcome of one match. ``ok`` False means the pose is the prior and must not be used."""
+
+    ok: bool
+    pose: np.ndarray                  # (3,) x m, y m, yaw rad in map
+    covariance: np.ndarray            # (3, 3) m^2, m rad, rad^2
+    degenerate: bool
+    weak_directions: np.ndarray       # (K, 3) unit vectors (x, y, yaw*L) the scan cannot fix
+    information_eigenvalues: np.ndarray  # (3,) of the scaled Hessian, ascending
+    hessian: np.ndarray               # (3, 3) finest-level H at the result, m / rad units
+    iterations: int
+    residual_rms: float
+    n_points: int
+    n_matched: int
+    n_rejected_line: int
+    n_rejected_free: int
+    map_mask: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    message: str = ''
+
+
+def robust_weights(residual, loss, scale):
+    """IRLS weights of the robust loss for residuals (N,)."""
+    r = np.abs(residual)
+    if loss == 'cauchy':
+        return 1.0 / (1.0 + (r / scale) ** 2)
+    if loss == 'huber':
+        return np.where(r <= scale, 1.0, scale / np.maximum(r, 1e-12))
+    return np.ones_like(r)
+
+
+def wrap(angle):
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def se2_compose(a, b):
+    """Pose a (+) b: b expressed in a's frame, result in a's parent."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], wrap(a[2] + b[2])])
+
+
+def se2_inverse(a):
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], wrap(-a[2])])
+
+
+def se2_exp(twist, dt):
+    """Relative pose after moving with constant body twist (vx, vy, wz) for dt seconds."""
+    vx, vy, wz = (float(v) * dt for v in twist)
+    if abs(wz) < 1e-9:
+        return np.array([vx, vy, wz])
+    s, c = math.sin(wz), math.cos(wz)
+    a, b = s / wz, (1 - c) / wz
+    return np.array([a * vx - b * vy, b * vx + a * vy, wz])
+
+
+def compensate_motion(points, origin, stamp, ref_stamp, body_twist):
+    """Express a scan taken at ``stamp`` in base_footprint at ``ref_stamp``.
+
+    ``points`` (N, 2) and ``origin`` (2,) are in base_footprint at the scan's own stamp; the
+    robot is assumed to move with the constant body twist between the two stamps.
+    """
+    rel = se2_exp(body_twist, stamp - ref_stamp)
+    return transform_points(rel, points), transform_points(rel, np.reshape(origin, (1, 2)))[0]
+
+
+def lever_arm(points, weights):
+    """RMS distance (m) of the used points from the robot: the length L that makes a yaw
+    step comparable to a translation (a yaw of 1/L rad moves the points by about 1 m)."""
+    used = weights > 0
+    if not used.any():
+        return 1.0
+    return max(float(np.sqrt(np.mean(np.sum(points[used] ** 2, axis=1)))), 0.1)
+
+
+def analyse_information(hessian, length_scale, ratio):
+    """Eigen-analysis of H in scaled coordinates (x, y, L*yaw), L from :func:`lever_arm`.
+
+    Returns ``(eigenvalues ascending, eigenvectors (3, 3) columns, strong mask)``; a
+    direction is strong if its eigenvalue is at least ``ratio`` times the largest.
+    """
+    d = np.array([1.0, 1.0, 1.0 / length_scale])
+    hs = hessian * d[:, None] * d[None, :]
+    lam, vec = np.linalg.eigh(0.5 * (hs + hs.T))
+    top = max(float(lam[-1]), 1e-300)
+    strong = lam >= ratio * top
+    return lam, vec, strong
+
+
+def _normal_equations(level, snap, pose, pts, base_w, cfg):
+    s = transform_points(pose, pts)
+    m, g, valid = level.interpolate(s, snap)
+    r = 1.0 - m
+    w = base_w * valid * robust_weights(r, cfg.robust_loss, cfg.robust_scale)
+    j3 = -g[:, 0] * (s[:, 1] - pose[1]) + g[:, 1] * (s[:, 0] - pose[0])
+    jac = np.stack([g[:, 0], g[:, 1], j3], axis=-1)
+    jw = jac * w[:, None]
+    return jw.T @ jac, jw.T @ r, r, w, valid
+
+
+def _constrained_step(hessian, gradient, cfg, length):
+    lam, vec, strong = analyse_information(hessian, length, cfg.degeneracy_ratio)
+    if lam[-1] <= 0:
+        return np.zeros(3)
+    d = np.array([1.0, 1.0, 1.0 / length])
+    bs = gradient * d
+    coeff = np.where(strong, (vec.T @ bs) / np.where(strong, lam, 1.0), 0.0)
+    step = d * (vec @ coeff)
+    trans = math.hypot(step[0], step[1])
+    scale = 1.0
+    if trans > cfg.max_step_m:
+        scale = cfg.max_step_m / trans
+    if abs(step[2]) * scale > cfg.max_step_rad:
+        scale = cfg.max_step_rad / abs(step[2])
+    return step * scale
+
+
+def reject_points(points_map, grid, cfg, zones=()):
+    """Base weights (N,) for endpoints at their prior map positions, and rejection counts.
+
+    Points over a zone (the moving line, grown by ``line_margin_m``) get weight 0; points in
+    known free space of the finest level get ``free_space_weight``.
+    """
+    n = len(points_map)
+    over_line = np.zeros(n, dtype=bool)
+    for zone in zones:
+        over_line |= zone.contains(points_map, margin=cfg.line_margin_m)
+    free = grid.finest.is_known_free(points_map) & ~over_line
+    w = np.ones(n)
+    w[free] = cfg.free_space_weight
+    w[over_line] = 0.0
+    return w, over_line, free
+
+
+def match_points(grid, points, prior_pose, cfg=None, zones=()):
+    """Match endpoints ``points`` (N, 2, base_footprint at the match stamp) against ``grid``.
+
+    :param prior_pose: (x, y, yaw) start estimate in map.
+    :param zones: objects with ``contains(points_xy, margin)`` (the line): points over them are
+        rejected.
+    :return: :class:`MatchResult`; ``map_mask`` marks the points that may be written into the
+        map (matched or new, never over the line or in known free space).
+    """
+    cfg = cfg or MatcherConfig()
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    pose = np.array(prior_pose, dtype=float)
+    base_w, over_line, free = reject_points(transform_points(pose, pts), grid, cfg, zones)
+    length = lever_arm(pts, base_w)
+    n_levels = len(grid.levels)
+    iters = list(cfg.iterations)[-n_levels:]
+    iters = [iters[0]] * (n_levels - len(iters)) + iters
+    total_iter = 0
+    for level_index in range(n_levels - 1, -1, -1):
+        level = grid.levels[level_index]
+        snap = level.snapshot
+        for _ in range(iters[n_levels - 1 - level_index]):
+            h, b, _, _, _ = _normal_equations(level, snap, pose, pts, base_w, cfg)
+            total_iter += 1
+            if h[0, 0] <= 0 or h[1, 1] <= 0:
+                break
+            step = _constrained_step(h, b, cfg, length)
+            pose = pose + step
+            pose[2] = wrap(pose[2])
+            if math.hypot(step[0], step[1]) < cfg.converge_m and abs(step[2]) < cfg.converge_rad:
+                break
+    return _finish(grid, pts, pose, np.array(prior_pose, dtype=float), base_w, over_line, free,
+                   cfg, total_iter, zones, length)
+
+
+def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones, length):
+    level = grid.finest
+    h, b, r, w, valid = _normal_equations(level, level.snapshot, pose, pts, base_w, cfg)
+    inlier = valid & (base_w > 0) & (r < cfg.inlier_residual)
+    n_matched = int(inlier.sum())
+    lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
+    weak = vec[:, ~strong].T
+    # final map positions may differ from the prior ones: re-check the line at the result
+    over_final = np.zeros(len(pts), dtype=bool)
+    pts_map = transform_points(pose, pts)
+    for zone in zones:
+        over_final |= zone.contains(pts_map, margin=cfg.line_margin_m)
+    map_mask = ~(over_line | over_final | free)
+    wi = w * inlier
+    dof = max(float(wi.sum()) - 3.0, 1.0)
+    sigma2 = float((wi * r ** 2).sum()) / dof
+    residual_rms = float(np.sqrt(np.mean(r[inlier] ** 2))) if n_matched else float('nan')
+    common = dict(degenerate=bool((~strong).any()), weak_directions=weak,
+                  information_eigenvalues=lam, hessian=h, iterations=total_iter,
+                  residual_rms=residual_rms, n_points=len(pts), n_matched=n_matched,
+                  n_rejected_line=int(over_line.sum()), n_rejected_free=int(free.sum()),
+                  map_mask=map_mask)
+    if n_matched < cfg.min_points or lam[-1] <= 0:
+        return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
+                           message=f'only {n_matched} matched points', **common)
+    cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length)
+    return MatchResult(ok=True, pose=pose, covariance=cov, **common)
+
+
+def covariance_from_information(lam, vec, strong, sigma2, cfg, length):
+    """``s sigma^2 H^-1`` from the scaled eigen-decomposition, in m and rad, with floors and
+    ``degenerate_std_m`` along weak directions."""
+    var = np.where(strong, cfg.covariance_scale * sigma2 / np.where(strong, lam, 1.0),
+                   cfg.degenerate_std_m ** 2)
+    cov_s = (vec * var[None, :]) @ vec.T
+    d = np.array([1.0, 1.0, 1.0 / length])
+    cov = cov_s * d[:, None] * d[None, :]
+    floor = np.array([cfg.position_std_floor_m ** 2, cfg.position_std_floor_m ** 2,
+                      cfg.heading_std_floor_rad ** 2])
+    cov = cov + np.diag(floor)
+    return 0.5 * (cov + cov.T)
