@@ -29,7 +29,9 @@ catkin_package(
 
 # ROS nodes (thin adapters over src/assembly_line_nav); catkin_lint checks none is forgotten.
 catkin_install_python(PROGRAMS
+  scripts/rviz_markers
   scripts/undercarriage_controller
+  scripts/wheel_command_bridge
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

@@ -28,7 +28,8 @@ APT_PACKAGES := catkin ros-core-dev python3-rospy python3-tf2-ros python3-rostes
   python3-serial python3-yaml python3-matplotlib python3-catkin-pkg python3-lxml \
   ros-robot-state-publisher liburdfdom-tools ros-message-generation ros-message-runtime \
   ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-nav-msgs ros-diagnostic-msgs ros-std-srvs \
-  ros-rosgraph-msgs ros-tf2-msgs python3-tf2-geometry-msgs python3-diagnostic-updater
+  ros-rosgraph-msgs ros-tf2-msgs ros-visualization-msgs python3-visualization-msgs \
+  python3-tf2-geometry-msgs python3-diagnostic-updater
 # Only for `make screenshot` (rviz under Xvfb).
 APT_VIEW_PACKAGES := rviz xvfb x11-apps imagemagick
 
