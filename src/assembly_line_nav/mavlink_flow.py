@@ -1,0 +1,467 @@
+"""Streaming MAVLink parser and packer for the PX4Flow optic-flow sensor.
+
+Bytes in, frames out: :class:`MavlinkFlowParser` takes whatever a serial read returned (any
+split, any amount of garbage) and yields every CRC-valid MAVLink v1 or v2 frame of a message
+it knows, decoding OPTICAL_FLOW (id 100) and OPTICAL_FLOW_RAD (id 106). It never raises on bad
+input; every byte it cannot use is counted.
+
+How a frame is accepted (the rules the PX4Flow's own driver and pymavlink get wrong):
+
+1. hunt for a start byte (0xFE = v1, 0xFD = v2); bytes skipped are counted as garbage;
+2. check the header before waiting for the payload: the message id must be one this link
+   carries (:data:`MESSAGE_SPECS`), the length must equal the id's payload length (v1) or lie
+   in 1..the id's maximum (v2, whose trailing zero bytes are truncated), v2 incompatibility
+   flags other than "signed" are refused;
+3. wait, across any number of reads, until the whole claimed frame is buffered;
+4. check CRC-16/MCRF4XX over the bytes after the start byte plus the id's CRC_EXTRA;
+5. on any failure drop *only the start byte* and search again from the next byte, so a false
+   start never swallows the good frames behind it;
+6. count sequence gaps per (system id, component id) over all messages of the link.
+
+v2 signatures are skipped but not verified (there is no key on this link). Frames of ids not
+in :data:`MESSAGE_SPECS` cannot be checked (their CRC_EXTRA is unknown), so their start byte
+is treated as a false start: counted in ``unknown_ids`` and their bytes in ``garbage_bytes``.
+
+The packers (:func:`encode_frame`, :func:`pack_optical_flow`, ...) build the frames the
+simulated sensor sends and the tests feed in.
+"""
+
+from __future__ import annotations
+
+import binascii
+import math
+import struct
+from dataclasses import dataclass, field
+
+STX_V1 = 0xFE
+STX_V2 = 0xFD
+V1_HEADER_LEN = 6  # STX len seq sysid compid msgid
+V2_HEADER_LEN = 10  # STX len incompat compat seq sysid compid msgid(3)
+CRC_LEN = 2
+SIGNATURE_LEN = 13
+V2_INCOMPAT_SIGNED = 0x01
+MAX_FRAME_LEN = V2_HEADER_LEN + 255 + CRC_LEN + SIGNATURE_LEN
+
+#: PX4Flow identity on the wire (firmware defaults SYS_ID, SYS_COMP_ID).
+PX4FLOW_SYSID = 81
+PX4FLOW_COMPID = 50
+
+MSG_ID_HEARTBEAT = 0
+MSG_ID_OPTICAL_FLOW = 100
+MSG_ID_OPTICAL_FLOW_RAD = 106
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """What the parser must know about one message id to check its frames.
+
+    :ivar base_len: payload bytes without extension fields (the exact v1 length).
+    :ivar max_len: payload bytes with extension fields (the largest v2 length).
+    """
+
+    msgid: int
+    name: str
+    crc_extra: int
+    base_len: int
+    max_len: int
+
+
+#: Messages a PX4Flow sends on its UART and USB ports, and SYSTEM_TIME that a host may echo.
+MESSAGE_SPECS: dict[int, MessageSpec] = {
+    spec.msgid: spec
+    for spec in (
+        MessageSpec(0, "HEARTBEAT", 50, 9, 9),
+        MessageSpec(2, "SYSTEM_TIME", 137, 12, 12),
+        MessageSpec(22, "PARAM_VALUE", 220, 25, 25),
+        MessageSpec(32, "LOCAL_POSITION_NED", 185, 28, 28),
+        MessageSpec(100, "OPTICAL_FLOW", 175, 26, 34),
+        MessageSpec(106, "OPTICAL_FLOW_RAD", 138, 44, 44),
+        MessageSpec(130, "DATA_TRANSMISSION_HANDSHAKE", 29, 13, 13),
+        MessageSpec(131, "ENCAPSULATED_DATA", 223, 255, 255),
+        MessageSpec(250, "DEBUG_VECT", 49, 30, 30),
+        MessageSpec(253, "STATUSTEXT", 83, 51, 54),
+    )
+}
+
+# ---------------------------------------------------------------------------------------------
+# CRC-16/MCRF4XX (the MAVLink "X.25" checksum): reflected poly 0x1021, init 0xFFFF, no xorout.
+# A reflected CRC equals the bit-reversed plain CRC of the bit-reversed bytes, which lets
+# binascii.crc_hqx (plain CRC-CCITT, in C) do the work: about 20x faster than a Python loop.
+
+
+def _reverse_bits(value: int, width: int) -> int:
+    out = 0
+    for _ in range(width):
+        out = (out << 1) | (value & 1)
+        value >>= 1
+    return out
+
+
+_BYTE_REVERSED = bytes(_reverse_bits(b, 8) for b in range(256))
+
+
+def crc16_mcrf4xx(data: bytes | bytearray | memoryview, crc: int = 0xFFFF) -> int:
+    """CRC-16/MCRF4XX of ``data``, continuing from ``crc`` (0xFFFF starts a new one).
+
+    :return: the 16-bit CRC; ``crc16_mcrf4xx(b"123456789") == 0x6F91``.
+    """
+    plain = binascii.crc_hqx(bytes(data).translate(_BYTE_REVERSED), _BYTE_REVERSED[crc >> 8]
+                             | (_BYTE_REVERSED[crc & 0xFF] << 8))
+    return _BYTE_REVERSED[plain >> 8] | (_BYTE_REVERSED[plain & 0xFF] << 8)
+
+
+def frame_crc(header_and_payload: bytes | bytearray | memoryview, crc_extra: int) -> int:
+    """MAVLink frame checksum: CRC over the bytes after STX through the payload, then CRC_EXTRA."""
+    return crc16_mcrf4xx(bytes(header_and_payload) + bytes((crc_extra,)))
+
+
+# ---------------------------------------------------------------------------------------------
+# Decoded messages
+
+
+_OPTICAL_FLOW_BASE = struct.Struct("<QfffhhBB")
+_OPTICAL_FLOW_EXT = struct.Struct("<ff")
+_OPTICAL_FLOW_RAD = struct.Struct("<QIfffffIfhBB")
+_HEARTBEAT = struct.Struct("<IBBBBB")
+
+
+@dataclass(frozen=True)
+class OpticalFlow:
+    """OPTICAL_FLOW (id 100) in the sensor's units.
+
+    ``flow_x``/``flow_y`` are deci-pixels summed since the previous OPTICAL_FLOW the sensor
+    sent; ``flow_comp_m_*`` are the sensor's sonar-scaled velocities (m/s, not used here);
+    ``ground_distance`` is the sonar (m, <= 0 means unknown). ``flow_rate_*`` (rad/s) exist in
+    v2 frames only and are NaN in v1 frames.
+    """
+
+    time_usec: int
+    flow_comp_m_x: float
+    flow_comp_m_y: float
+    ground_distance: float
+    flow_x: int
+    flow_y: int
+    sensor_id: int
+    quality: int
+    flow_rate_x: float = math.nan
+    flow_rate_y: float = math.nan
+
+
+@dataclass(frozen=True)
+class OpticalFlowRad:
+    """OPTICAL_FLOW_RAD (id 106): flow integrated over ``integration_time_us``, in radians."""
+
+    time_usec: int
+    integration_time_us: int
+    integrated_x: float
+    integrated_y: float
+    integrated_xgyro: float
+    integrated_ygyro: float
+    integrated_zgyro: float
+    time_delta_distance_us: int
+    distance: float
+    temperature: int
+    sensor_id: int
+    quality: int
+
+
+@dataclass(frozen=True)
+class Heartbeat:
+    """HEARTBEAT (id 0); the PX4Flow sends one per second."""
+
+    custom_mode: int
+    type: int
+    autopilot: int
+    base_mode: int
+    system_status: int
+    mavlink_version: int
+
+
+@dataclass(frozen=True)
+class MavlinkFrame:
+    """One CRC-valid frame.
+
+    :ivar version: 1 or 2.
+    :ivar payload: the payload, zero-padded to the id's full length for v2 frames.
+    :ivar rx_time: the receive time passed to :meth:`MavlinkFlowParser.feed` with the chunk
+        that completed the frame (the host time its last byte arrived), or None.
+    :ivar lost_before: messages missing from this (sysid, compid) just before this frame,
+        from the sequence number (0 = none lost, or the first frame seen from that source).
+    :ivar message: the decoded message for ids 0, 100, 106; None for other known ids.
+    """
+
+    version: int
+    seq: int
+    sysid: int
+    compid: int
+    msgid: int
+    payload: bytes
+    rx_time: float | None
+    lost_before: int
+    signed: bool = False
+    message: OpticalFlow | OpticalFlowRad | Heartbeat | None = None
+
+
+def decode_payload(msgid: int, payload: bytes, version: int):
+    """Decode a full-length payload of id 0, 100 or 106; None for any other id."""
+    if msgid == MSG_ID_OPTICAL_FLOW:
+        base = _OPTICAL_FLOW_BASE.unpack_from(payload, 0)
+        if version == 2 and len(payload) >= _OPTICAL_FLOW_BASE.size + _OPTICAL_FLOW_EXT.size:
+            ext = _OPTICAL_FLOW_EXT.unpack_from(payload, _OPTICAL_FLOW_BASE.size)
+        else:
+            ext = (math.nan, math.nan)
+        return OpticalFlow(*base, *ext)
+    if msgid == MSG_ID_OPTICAL_FLOW_RAD:
+        return OpticalFlowRad(*_OPTICAL_FLOW_RAD.unpack_from(payload, 0))
+    if msgid == MSG_ID_HEARTBEAT:
+        return Heartbeat(*_HEARTBEAT.unpack_from(payload, 0))
+    return None
+
+
+# ---------------------------------------------------------------------------------------------
+# Parser
+
+
+@dataclass
+class ParserStats:
+    """Counters of a :class:`MavlinkFlowParser`; every input byte ends up in exactly one of
+    ``frame_bytes``, ``garbage_bytes`` or the still-buffered tail.
+
+    :ivar frames_ok: CRC-valid frames returned.
+    :ivar garbage_bytes: bytes skipped while hunting for a valid frame (including the start
+        byte of every rejected candidate).
+    :ivar crc_errors: candidates with a good header whose checksum failed.
+    :ivar length_errors: candidates of a known id whose length does not fit that id.
+    :ivar unknown_ids: start bytes followed by an id this link does not carry.
+    :ivar incompat_errors: v2 candidates with unsupported incompatibility flags.
+    :ivar truncated: candidates cut off by :meth:`MavlinkFlowParser.flush`.
+    :ivar seq_gaps: messages lost according to the sequence numbers.
+    :ivar gap_events: frames preceded by at least one lost message.
+    """
+
+    bytes_in: int = 0
+    frame_bytes: int = 0
+    frames_ok: int = 0
+    garbage_bytes: int = 0
+    crc_errors: int = 0
+    length_errors: int = 0
+    unknown_ids: int = 0
+    incompat_errors: int = 0
+    truncated: int = 0
+    seq_gaps: int = 0
+    gap_events: int = 0
+    frames_by_id: dict[int, int] = field(default_factory=dict)
+
+
+class MavlinkFlowParser:
+    """Incremental MAVLink v1/v2 parser for the PX4Flow link (see the module docstring).
+
+    Buffers at most one incomplete frame (< :data:`MAX_FRAME_LEN` bytes) between calls.
+
+    :param accept_v2: also accept v2 frames (0xFD); the PX4Flow firmware sends v1 only.
+    """
+
+    def __init__(self, accept_v2: bool = True):
+        self.accept_v2 = accept_v2
+        self.stats = ParserStats()
+        self._buf = bytearray()
+        self._last_seq: dict[tuple[int, int], int] = {}
+        self._last_rx_time: float | None = None
+
+    def reset(self) -> None:
+        """Forget buffered bytes and sequence history (after a reconnect); keeps the counters."""
+        self._buf.clear()
+        self._last_seq.clear()
+
+    @property
+    def buffered(self) -> int:
+        """Bytes held back waiting for the rest of a candidate frame."""
+        return len(self._buf)
+
+    def feed(self, data: bytes | bytearray | memoryview, rx_time: float | None = None
+             ) -> list[MavlinkFrame]:
+        """Add received bytes; return the frames they complete, in stream order.
+
+        :param data: the bytes of one read, any length, split anywhere.
+        :param rx_time: host time the bytes arrived (s), copied into the frames.
+        """
+        self.stats.bytes_in += len(data)
+        self._last_rx_time = rx_time
+        self._buf += data
+        return self._parse(rx_time, final=False)
+
+    def flush(self, rx_time: float | None = None) -> list[MavlinkFrame]:
+        """Resolve the buffered tail as if no more bytes will come (end of stream, link idle).
+
+        A candidate still waiting for its bytes is counted as truncated and dropped, and the
+        bytes behind it are searched again, so a false start near the end of a stream cannot
+        hold back a good frame. Incomplete headers left at the end count as garbage.
+
+        :param rx_time: stamp for the frames released; default the ``rx_time`` of the last
+            :meth:`feed`, when their last byte arrived.
+        """
+        frames = self._parse(self._last_rx_time if rx_time is None else rx_time, final=True)
+        self.stats.garbage_bytes += len(self._buf)
+        self._buf.clear()
+        return frames
+
+    def _reject(self, pos: int) -> int:
+        self.stats.garbage_bytes += 1
+        return pos + 1
+
+    def _parse(self, rx_time: float | None, final: bool) -> list[MavlinkFrame]:
+        buf = self._buf
+        stats = self.stats
+        n = len(buf)
+        pos = 0
+        out: list[MavlinkFrame] = []
+        while pos < n:
+            i1 = buf.find(STX_V1, pos)
+            i2 = buf.find(STX_V2, pos) if self.accept_v2 else -1
+            if i1 < 0 and i2 < 0:
+                stats.garbage_bytes += n - pos
+                pos = n
+                break
+            start = i1 if i2 < 0 or (0 <= i1 < i2) else i2
+            stats.garbage_bytes += start - pos
+            pos = start
+            v2 = buf[pos] == STX_V2
+            header_len = V2_HEADER_LEN if v2 else V1_HEADER_LEN
+            if n - pos < header_len:
+                if final:
+                    pos = self._reject(pos)
+                    continue
+                break
+            length = buf[pos + 1]
+            if v2:
+                incompat = buf[pos + 2]
+                if incompat & ~V2_INCOMPAT_SIGNED:
+                    stats.incompat_errors += 1
+                    pos = self._reject(pos)
+                    continue
+                msgid = buf[pos + 7] | (buf[pos + 8] << 8) | (buf[pos + 9] << 16)
+            else:
+                incompat = 0
+                msgid = buf[pos + 5]
+            spec = MESSAGE_SPECS.get(msgid)
+            if spec is None:
+                stats.unknown_ids += 1
+                pos = self._reject(pos)
+                continue
+            if (v2 and not 1 <= length <= spec.max_len) or (not v2 and length != spec.base_len):
+                stats.length_errors += 1
+                pos = self._reject(pos)
+                continue
+            total = header_len + length + CRC_LEN
+            signed = bool(incompat & V2_INCOMPAT_SIGNED)
+            if signed:
+                total += SIGNATURE_LEN
+            if n - pos < total:
+                if final:
+                    stats.truncated += 1
+                    pos = self._reject(pos)
+                    continue
+                break
+            crc_end = pos + header_len + length
+            received = buf[crc_end] | (buf[crc_end + 1] << 8)
+            if frame_crc(buf[pos + 1:crc_end], spec.crc_extra) != received:
+                stats.crc_errors += 1
+                pos = self._reject(pos)
+                continue
+            payload = bytes(buf[pos + header_len:crc_end])
+            if v2:
+                seq, sysid, compid = buf[pos + 4], buf[pos + 5], buf[pos + 6]
+                if len(payload) < spec.max_len:
+                    payload += bytes(spec.max_len - len(payload))
+            else:
+                seq, sysid, compid = buf[pos + 2], buf[pos + 3], buf[pos + 4]
+            lost = self._count_gap(sysid, compid, seq)
+            version = 2 if v2 else 1
+            out.append(MavlinkFrame(version, seq, sysid, compid, msgid, payload, rx_time, lost,
+                                    signed, decode_payload(msgid, payload, version)))
+            stats.frames_ok += 1
+            stats.frame_bytes += total
+            stats.frames_by_id[msgid] = stats.frames_by_id.get(msgid, 0) + 1
+            pos += total
+        del buf[:pos]
+        return out
+
+    def _count_gap(self, sysid: int, compid: int, seq: int) -> int:
+        key = (sysid, compid)
+        last = self._last_seq.get(key)
+        self._last_seq[key] = seq
+        if last is None:
+            return 0
+        lost = (seq - last - 1) & 0xFF
+        if lost:
+            self.stats.seq_gaps += lost
+            self.stats.gap_events += 1
+        return lost
+
+
+# ---------------------------------------------------------------------------------------------
+# Packers
+
+
+def encode_frame(msgid: int, payload: bytes, seq: int, sysid: int = PX4FLOW_SYSID,
+                 compid: int = PX4FLOW_COMPID, version: int = 1) -> bytes:
+    """Wrap a full-length payload (extensions included) in a v1 or v2 frame.
+
+    v1 frames carry the base fields only; v2 frames drop trailing zero bytes of the payload
+    (keeping at least one), as the MAVLink v2 serializer does. No v2 signature is added.
+
+    :raises ValueError: for an id not in :data:`MESSAGE_SPECS`, a payload of the wrong length
+        or an unknown version.
+    """
+    spec = MESSAGE_SPECS.get(msgid)
+    if spec is None:
+        raise ValueError(f"message id {msgid} is not in MESSAGE_SPECS")
+    if len(payload) not in (spec.base_len, spec.max_len):
+        raise ValueError(f"{spec.name} payload must be {spec.base_len} or {spec.max_len} bytes, "
+                         f"got {len(payload)}")
+    seq &= 0xFF
+    if version == 1:
+        body = bytes((spec.base_len, seq, sysid, compid, msgid)) + payload[:spec.base_len]
+        stx = STX_V1
+    elif version == 2:
+        payload = payload.ljust(spec.max_len, b"\0").rstrip(b"\0") or b"\0"
+        body = bytes((len(payload), 0, 0, seq, sysid, compid, msgid & 0xFF, (msgid >> 8) & 0xFF,
+                      msgid >> 16)) + payload
+        stx = STX_V2
+    else:
+        raise ValueError(f"MAVLink version must be 1 or 2, got {version}")
+    crc = frame_crc(body, spec.crc_extra)
+    return bytes((stx,)) + body + struct.pack("<H", crc)
+
+
+def optical_flow_payload(msg: OpticalFlow) -> bytes:
+    """Full 34-byte OPTICAL_FLOW payload; NaN extension fields are sent as 0."""
+    ext_x = 0.0 if math.isnan(msg.flow_rate_x) else msg.flow_rate_x
+    ext_y = 0.0 if math.isnan(msg.flow_rate_y) else msg.flow_rate_y
+    return _OPTICAL_FLOW_BASE.pack(msg.time_usec, msg.flow_comp_m_x, msg.flow_comp_m_y,
+                                   msg.ground_distance, msg.flow_x, msg.flow_y, msg.sensor_id,
+                                   msg.quality) + _OPTICAL_FLOW_EXT.pack(ext_x, ext_y)
+
+
+def pack_optical_flow(msg: OpticalFlow, seq: int, sysid: int = PX4FLOW_SYSID,
+                      compid: int = PX4FLOW_COMPID, version: int = 1) -> bytes:
+    """One OPTICAL_FLOW frame (34 bytes in v1)."""
+    return encode_frame(MSG_ID_OPTICAL_FLOW, optical_flow_payload(msg), seq, sysid, compid,
+                        version)
+
+
+def pack_optical_flow_rad(msg: OpticalFlowRad, seq: int, sysid: int = PX4FLOW_SYSID,
+                          compid: int = PX4FLOW_COMPID, version: int = 1) -> bytes:
+    """One OPTICAL_FLOW_RAD frame (52 bytes in v1)."""
+    payload = _OPTICAL_FLOW_RAD.pack(
+        msg.time_usec, msg.integration_time_us, msg.integrated_x, msg.integrated_y,
+        msg.integrated_xgyro, msg.integrated_ygyro, msg.integrated_zgyro,
+        msg.time_delta_distance_us, msg.distance, msg.temperature, msg.sensor_id, msg.quality)
+    return encode_frame(MSG_ID_OPTICAL_FLOW_RAD, payload, seq, sysid, compid, version)
+
+
+def pack_heartbeat(seq: int, sysid: int = PX4FLOW_SYSID, compid: int = PX4FLOW_COMPID,
+                   version: int = 1) -> bytes:
+    """A HEARTBEAT as the PX4Flow sends it (type generic, autopilot generic, active)."""
+    payload = _HEARTBEAT.pack(0, 0, 0, 0, 4, 3)
+    return encode_frame(MSG_ID_HEARTBEAT, payload, seq, sysid, compid, version)
