@@ -11,7 +11,10 @@ with variance ``r``:
 While the line is at rest, one CUSUM per direction accumulates
 ``(mu / r) (+-z - mu / 2)``; when one exceeds ``threshold`` the line is declared moving in that
 direction. While it moves, a third CUSUM accumulates ``(mu / r) (mu / 2 - dir * z)`` and declares
-it at rest. Increments are in nats, so the sum of several independent measurements is the same
+it at rest. The information-weighted mean of the measurements since the deciding statistic last
+left zero (Page's estimate of the change point) is kept as ``change_mean``: the estimator
+restarts its filter there, so that a step of the line does not wait for the low pass. Increments
+are in nats, so the sum of several independent measurements is the same
 whether they come one by one or fused into one (see surface_kalman.fuse_measurements).
 
 Design numbers (sigma 3 cm/s per sample, mu = 5 cm/s): each sample at rest drifts the statistic
@@ -31,7 +34,7 @@ class LineStateDetector:
     :param bidirectional: also detect motion against the line's nominal direction
     """
 
-    def __init__(self, detect_speed_mps=0.05, threshold=20.0, bidirectional=True):
+    def __init__(self, detect_speed_mps=0.05, threshold=16.0, bidirectional=True):
         if not (math.isfinite(detect_speed_mps) and detect_speed_mps > 0):
             raise ValueError(f'detect_speed_mps must be > 0, got {detect_speed_mps!r}')
         if not (math.isfinite(threshold) and threshold > 0):
@@ -44,7 +47,10 @@ class LineStateDetector:
         self.g_pos = 0.0
         self.g_neg = 0.0
         self.g_rest = 0.0
+        # information-weighted sums (sum z / r, sum 1 / r) since each statistic last left 0
+        self._sums = {'pos': [0.0, 0.0], 'neg': [0.0, 0.0], 'rest': [0.0, 0.0]}
         self.t_change = None        # time of the last decided change (s)
+        self.change_mean = None     # m/s, mean of the measurements since the change point
         self.changes = 0
 
     @property
@@ -62,25 +68,40 @@ class LineStateDetector:
         scale = self.mu / r
         half = 0.5 * self.mu
         if self.moving:
-            self.g_rest = max(0.0, self.g_rest + scale * (half - self.direction * z))
+            self.g_rest = self._accumulate('rest', self.g_rest,
+                                           scale * (half - self.direction * z), z, r)
             if self.g_rest > self.threshold:
-                self._set(t, moving=False, direction=0)
+                self._set(t, 'rest', moving=False, direction=0)
                 return True
             return False
-        self.g_pos = max(0.0, self.g_pos + scale * (z - half))
+        self.g_pos = self._accumulate('pos', self.g_pos, scale * (z - half), z, r)
         if self.bidirectional:
-            self.g_neg = max(0.0, self.g_neg + scale * (-z - half))
+            self.g_neg = self._accumulate('neg', self.g_neg, scale * (-z - half), z, r)
         if self.g_pos > self.threshold:
-            self._set(t, moving=True, direction=1)
+            self._set(t, 'pos', moving=True, direction=1)
             return True
         if self.g_neg > self.threshold:
-            self._set(t, moving=True, direction=-1)
+            self._set(t, 'neg', moving=True, direction=-1)
             return True
         return False
 
-    def _set(self, t, moving, direction):
+    def _accumulate(self, key, g, increment, z, r):
+        sums = self._sums[key]
+        g = g + increment
+        if g <= 0.0:
+            sums[0] = sums[1] = 0.0
+            return 0.0
+        sums[0] += z / r
+        sums[1] += 1.0 / r
+        return g
+
+    def _set(self, t, key, moving, direction):
+        sz, si = self._sums[key]
+        self.change_mean = sz / si if si > 0 else None
         self.moving = moving
         self.direction = direction
         self.g_pos = self.g_neg = self.g_rest = 0.0
+        for sums in self._sums.values():
+            sums[0] = sums[1] = 0.0
         self.t_change = t
         self.changes += 1

@@ -19,14 +19,17 @@ Per sensor measurement (velocity of the GROUND relative to the SENSOR, in the se
    it, which must be zero: a measurement whose cross component is more than ``cross_gate_sigma``
    standard deviations off is rejected as inconsistent and counted.
 
-At each ``update(t)`` the accepted along-line measurements since the last update are fused into
-one (information-weighted), the steady-state Kalman filter (surface_kalman) is stepped and the
-CUSUM detector (line_state) decides whether the line moves. Each wheel whose contact point (its
-steering axis) lies over the line, with hysteresis, gets the belt velocity (zero while the
-line is at rest), the others zero with a small covariance. A wheel on the line is ``stale`` when
-no accepted measurement from a sensor over the line is younger than ``max_age_s``, or when the
-robot's pose/velocity source is older than ``max_odom_age_s`` (then every wheel is stale):
-the controller then stops the robot.
+Every accepted along-line measurement goes to the CUSUM detector (line_state), which decides
+whether the line moves. At each ``update(t)`` the measurements accepted since the last update are
+fused into one (information-weighted) and the steady-state Kalman filter (surface_kalman) is
+stepped; when the detector has decided a change, the filter
+restarts at the detector's estimate of the speed since the change (zero when the line stopped),
+so that the on/off steps of the line do not wait for the low pass. Each wheel whose contact
+point (its steering axis) lies over the line, with hysteresis, gets the belt velocity (zero
+while the line is at rest), the others zero with a small covariance. A wheel on the line is
+``stale`` when no accepted measurement from a sensor over the line is younger than
+``max_age_s``, or when the robot's pose/velocity source is older than ``max_odom_age_s`` (then
+every wheel is stale): the controller then stops the robot.
 """
 import bisect
 import math
@@ -60,7 +63,7 @@ class EstimatorConfig:
 
     filter: SurfaceFilterConfig = field(default_factory=SurfaceFilterConfig)
     detect_speed_mps: float = 0.05
-    detect_threshold: float = 20.0
+    detect_threshold: float = 16.0
     bidirectional: bool = True
     max_age_s: float = 0.3
     max_odom_age_s: float = 0.2
@@ -74,6 +77,7 @@ class EstimatorConfig:
     cross_line_sigma_mps: float = 0.002
     off_line_sigma_mps: float = 0.001
     gate_output_by_line_state: bool = True
+    reset_on_change: bool = True
     odom_history: int = 100
 
     def __post_init__(self):
@@ -155,14 +159,6 @@ def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _psd_floor(cov, min_var):
-    """Symmetrise a 2x2 covariance and raise its eigenvalues to at least ``min_var``."""
-    cov = 0.5 * (cov + cov.T)
-    lam, vec = np.linalg.eigh(cov)
-    lam = np.maximum(lam, min_var)
-    return (vec * lam) @ vec.T
-
-
 def absolute_surface_velocity(v_rel_base, sensor_xy, twist):
     """Eq. 2b with the rotation term, in base_footprint axes.
 
@@ -206,6 +202,9 @@ class SurfaceVelocityEstimator:
         self.wheel_names = tuple(wheel_names)
         self.wheel_xy = np.asarray(wheel_xy, dtype=float).reshape(len(self.wheel_names), 2)
         self.line = line
+        self._line_center = (float(line.center[0]), float(line.center[1]))
+        self._line_dir = tuple(float(v) for v in line.direction)
+        self._line_normal = tuple(float(v) for v in line.normal)
         self.filter = SteadyStateSurfaceFilter(self.config.filter)
         self.detector = LineStateDetector(self.config.detect_speed_mps,
                                           self.config.detect_threshold,
@@ -217,6 +216,7 @@ class SurfaceVelocityEstimator:
         self._odom = []              # (x, y, yaw, vx, vy, wz, twist_cov (3, 3) or None)
         self._on_line = np.zeros(len(self.wheel_names), dtype=bool)
         self._last_used_t = None
+        self._changed = False        # the detector changed state since the last update
         self.updates = 0
 
     # ----------------------------------------------------------------------------- inputs
@@ -298,13 +298,16 @@ class SurfaceVelocityEstimator:
         :param name: sensor (frame) name, e.g. ``optic_fl``
         :param t: stamp (s)
         :param v_rel: (2,) or (3,) velocity of the ground relative to the sensor, sensor frame
-        :param cov: (2, 2) or (3, 3) covariance of v_rel in the sensor frame (m^2/s^2); None,
+            (the z component is ignored: the flow measures the floor plane)
+        :param cov: (2, 2) or larger covariance of v_rel in the sensor frame (m^2/s^2); None,
             all zeros or a negative diagonal mean unknown: ``default_measurement_sigma_mps``
         :param quality: sensor quality 0..255, or None if unknown
         :return: one of the status strings of this module (ACCEPTED, FLOOR, EDGE or a reason)
         """
         cfg = self.config
-        status = self.sensors.setdefault(name, SensorStatus(name))
+        status = self.sensors.get(name)
+        if status is None:
+            status = self.sensors[name] = SensorStatus(name)
         status.received += 1
         if status.last_stamp is not None and t > status.last_stamp:
             dt = t - status.last_stamp
@@ -318,45 +321,65 @@ class SurfaceVelocityEstimator:
             status.last_status = reason
             return reason
 
-        if name not in self._mounts:
+        mount = self._mounts.get(name)
+        if mount is None:
             return reject(NO_TRANSFORM)
-        v3 = np.zeros(3)
-        v_rel = np.asarray(v_rel, dtype=float).reshape(-1)
-        v3[:min(3, v_rel.size)] = v_rel[:3]
-        v3[2] = 0.0                     # the flow measures the floor plane only
-        if not (math.isfinite(t) and np.all(np.isfinite(v3))):
+        ux, uy = float(v_rel[0]), float(v_rel[1])
+        if not (math.isfinite(t) and math.isfinite(ux) and math.isfinite(uy)):
             return reject(NOT_FINITE)
         weight = quality_weight(quality, cfg.min_quality, cfg.full_quality)
         if weight <= 0.0:
             return reject(LOW_QUALITY)
-        rot, sensor_xy = self._mounts[name]
-        cov3 = np.zeros((3, 3))
-        if cov is not None:
+        if cov is None:
+            cxx = cyy = -1.0
+            cxy = 0.0
+        else:
             c = np.asarray(cov, dtype=float)
-            n = min(2, c.shape[0])
-            cov3[:n, :n] = c[:n, :n]
-        if not np.all(np.isfinite(cov3)):
-            return reject(NOT_FINITE)
-        if not np.any(cov3) or np.any(np.diag(cov3)[:2] < 0):
-            cov3[:2, :2] = np.eye(2) * cfg.default_measurement_sigma_mps ** 2
-        v_base = (rot @ v3)[:2]
-        cov_base = _psd_floor((rot @ cov3 @ rot.T)[:2, :2], cfg.min_measurement_sigma_mps ** 2)
-        cov_base = cov_base / weight
+            cxx, cxy, cyy = float(c[0, 0]), 0.5 * float(c[0, 1] + c[1, 0]), float(c[1, 1])
+            if not (math.isfinite(cxx) and math.isfinite(cxy) and math.isfinite(cyy)):
+                return reject(NOT_FINITE)
+        if cxx < 0 or cyy < 0 or (cxx == 0 and cyy == 0 and cxy == 0):
+            cxx = cyy = cfg.default_measurement_sigma_mps ** 2
+            cxy = 0.0
+        rot, sensor_xy = mount
+        a, b, c_, d = rot[0, 0], rot[0, 1], rot[1, 0], rot[1, 1]
+        # rotation only for vectors; the z row of the flow is zero
+        vbx, vby = a * ux + b * uy, c_ * ux + d * uy
+        # R C R^T for the 2x2 block
+        m00, m01 = a * cxx + b * cxy, a * cxy + b * cyy
+        m10, m11 = c_ * cxx + d * cxy, c_ * cxy + d * cyy
+        pxx, pxy, pyy = m00 * a + m01 * b, m00 * c_ + m01 * d, m10 * c_ + m11 * d
+        # floor: every direction at least min_measurement_sigma
+        half_tr, det = 0.5 * (pxx + pyy), pxx * pyy - pxy * pxy
+        lam_min = half_tr - math.sqrt(max(0.0, half_tr * half_tr - det))
+        deficit = cfg.min_measurement_sigma_mps ** 2 - lam_min
+        if deficit > 0:
+            pxx += deficit
+            pyy += deficit
+        pxx, pxy, pyy = pxx / weight, pxy / weight, pyy / weight
         robot = self.robot_state_at(t)
         if robot is None:
             return reject(NO_ROBOT_STATE)
         x, y, yaw, vx, vy, wz, twist_cov = robot
-        v_abs = absolute_surface_velocity(v_base, sensor_xy, (vx, vy, wz))
+        sx, sy = float(sensor_xy[0]), float(sensor_xy[1])
+        # eq. 2b with the rotation term: v_abs = R v_rel + v_robot + w x r_sensor
+        ax, ay = vbx + vx - wz * sy, vby + vy + wz * sx
         if twist_cov is not None:
             jac = point_velocity_jacobian(sensor_xy)
-            cov_base = cov_base + jac @ twist_cov @ jac.T
-        status.last_abs_velocity = v_abs
-        status.last_sigma_mps = float(math.sqrt(np.linalg.eigvalsh(cov_base)[-1]))
+            extra = jac @ twist_cov @ jac.T
+            pxx, pxy, pyy = pxx + extra[0, 0], pxy + extra[0, 1], pyy + extra[1, 1]
+        status.last_abs_velocity = np.array([ax, ay])
+        half_tr, det = 0.5 * (pxx + pyy), pxx * pyy - pxy * pxy
+        status.last_sigma_mps = math.sqrt(half_tr + math.sqrt(max(0.0, half_tr ** 2 - det)))
 
-        rot_map = _rot2(yaw)
-        p_map = np.array([x, y]) + rot_map @ sensor_xy
-        inner = bool(self.line.contains(p_map, margin=-cfg.sensor_margin_m)[0])
-        outer = bool(self.line.contains(p_map, margin=cfg.sensor_margin_m)[0])
+        cy, sy_ = math.cos(yaw), math.sin(yaw)
+        px, py = x + cy * sx - sy_ * sy, y + sy_ * sx + cy * sy
+        (dx, dy), (nx, ny) = self._line_dir, self._line_normal
+        rx, ry = px - self._line_center[0], py - self._line_center[1]
+        u_along, u_across = abs(rx * dx + ry * dy), abs(rx * nx + ry * ny)
+        hl, hw, m = 0.5 * self.line.length, 0.5 * self.line.width, cfg.sensor_margin_m
+        inner = u_along <= hl - m and u_across <= hw - m
+        outer = u_along <= hl + m and u_across <= hw + m
         status.over_line = inner
         if not inner and outer:
             status.edge += 1
@@ -364,22 +387,27 @@ class SurfaceVelocityEstimator:
             return EDGE
         if not inner:
             # static floor: the absolute velocity must be zero (checks the robot's velocity)
-            nis = float(v_abs @ np.linalg.solve(cov_base, v_abs)) / 2.0
+            nis = (pyy * ax * ax - 2 * pxy * ax * ay + pxx * ay * ay) / det / 2.0
             status.consistency = 0.98 * status.consistency + 0.02 * nis
             status.floor += 1
             status.last_status = FLOOR
             return FLOOR
-        d_base = rot_map.T @ self.line.direction
-        n_base = rot_map.T @ self.line.normal
-        along = float(d_base @ v_abs)
-        cross = float(n_base @ v_abs)
-        r_along = float(d_base @ cov_base @ d_base)
-        r_cross = float(n_base @ cov_base @ n_base)
+        # the line's direction and normal in base axes: R(yaw)^T d
+        dbx, dby = cy * dx + sy_ * dy, -sy_ * dx + cy * dy
+        nbx, nby = cy * nx + sy_ * ny, -sy_ * nx + cy * ny
+        along = dbx * ax + dby * ay
+        cross = nbx * ax + nby * ay
+        r_along = dbx * dbx * pxx + 2 * dbx * dby * pxy + dby * dby * pyy
+        r_cross = nbx * nbx * pxx + 2 * nbx * nby * pxy + nby * nby * pyy
         nis_cross = cross * cross / r_cross
         status.consistency = 0.98 * status.consistency + 0.02 * nis_cross
         if nis_cross > cfg.cross_gate_sigma ** 2:
             return reject(INCONSISTENT)
         self._pending.append((t, along, r_along))
+        # the detector sees every measurement (the same evidence as the fused batch, but a
+        # change point to the measurement, not to the update period)
+        if self.detector.update(t, along, r_along):
+            self._changed = True
         status.accepted += 1
         status.last_used_stamp = t
         status.last_status = ACCEPTED
@@ -398,8 +426,14 @@ class SurfaceVelocityEstimator:
             self._pending = []
             z, r = fuse_measurements(values, variances)
             self.filter.step(t, z, r)
-            self.detector.update(t, z, r)
+            if self._changed and cfg.reset_on_change:
+                # a detected change restarts the low pass: at the mean since the change point
+                # when the line starts, at zero when it has stopped
+                det = self.detector
+                self.filter.reset(det.change_mean if det.moving and det.change_mean is not None
+                                  else 0.0)
             raw, raw_var = z, r
+            self._changed = False
         else:
             self.filter.step(t)
         self.updates += 1

@@ -341,3 +341,20 @@ def test_config_is_validated():
         except ValueError:
             continue
         raise AssertionError(f'accepted {kwargs}')
+
+
+def test_a_detected_start_restarts_the_filter_at_the_change_point_mean():
+    """A step of the line: with the restart the estimate catches up sooner than the plain low
+    pass (squared error over the 0.5 s after the step, summed over seeds)."""
+    sq = {}
+    for reset in (True, False):
+        sq[reset] = 0.0
+        for seed in range(5):
+            est = make_estimator(reset_on_change=reset)
+            rng = np.random.default_rng(8 + seed)
+            out = run(est, 0.0, 2.6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                      lambda t: 0.2 if t >= 2.0 else 0.0, rng)
+            first = next(o for o in out if o.line_state_moving)
+            assert first.stamp < 2.05
+            sq[reset] += sum((o.line_speed - 0.2) ** 2 for o in out if 2.0 <= o.stamp <= 2.5)
+    assert sq[True] < 0.6 * sq[False], sq
