@@ -1,0 +1,16 @@
+# Parameters of path_follower (SI units). The same gains serve both controllers (compensated
+# and nominal): they belong to the planner, not to the undercarriage.
+# Missing keys take the defaults in src/assembly_line_nav/path_following.py (FollowerConfig).
+pose_topic: /ground_truth/odom     # pose source (localization later)
+pose_type: odometry                # odometry | pose_with_covariance
+frame_id: map
+speed: 0.3                         # m/s, cruise speed along the path
+max_accel: 0.5                     # m/s^2, start-up ramp of the path speed
+k_position: 1.5                    # 1/s, cross-track and goal-position gain
+k_yaw: 1.5                         # 1/s, heading gain
+lookahead: 0.2                     # m, the direction of motion is taken this far ahead
+max_linear_speed: 0.6              # m/s, norm limit of the commanded linear velocity
+max_angular_speed: 0.6             # rad/s
+goal_tolerance: 0.01               # m, reported "goal reached" (the goal is held regardless)
+progress_window: 1.0               # m, [ADVANCED] forward search window of the projection
+actual_path_period: 0.5            # s, sampling of the driven path published for rviz
