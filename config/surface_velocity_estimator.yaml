@@ -1,0 +1,61 @@
+# surface_velocity_estimator parameters (launch/surface_sensing.launch loads this file).
+# SI units. A missing key takes the default documented in scripts/surface_velocity_estimator.
+# ~world_file, ~odom_topic and robot_description are set by the launch file.
+
+# Optic-flow sensors: frame names; each is read from <name>/twist and <name>/opt_flow.
+sensors: [optic_fl, optic_bl, optic_br, optic_fr]
+# Frame of the output and of the odometry twist (REP 105).
+base_frame: base_footprint
+# Output rate of /base/surface_velocity, Hz. Measurements are fused per output period.
+publish_rate_hz: 50.0
+
+# --- staleness: the controller stops the robot when a wheel on the line is stale
+# A wheel on the line is stale when the newest accepted measurement from a sensor over the line
+# is older than this, s. Defaults to 0.3.
+max_age_s: 0.3
+# Robot pose/velocity older than this makes every wheel stale, s. Defaults to 0.2.
+max_odom_age_s: 0.2
+# Add the odometry's twist covariance (mapped to each sensor) to the measurement covariance.
+use_odom_covariance: true
+
+# --- steady-state Kalman filter of the belt speed (paper Sec. VI-A)
+# Process noise: 3 sigma = 1 cm/s over one process period (the nominal sensor period), m/s, s.
+process_sigma_mps: 0.003333
+process_period_s: 0.01
+# Nominal measurement noise, 1 sigma, m/s (the paper's 3 cm/s).
+measurement_sigma_mps: 0.03
+# Used when a twist carries no covariance (all zeros or negative), m/s.
+default_measurement_sigma_mps: 0.03
+# [ADVANCED] Covariance floor: no sensor is trusted better than this, m/s.
+min_measurement_sigma_mps: 0.005
+# [ADVANCED] Quality (0..255, from <sensor>/opt_flow): below min_quality a measurement is
+# rejected; between min_quality and full_quality it is down-weighted. 0 / 0 = off, because
+# px4flow_node already gates on quality and inflates the covariance with it.
+min_quality: 0
+full_quality: 0
+# [ADVANCED] Reject a measurement whose velocity across the belt (which cannot move sideways)
+# is more than this many sigma off zero.
+cross_gate_sigma: 5.0
+
+# --- line on/off detection (CUSUM, see src/assembly_line_nav/line_state.py)
+# Smallest belt speed to detect, m/s, and the decision threshold, nats. With 3 cm/s noise at
+# 100 Hz: 0 false detections in 3 x 10 min at rest; on within 0.24 s of the start of a 1 s ramp
+# with 4 sensors over the line (0.34 s with one); off within 0.12 s of the line coming to rest
+# (bench/bench_surface_estimator.py).
+detect_speed_mps: 0.05
+detect_threshold: 16.0
+# Also detect a line moving against its nominal direction.
+bidirectional: true
+# Restart the filter at the detector's change-point estimate when it decides a change.
+reset_on_change: true
+# Output zero velocity while the line is detected at rest.
+gate_output_by_line_state: true
+
+# --- geometry
+# On-line hysteresis band around the line's edge for the wheel contact points, m.
+wheel_hysteresis_m: 0.02
+# Sensors closer than this to the line's edge are ignored, m.
+sensor_margin_m: 0.02
+# Output covariance: sigma across the belt for wheels on it, sigma of the zero off it, m/s.
+cross_line_sigma_mps: 0.002
+off_line_sigma_mps: 0.001

@@ -1,0 +1,34 @@
+<launch>
+  <!-- Optic-flow surface sensing: four px4flow_nodes (launch/px4flow.launch) and the
+       surface_velocity_estimator, which publishes /base/surface_velocity for the controller.
+       The robot description (robot_state_publisher, for the optic frames) comes from
+       launch/description.launch, started by the caller. -->
+  <arg name="px4flow" default="true" doc="start the four px4flow_nodes"/>
+  <arg name="port_fl" default="/dev/ttyACM0" doc="serial device of the front-left sensor"/>
+  <arg name="port_bl" default="/dev/ttyACM1" doc="serial device of the back-left sensor"/>
+  <arg name="port_br" default="/dev/ttyACM2" doc="serial device of the back-right sensor"/>
+  <arg name="port_fr" default="/dev/ttyACM3" doc="serial device of the front-right sensor"/>
+  <arg name="odom_topic" default="/ground_truth/odom"
+       doc="robot pose (map) and absolute twist (base_footprint): ground truth in simulation,
+            /localization/odom with the localization stack"/>
+  <arg name="output_topic" default="/base/surface_velocity"/>
+  <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"/>
+  <arg name="config" default="$(find assembly_line_nav)/config/surface_velocity_estimator.yaml"/>
+  <arg name="output" default="log"/>
+
+  <include file="$(find assembly_line_nav)/launch/px4flow.launch" if="$(arg px4flow)">
+    <arg name="port_fl" value="$(arg port_fl)"/>
+    <arg name="port_bl" value="$(arg port_bl)"/>
+    <arg name="port_br" value="$(arg port_br)"/>
+    <arg name="port_fr" value="$(arg port_fr)"/>
+    <arg name="output" value="$(arg output)"/>
+  </include>
+
+  <node pkg="assembly_line_nav" type="surface_velocity_estimator"
+        name="surface_velocity_estimator" output="$(arg output)" clear_params="true">
+    <rosparam command="load" file="$(arg config)"/>
+    <param name="world_file" value="$(arg world_file)"/>
+    <param name="odom_topic" value="$(arg odom_topic)"/>
+    <remap from="surface_velocity" to="$(arg output_topic)"/>
+  </node>
+</launch>
