@@ -215,9 +215,10 @@ class SurfaceSpeedEstimator:
         self.window_s = window_s
         self.max_sample_gap_s = max_sample_gap_s
         self.resets = 0
-        self._history: deque[tuple[float, int]] = deque()
+        self._window_us = round(window_s * 1e6)
+        self._history: deque[tuple[int, int]] = deque()  # (unwrapped device us, ticks)
         self._last: EncoderSample | None = None
-        self._time_s = 0.0
+        self._time_us = 0
         self._ticks = 0
 
     def reset(self) -> None:
@@ -230,9 +231,9 @@ class SurfaceSpeedEstimator:
         last = self._last
         self._last = sample
         if last is None:
-            self._time_s, self._ticks = 0.0, 0
+            self._time_us, self._ticks = 0, 0
             self._history.clear()
-            self._history.append((0.0, 0))
+            self._history.append((0, 0))
             return None
         dt_us = (sample.device_time_us - last.device_time_us) % TIME_MODULUS
         if dt_us == 0 or dt_us * 1e-6 > self.max_sample_gap_s:
@@ -242,12 +243,12 @@ class SurfaceSpeedEstimator:
             self._last = None
             return self.add(sample)
         d_ticks = ((sample.ticks - last.ticks + (1 << 31)) % TICKS_MODULUS) - (1 << 31)
-        self._time_s += dt_us * 1e-6
+        self._time_us += dt_us
         self._ticks += d_ticks
-        self._history.append((self._time_s, self._ticks))
-        while len(self._history) > 2 and self._time_s - self._history[1][0] >= self.window_s:
+        self._history.append((self._time_us, self._ticks))
+        while len(self._history) > 2 and self._time_us - self._history[1][0] >= self._window_us:
             self._history.popleft()
         t0, k0 = self._history[0]
-        span = self._time_s - t0
+        span = (self._time_us - t0) * 1e-6
         speed = (self._ticks - k0) * self.metres_per_tick / span
         return SurfaceSpeed(speed, span, abs(self.metres_per_tick) / span, sample.rx_time)

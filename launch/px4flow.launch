@@ -1,0 +1,44 @@
+<launch>
+  <!-- Four downward PX4Flow sensors, one px4flow_node each, in namespaces optic_fl, optic_bl,
+       optic_br, optic_fr: publishes /optic_xx/twist (frame optic_xx) and /optic_xx/opt_flow.
+       All PX4Flows report the same USB serial number: name them by /dev/serial/by-path. -->
+  <arg name="port_fl" default="/dev/ttyACM0" doc="serial device of the front-left sensor"/>
+  <arg name="port_bl" default="/dev/ttyACM1" doc="serial device of the back-left sensor"/>
+  <arg name="port_br" default="/dev/ttyACM2" doc="serial device of the back-right sensor"/>
+  <arg name="port_fr" default="/dev/ttyACM3" doc="serial device of the front-right sensor"/>
+  <arg name="config" default="$(find assembly_line_nav)/config/px4flow.yaml"/>
+  <arg name="output" default="log"/>
+
+  <group ns="optic_fl">
+    <node pkg="assembly_line_nav" type="px4flow_node" name="px4flow" output="$(arg output)"
+          clear_params="true">
+      <rosparam command="load" file="$(arg config)"/>
+      <param name="port" value="$(arg port_fl)"/>
+      <param name="frame_id" value="optic_fl"/>
+    </node>
+  </group>
+  <group ns="optic_bl">
+    <node pkg="assembly_line_nav" type="px4flow_node" name="px4flow" output="$(arg output)"
+          clear_params="true">
+      <rosparam command="load" file="$(arg config)"/>
+      <param name="port" value="$(arg port_bl)"/>
+      <param name="frame_id" value="optic_bl"/>
+    </node>
+  </group>
+  <group ns="optic_br">
+    <node pkg="assembly_line_nav" type="px4flow_node" name="px4flow" output="$(arg output)"
+          clear_params="true">
+      <rosparam command="load" file="$(arg config)"/>
+      <param name="port" value="$(arg port_br)"/>
+      <param name="frame_id" value="optic_br"/>
+    </node>
+  </group>
+  <group ns="optic_fr">
+    <node pkg="assembly_line_nav" type="px4flow_node" name="px4flow" output="$(arg output)"
+          clear_params="true">
+      <rosparam command="load" file="$(arg config)"/>
+      <param name="port" value="$(arg port_fr)"/>
+      <param name="frame_id" value="optic_fr"/>
+    </node>
+  </group>
+</launch>
