@@ -158,3 +158,30 @@ def survey_poses(world, spacing_m, clearance_m, caster):
                 continue
             poses.append((x, y, 0.5 * i))
     return np.array(poses)
+
+
+def map_with_known_poses(grid, caster, poses, laser_transforms, beams, range_max=29.5,
+                         noise_std=0.0, rng=None, footprint=None):
+    """Integrate simulated scans from known poses into ``grid`` (mapping with known poses).
+
+    ``beams`` is ``(angle_min, angle_increment, count)``; ``laser_transforms`` are 4x4
+    T_base_laser. Used to build the shipped hall map and the maps of the tests.
+    """
+    from assembly_line_nav.scan_geometry import project_scan, simulate_scan, transform_points
+    angle_min, angle_inc, count = beams
+    for pose in poses:
+        pts, origins, index = [], [], []
+        for k, t in enumerate(laser_transforms):
+            ranges = simulate_scan(caster, pose, t, angle_min, angle_inc, count, range_max,
+                                   noise_std, rng)
+            scan = project_scan(ranges, angle_min, angle_inc, 0.05, range_max, t,
+                                footprint=footprint)
+            pts.append(transform_points(pose, scan.points))
+            origins.append(transform_points(pose, scan.origin[None])[0])
+            index.append(np.full(len(scan.points), k))
+        for level in grid.levels:
+            level.update(np.array(origins), np.concatenate(pts), np.concatenate(index),
+                         refresh=False)
+    for level in grid.levels:
+        level.refresh()
+    return grid

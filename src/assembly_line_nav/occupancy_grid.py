@@ -68,17 +68,20 @@ class LevelSnapshot:
     prob: np.ndarray         # (rows, cols) float64, M in [0, 1]; border cells are 0.5
     known_free: np.ndarray   # (rows, cols) bool: observed free and clear of occupied cells
     version: int
+    prob_smooth: np.ndarray = None   # M blurred for the degeneracy analysis (None: not kept)
 
 
 class GridLevel:
     """One resolution level: log-odds cells plus the snapshot the matcher reads."""
 
-    def __init__(self, origin_xy, resolution, shape, model, smoothing_sigma_cells=0.0):
+    def __init__(self, origin_xy, resolution, shape, model, smoothing_sigma_cells=0.0,
+                 analysis_sigma_cells=0.0):
         self.origin = np.asarray(origin_xy, dtype=float).reshape(2)
         self.resolution = float(resolution)
         self.shape = (int(shape[0]), int(shape[1]))
         self.model = model
         self.smoothing_sigma_cells = float(smoothing_sigma_cells)
+        self.analysis_sigma_cells = float(analysis_sigma_cells)
         self.log_odds = np.zeros(self.shape, dtype=np.float32)
         self._version = 0
         self.snapshot = None
@@ -94,13 +97,15 @@ class GridLevel:
         """Map coordinates (N, 2) of the centres of cells (rows, cols)."""
         return self.origin + (np.stack([cols, rows], axis=-1) + 0.5) * self.resolution
 
-    def interpolate(self, points_xy, snapshot=None):
+    def interpolate(self, points_xy, snapshot=None, smooth=False):
         """Bilinear M at map points (N, 2), its gradient dM/d(x, y) per metre and validity.
 
         Points closer than one cell to the grid edge are invalid: M = 0.5, gradient 0.
+        ``smooth`` reads the blurred copy kept for the degeneracy analysis (if any).
         Returns ``(values (N,), gradient (N, 2), valid (N,) bool)``.
         """
         snap = snapshot or self.snapshot
+        field = snap.prob_smooth if smooth and snap.prob_smooth is not None else snap.prob
         uv = self.world_to_cell(points_xy)
         rows, cols = self.shape
         i0 = np.floor(uv).astype(np.int64)
@@ -109,7 +114,7 @@ class GridLevel:
         i0c = np.where(valid[:, None], i0, 0)
         fx = np.where(valid, uv[:, 0] - i0c[:, 0], 0.0)
         fy = np.where(valid, uv[:, 1] - i0c[:, 1], 0.0)
-        flat = snap.prob.reshape(-1)
+        flat = field.reshape(-1)
         base = i0c[:, 1] * cols + i0c[:, 0]
         m00 = flat[base]
         m10 = flat[base + 1]
@@ -155,8 +160,12 @@ class GridLevel:
         else:
             near = occupied
         known_free = (lo < self.model.free_threshold) & ~near
+        smooth = None
+        if self.analysis_sigma_cells > 0:
+            smooth = ndimage.gaussian_filter(prob, self.analysis_sigma_cells, mode='nearest')
         self._version += 1
-        self.snapshot = LevelSnapshot(prob=prob, known_free=known_free, version=self._version)
+        self.snapshot = LevelSnapshot(prob=prob, known_free=known_free, version=self._version,
+                                      prob_smooth=smooth)
 
     def update(self, origins_xy, endpoints_xy, ray_origin_index, refresh=True):
         """Integrate rays: cells traversed get the free update, end cells the occupied one.
@@ -215,10 +224,14 @@ class MultiResolutionGrid:
     :param size_xy: extent (m) along map x and y.
     :param resolution: finest cell size (m); level i has ``resolution * 2**i``.
     :param levels: number of levels (>= 1).
+    :param smoothing_sigma_cells: Gaussian blur of M for matching (0: none, as hector).
+    :param analysis_sigma_cells: blur of the finest level's copy used to judge degeneracy: a
+        blurred map ignores the cell-scale texture along a flat wall, which a sharp map turns
+        into spurious information along it.
     """
 
     def __init__(self, origin_xy, size_xy, resolution, levels=3, model=None,
-                 smoothing_sigma_cells=0.0):
+                 smoothing_sigma_cells=0.0, analysis_sigma_cells=1.5):
         if not resolution > 0:
             raise GridConfigError(f'map resolution must be > 0 m, got {resolution}')
         if not 1 <= int(levels) <= 6:
@@ -235,7 +248,8 @@ class MultiResolutionGrid:
             res = resolution * 2 ** i
             shape = (int(math.ceil(size_xy[1] / res)), int(math.ceil(size_xy[0] / res)))
             self.levels.append(GridLevel(self.origin, res, shape, self.model,
-                                         smoothing_sigma_cells))
+                                         smoothing_sigma_cells,
+                                         analysis_sigma_cells if i == 0 else 0.0))
 
     @property
     def finest(self):

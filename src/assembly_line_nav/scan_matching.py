@@ -173,9 +173,9 @@ def analyse_information(hessian, length_scale, ratio):
     return lam, vec, strong
 
 
-def _normal_equations(level, snap, pose, pts, base_w, cfg):
+def _normal_equations(level, snap, pose, pts, base_w, cfg, smooth=False):
     s = transform_points(pose, pts)
-    m, g, valid = level.interpolate(s, snap)
+    m, g, valid = level.interpolate(s, snap, smooth=smooth)
     r = 1.0 - m
     w = base_w * valid * robust_weights(r, cfg.robust_loss, cfg.robust_scale)
     j3 = -g[:, 0] * (s[:, 1] - pose[1]) + g[:, 1] * (s[:, 0] - pose[0])
@@ -184,14 +184,28 @@ def _normal_equations(level, snap, pose, pts, base_w, cfg):
     return jw.T @ jac, jw.T @ r, r, w, valid
 
 
-def _constrained_step(hessian, gradient, cfg, length):
+def _scales(length):
+    return np.array([1.0, 1.0, 1.0 / length])
+
+
+def _remove_weak(delta, weak, length):
+    """Drop the components of a pose change along weak (scaled) directions."""
+    if weak.shape[1] == 0:
+        return delta
+    d = _scales(length)
+    ds = delta / d
+    ds = ds - weak @ (weak.T @ ds)
+    return ds * d
+
+
+def _constrained_step(hessian, gradient, cfg, length, weak):
     lam, vec, strong = analyse_information(hessian, length, cfg.degeneracy_ratio)
     if lam[-1] <= 0:
         return np.zeros(3)
-    d = np.array([1.0, 1.0, 1.0 / length])
+    d = _scales(length)
     bs = gradient * d
     coeff = np.where(strong, (vec.T @ bs) / np.where(strong, lam, 1.0), 0.0)
-    step = d * (vec @ coeff)
+    step = _remove_weak(d * (vec @ coeff), weak, length)
     trans = math.hypot(step[0], step[1])
     scale = 1.0
     if trans > cfg.max_step_m:
@@ -201,8 +215,17 @@ def _constrained_step(hessian, gradient, cfg, length):
     return step * scale
 
 
+def weak_directions(grid, pts, pose, base_w, cfg, length):
+    """Directions (scaled, columns (3, K)) the scan constrains poorly at ``pose``, judged on the
+    finest level's blurred copy, and the eigenvalues of that analysis."""
+    level = grid.finest
+    h = _normal_equations(level, level.snapshot, pose, pts, base_w, cfg, smooth=True)[0]
+    lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
+    return vec[:, ~strong], lam
+
+
 def reject_points(points_map, grid, cfg, zones=()):
-    """Base weights (N,) for endpoints at their prior map positions, and rejection counts.
+    """Base weights (N,) for endpoints at their prior map positions, and rejection masks.
 
     Points over a zone (the moving line, grown by ``line_margin_m``) get weight 0; points in
     known free space of the finest level get ``free_space_weight``.
@@ -225,13 +248,16 @@ def match_points(grid, points, prior_pose, cfg=None, zones=()):
     :param zones: objects with ``contains(points_xy, margin)`` (the line): points over them are
         rejected.
     :return: :class:`MatchResult`; ``map_mask`` marks the points that may be written into the
-        map (matched or new, never over the line or in known free space).
+        map (matched or new, never over the line or in known free space). Along weak
+        directions the result keeps the prior.
     """
     cfg = cfg or MatcherConfig()
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    pose = np.array(prior_pose, dtype=float)
+    prior = np.array(prior_pose, dtype=float)
+    pose = prior.copy()
     base_w, over_line, free = reject_points(transform_points(pose, pts), grid, cfg, zones)
     length = lever_arm(pts, base_w)
+    weak, _ = weak_directions(grid, pts, pose, base_w, cfg, length)
     n_levels = len(grid.levels)
     iters = list(cfg.iterations)[-n_levels:]
     iters = [iters[0]] * (n_levels - len(iters)) + iters
@@ -244,22 +270,28 @@ def match_points(grid, points, prior_pose, cfg=None, zones=()):
             total_iter += 1
             if h[0, 0] <= 0 or h[1, 1] <= 0:
                 break
-            step = _constrained_step(h, b, cfg, length)
+            step = _constrained_step(h, b, cfg, length, weak)
             pose = pose + step
             pose[2] = wrap(pose[2])
             if math.hypot(step[0], step[1]) < cfg.converge_m and abs(step[2]) < cfg.converge_rad:
                 break
-    return _finish(grid, pts, pose, np.array(prior_pose, dtype=float), base_w, over_line, free,
-                   cfg, total_iter, zones, length)
+    weak, lam_analysis = weak_directions(grid, pts, pose, base_w, cfg, length)
+    if weak.shape[1]:
+        delta = pose - prior
+        delta[2] = wrap(delta[2])
+        pose = prior + _remove_weak(delta, weak, length)
+        pose[2] = wrap(pose[2])
+    return _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones,
+                   length, weak, lam_analysis)
 
 
-def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones, length):
+def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones, length,
+            weak, lam_analysis):
     level = grid.finest
     h, b, r, w, valid = _normal_equations(level, level.snapshot, pose, pts, base_w, cfg)
     inlier = valid & (base_w > 0) & (r < cfg.inlier_residual)
     n_matched = int(inlier.sum())
     lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
-    weak = vec[:, ~strong].T
     # final map positions may differ from the prior ones: re-check the line at the result
     over_final = np.zeros(len(pts), dtype=bool)
     pts_map = transform_points(pose, pts)
@@ -270,27 +302,170 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
     dof = max(float(wi.sum()) - 3.0, 1.0)
     sigma2 = float((wi * r ** 2).sum()) / dof
     residual_rms = float(np.sqrt(np.mean(r[inlier] ** 2))) if n_matched else float('nan')
-    common = dict(degenerate=bool((~strong).any()), weak_directions=weak,
-                  information_eigenvalues=lam, hessian=h, iterations=total_iter,
+    d = _scales(length)
+    weak_all = np.concatenate([weak, vec[:, ~strong]], axis=1)
+    common = dict(degenerate=bool(weak_all.shape[1] > 0),
+                  weak_directions=(weak_all / d[:, None]).T
+                  / np.linalg.norm(weak_all / d[:, None], axis=0)[:, None]
+                  if weak_all.shape[1] else np.zeros((0, 3)),
+                  information_eigenvalues=lam_analysis, hessian=h, iterations=total_iter,
                   residual_rms=residual_rms, n_points=len(pts), n_matched=n_matched,
                   n_rejected_line=int(over_line.sum()), n_rejected_free=int(free.sum()),
                   map_mask=map_mask)
     if n_matched < cfg.min_points or lam[-1] <= 0:
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
                            message=f'only {n_matched} matched points', **common)
-    cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length)
+    cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak)
     return MatchResult(ok=True, pose=pose, covariance=cov, **common)
 
 
-def covariance_from_information(lam, vec, strong, sigma2, cfg, length):
+def covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak=None):
     """``s sigma^2 H^-1`` from the scaled eigen-decomposition, in m and rad, with floors and
-    ``degenerate_std_m`` along weak directions."""
+    ``degenerate_std_m`` along weak directions (of H itself and the extra scaled ``weak``
+    columns from the blurred-map analysis)."""
     var = np.where(strong, cfg.covariance_scale * sigma2 / np.where(strong, lam, 1.0),
                    cfg.degenerate_std_m ** 2)
     cov_s = (vec * var[None, :]) @ vec.T
+    if weak is not None and weak.shape[1]:
+        cov_s = cov_s + cfg.degenerate_std_m ** 2 * (weak @ weak.T)
     d = np.array([1.0, 1.0, 1.0 / length])
     cov = cov_s * d[:, None] * d[None, :]
     floor = np.array([cfg.position_std_floor_m ** 2, cfg.position_std_floor_m ** 2,
                       cfg.heading_std_floor_rad ** 2])
     cov = cov + np.diag(floor)
     return 0.5 * (cov + cov.T)
+
+
+MODE_MAPPING = 'mapping'
+MODE_LOCALIZATION = 'localization'
+
+
+@dataclass(frozen=True)
+class MapUpdateJob:
+    """Rays to integrate into the map (map frame), produced by :meth:`ScanLocalizer.process`."""
+
+    origins: np.ndarray      # (K, 2) scanner positions
+    endpoints: np.ndarray    # (N, 2)
+    origin_index: np.ndarray  # (N,)
+    pose: np.ndarray
+    stamp: float
+
+
+@dataclass(frozen=True)
+class MapUpdateGate:
+    """When mapping, update the map after this much motion or time since the last update."""
+
+    distance_m: float = 0.1
+    angle_rad: float = 0.05
+    period_s: float = 2.0
+
+
+@dataclass
+class LocalizerOutput:
+    result: MatchResult
+    velocity: np.ndarray              # (3,) body twist of base_footprint (m/s, rad/s)
+    velocity_covariance: np.ndarray   # (3, 3)
+    prior: np.ndarray                 # (3,) pose the match started from
+    map_job: MapUpdateJob = None
+
+
+class ScanLocalizer:
+    """The scan matcher's pipeline: motion prior, joint match of all scanners, velocity
+    filter, map-update gating. The node feeds it projected scans; the map update itself
+    (:meth:`MultiResolutionGrid.update`) is left to the caller so it can run off the critical
+    path.
+
+    :param grid: the :class:`occupancy_grid.MultiResolutionGrid` (loaded in localization mode).
+    :param mode: ``'mapping'`` (SLAM from an empty map) or ``'localization'`` (map never written).
+    :param velocity_filter: a :class:`velocity_filter.VelocityFilter`.
+    :param zones: moving-line zones (``contains(points, margin)``); their points are rejected.
+    """
+
+    def __init__(self, grid, velocity_filter, mode=MODE_LOCALIZATION, config=None, zones=(),
+                 gate=None):
+        if mode not in (MODE_MAPPING, MODE_LOCALIZATION):
+            raise MatcherConfigError(f"mode must be 'mapping' or 'localization', got {mode!r}")
+        self.grid = grid
+        self.vf = velocity_filter
+        self.mode = mode
+        self.cfg = config or MatcherConfig()
+        self.zones = tuple(zones)
+        self.gate = gate or MapUpdateGate()
+        self.pose = None
+        self.stamp = None
+        self._last_map_pose = None
+        self._last_map_stamp = None
+        self.matches = 0
+        self.failures = 0
+
+    @property
+    def initialised(self):
+        return self.pose is not None
+
+    def set_pose(self, pose, stamp, covariance=None):
+        """(Re)initialise at a pose (initialpose); the velocity restarts at zero."""
+        self.pose = np.asarray(pose, dtype=float).copy()
+        self.stamp = float(stamp)
+        self.vf.reset(self.pose, stamp, covariance)
+
+    def _map_due(self, pose, stamp):
+        if self.mode != MODE_MAPPING:
+            return False
+        if self._last_map_pose is None:
+            return True
+        d = pose - self._last_map_pose
+        return (math.hypot(d[0], d[1]) > self.gate.distance_m
+                or abs(wrap(d[2])) > self.gate.angle_rad
+                or stamp - self._last_map_stamp > self.gate.period_s)
+
+    def process(self, scans, stamp):
+        """Match scans (list of :class:`scan_geometry.ProjectedScan` in base_footprint, each
+        with its own stamp and origin) jointly at ``stamp``. Requires :meth:`set_pose` first.
+
+        Returns a :class:`LocalizerOutput`; ``map_job`` is set when the map should be updated.
+        """
+        if not self.initialised:
+            raise RuntimeError('ScanLocalizer.process before set_pose')
+        stamp = float(stamp)
+        if self.vf.initialised and stamp >= self.vf.stamp:
+            prior, _ = self.vf.predict_pose(stamp)
+            twist, _ = self.vf.velocity_body()
+        else:
+            prior, twist = self.pose.copy(), np.zeros(3)
+        pts, origins, index = [], [], []
+        for k, scan in enumerate(scans):
+            p, o = compensate_motion(scan.points, scan.origin, scan.stamp, stamp, twist)
+            pts.append(p)
+            origins.append(o)
+            index.append(np.full(len(p), k))
+        pts = np.concatenate(pts) if pts else np.zeros((0, 2))
+        index = np.concatenate(index) if index else np.zeros(0, dtype=int)
+        first_map = self.mode == MODE_MAPPING and self._last_map_pose is None
+        if first_map:
+            # an empty map cannot be matched against: the first scan defines it
+            ones = np.ones(len(pts))
+            result = _finish(self.grid, pts, prior, prior, ones, ones < 0, ones < 0, self.cfg,
+                             0, self.zones, lever_arm(pts, ones), np.zeros((3, 0)), np.zeros(3))
+            result.ok, result.pose = True, prior.copy()
+            result.covariance = np.diag([1e-4, 1e-4, 1e-4])
+        else:
+            result = match_points(self.grid, pts, prior, self.cfg, self.zones)
+        if result.ok:
+            self.matches += 1
+            self.vf.update(result.pose, result.covariance, stamp)
+            self.pose = result.pose.copy()
+        else:
+            self.failures += 1
+            self.pose = prior.copy()
+        self.stamp = stamp
+        velocity, vcov = self.vf.velocity_body()
+        job = None
+        if result.ok and self._map_due(result.pose, stamp):
+            keep = result.map_mask
+            origins_map = transform_points(result.pose, np.array(origins)) if origins else None
+            job = MapUpdateJob(origins=origins_map,
+                               endpoints=transform_points(result.pose, pts[keep]),
+                               origin_index=index[keep], pose=result.pose.copy(), stamp=stamp)
+            self._last_map_pose, self._last_map_stamp = result.pose.copy(), stamp
+        return LocalizerOutput(result=result, velocity=velocity, velocity_covariance=vcov,
+                               prior=prior, map_job=job)

@@ -1,0 +1,254 @@
+"""Scan matcher: scans ray-cast from known poses in a known map, recovered from perturbed
+starts; corridor degeneracy; rejection of the line and of known free space; the pipeline.
+
+Stated accuracy (0.025 m cells, 1 cm range noise, starts perturbed by up to 8 cm and 3 deg):
+position error <= 1 cm and heading error <= 0.3 deg.
+"""
+import math
+import unittest
+
+import numpy as np
+
+from assembly_line_nav import map_io
+from assembly_line_nav.line_world import LineGeometry, World
+from assembly_line_nav.occupancy_grid import MultiResolutionGrid
+from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.scan_geometry import (
+    RayCaster2D,
+    project_scan,
+    simulate_scan,
+)
+from assembly_line_nav.scan_matching import (
+    MODE_LOCALIZATION,
+    MODE_MAPPING,
+    MatcherConfig,
+    MatcherConfigError,
+    ScanLocalizer,
+    compensate_motion,
+    match_points,
+    se2_exp,
+    wrap,
+)
+from assembly_line_nav.velocity_filter import VelocityFilter
+
+BEAMS = (-math.radians(135), math.radians(0.5), 541)
+RES = 0.025
+ROOM = {
+    'line': {'center': [0.0, 0.0], 'length': 12.0, 'width': 1.2, 'yaw_deg': 0.0},
+    'walls': [[0, 4, 12, 0.2, 0], [0, -4, 12, 0.2, 0], [-6, 0, 0.2, 8.2, 0],
+              [6, 0, 0.2, 8.2, 0]],
+    'obstacles': [[-3, 2.5, 0.5, 0.5, 0], [2.5, -2.6, 0.8, 0.4, 30], [4.0, 2.0, 0.3, 1.2, 0],
+                  [-4.0, -2.5, 1.0, 0.5, 60]],
+}
+
+_GEOMETRY = load_urdf(default_urdf_path())
+LASERS = [_GEOMETRY.frame(n).transform for n in ('base_laser_front_link', 'base_laser_rear_link')]
+FOOTPRINT = _GEOMETRY.footprint_polygon(0.05)
+_ROOM_CACHE = {}
+
+
+def room_map():
+    """The room mapped with known poses (cached: several tests share it)."""
+    if 'grid' not in _ROOM_CACHE:
+        world = World.from_dict(ROOM)
+        caster = RayCaster2D.from_boxes(map_io.world_boxes(world))
+        grid = MultiResolutionGrid((-7.0, -5.0), (14.0, 10.0), RES, levels=3)
+        poses = [(x, y, 0.7 * i) for i, (x, y) in enumerate(
+            [(-4.5, 1.0), (-1.5, 2.5), (1.5, 2.5), (4.5, 0.5), (3.5, -1.5), (0.0, -2.5),
+             (-3.0, -1.0), (0.0, 1.2), (-1.0, -1.2), (1.0, -1.2)])]
+        map_io.map_with_known_poses(grid, caster, poses, LASERS, BEAMS, noise_std=0.01,
+                                    rng=np.random.default_rng(0), footprint=FOOTPRINT)
+        _ROOM_CACHE.update(grid=grid, world=world, caster=caster)
+    return _ROOM_CACHE['grid'], _ROOM_CACHE['world'], _ROOM_CACHE['caster']
+
+
+def scan_points(caster, pose, rng, noise=0.01, range_max=29.5):
+    pts = []
+    for t in LASERS:
+        r = simulate_scan(caster, pose, t, *BEAMS, range_max, noise, rng)
+        pts.append(project_scan(r, *BEAMS[:2], 0.05, range_max, t, footprint=FOOTPRINT).points)
+    return np.concatenate(pts)
+
+
+def pose_error(a, b):
+    return math.hypot(a[0] - b[0], a[1] - b[1]), abs(wrap(a[2] - b[2]))
+
+
+class TestRecovery(unittest.TestCase):
+    def test_recovers_known_poses_from_perturbed_starts(self):
+        grid, _, caster = room_map()
+        rng = np.random.default_rng(7)
+        worst_p, worst_h = 0.0, 0.0
+        truths = [(-2.0, 0.8, 0.3), (1.0, 1.5, -2.0), (3.0, -1.0, 2.8), (-4.2, -1.3, 1.2),
+                  (0.5, -2.0, -0.6)]
+        for truth in truths:
+            pts = scan_points(caster, truth, rng)
+            for _ in range(4):
+                d = rng.uniform(-1, 1, 3) * np.array([0.08, 0.08, math.radians(3)])
+                result = match_points(grid, pts, np.array(truth) + d)
+                self.assertTrue(result.ok, result.message)
+                self.assertFalse(result.degenerate)
+                ep, eh = pose_error(result.pose, truth)
+                worst_p, worst_h = max(worst_p, ep), max(worst_h, eh)
+        self.assertLess(worst_p, 0.01)
+        self.assertLess(math.degrees(worst_h), 0.3)
+
+    def test_covariance_is_si_and_shrinks_with_more_points(self):
+        grid, _, caster = room_map()
+        rng = np.random.default_rng(3)
+        truth = (-1.0, 1.0, 0.4)
+        pts = scan_points(caster, truth, rng, noise=0.02)
+        cfg = MatcherConfig(position_std_floor_m=1e-6, heading_std_floor_rad=1e-6)
+        full = match_points(grid, pts, truth, cfg)
+        few = match_points(grid, pts[::8], truth, cfg)
+        for r in (full, few):
+            np.testing.assert_allclose(r.covariance, r.covariance.T)
+            self.assertTrue(np.all(np.linalg.eigvalsh(r.covariance) > 0))
+            # a metre-scale std would mean cell units or a raw Hessian
+            self.assertLess(math.sqrt(r.covariance[0, 0]), 0.05)
+        self.assertGreater(few.covariance[0, 0], 2.0 * full.covariance[0, 0])
+        self.assertGreater(few.covariance[2, 2], 2.0 * full.covariance[2, 2])
+        # the published covariance is not the Hessian (hector's bug, #35)
+        self.assertFalse(np.allclose(full.covariance, full.hessian))
+
+
+class TestDegeneracy(unittest.TestCase):
+    def test_corridor_gives_large_variance_along_it(self):
+        walls = [[0.0, 1.0, 40.0, 0.2, 0.0], [0.0, -1.0, 40.0, 0.2, 0.0]]
+        caster = RayCaster2D.from_boxes(
+            [(np.array(w[:2]), np.array(w[2:4]), 0.0) for w in walls])
+        grid = MultiResolutionGrid((-22.0, -3.0), (44.0, 6.0), 0.05, levels=3)
+        range_max = 8.0
+        rng = np.random.default_rng(0)
+        poses = [(x, 0.0, 0.0) for x in np.arange(-12.0, 12.1, 2.0)]
+        map_io.map_with_known_poses(grid, caster, poses, LASERS, BEAMS, range_max, 0.01, rng,
+                                    FOOTPRINT)
+        truth = np.array([1.3, 0.1, 0.05])
+        pts = scan_points(caster, truth, rng, range_max=range_max)
+        prior = truth + np.array([0.3, -0.05, 0.02])
+        result = match_points(grid, pts, prior)
+        self.assertTrue(result.ok)
+        self.assertTrue(result.degenerate)
+        weak = result.weak_directions
+        self.assertEqual(len(weak), 1)
+        self.assertGreater(abs(weak[0][0]), 0.95)       # along the corridor (map x)
+        cov = result.covariance
+        self.assertGreater(cov[0, 0], 100 * cov[1, 1])
+        # the constrained directions are fixed, the weak one keeps the prior
+        self.assertLess(abs(result.pose[1] - truth[1]), 0.01)
+        self.assertLess(abs(result.pose[2] - truth[2]), math.radians(0.3))
+        self.assertLess(abs(result.pose[0] - prior[0]), 0.02)
+
+    def test_room_is_not_degenerate(self):
+        grid, _, caster = room_map()
+        result = match_points(grid, scan_points(caster, (0.0, 1.5, 0.0),
+                                                np.random.default_rng(1)), (0.0, 1.5, 0.0))
+        self.assertFalse(result.degenerate)
+        self.assertEqual(len(result.weak_directions), 0)
+
+
+class TestRejection(unittest.TestCase):
+    def test_points_over_the_line_are_rejected_and_never_mapped(self):
+        grid, world, _ = room_map()
+        car = (np.array([0.5, 0.0]), np.array([2.5, 1.0]), 0.0)   # rides on the line
+        boxes = map_io.world_boxes(world) + [car]
+        caster = RayCaster2D.from_boxes(boxes)
+        truth = (0.5, 2.0, -1.2)
+        pts = scan_points(caster, truth, np.random.default_rng(2))
+        result = match_points(grid, pts, np.array(truth) + [0.04, -0.03, 0.02],
+                              zones=(world.line,))
+        self.assertGreater(result.n_rejected_line, 20)
+        map_pts = pts[result.map_mask]
+        c, s = math.cos(result.pose[2]), math.sin(result.pose[2])
+        world_pts = map_pts @ np.array([[c, s], [-s, c]]) + result.pose[:2]
+        self.assertFalse(world.line.contains(world_pts, margin=0.2).any())
+        ep, eh = pose_error(result.pose, truth)
+        self.assertLess(ep, 0.01)
+        self.assertLess(math.degrees(eh), 0.3)
+
+    def test_points_in_known_free_space_are_rejected(self):
+        grid, world, _ = room_map()
+        intruder = (np.array([-1.0, 2.2]), np.array([0.6, 0.6]), 0.0)   # not in the map
+        caster = RayCaster2D.from_boxes(map_io.world_boxes(world) + [intruder])
+        truth = (-1.0, 0.9, 1.57)
+        pts = scan_points(caster, truth, np.random.default_rng(4))
+        result = match_points(grid, pts, truth, zones=(world.line,))
+        self.assertGreater(result.n_rejected_free, 10)
+        self.assertLess(pose_error(result.pose, truth)[0], 0.01)
+        kept_map = pts[result.map_mask]
+        c, s = math.cos(result.pose[2]), math.sin(result.pose[2])
+        kept_map = kept_map @ np.array([[c, s], [-s, c]]) + result.pose[:2]
+        near = np.all(np.abs(kept_map - intruder[0]) < 0.35, axis=1)
+        self.assertFalse(near.any())
+
+
+class TestPipeline(unittest.TestCase):
+    def test_motion_compensation_of_a_late_scan(self):
+        twist = (0.5, 0.1, 0.4)
+        rel = se2_exp(twist, 0.04)
+        pts = np.array([[1.0, 0.0], [0.0, 2.0]])
+        moved, origin = compensate_motion(pts, np.zeros(2), 0.04, 0.0, twist)
+        c, s = math.cos(rel[2]), math.sin(rel[2])
+        np.testing.assert_allclose(moved, pts @ np.array([[c, s], [-s, c]]) + rel[:2])
+        np.testing.assert_allclose(origin, rel[:2])
+
+    def _drive(self, mode, grid, steps=40, speed=(0.4, 0.0, 0.15)):
+        _, world, caster = room_map()
+        rng = np.random.default_rng(11)
+        loc = ScanLocalizer(grid, VelocityFilter(), mode=mode, zones=(world.line,))
+        pose = np.array([-3.0, 1.6, 0.0])
+        loc.set_pose(pose, 0.0)
+        errors, vel_errors = [], []
+        for k in range(steps + 1):
+            t = 0.04 * k
+            if k:
+                pose = pose + np.array([math.cos(pose[2]) * speed[0],
+                                        math.sin(pose[2]) * speed[0], speed[2]]) * 0.04
+            scans = []
+            for j, tf in enumerate(LASERS):
+                dt = -0.02 * j                 # the rear scan is 20 ms older
+                p = pose + np.array([math.cos(pose[2]) * speed[0],
+                                     math.sin(pose[2]) * speed[0], speed[2]]) * dt
+                r = simulate_scan(caster, p, tf, *BEAMS, 29.5, 0.01, rng)
+                scans.append(project_scan(r, *BEAMS[:2], 0.05, 29.5, tf, stamp=t + dt,
+                                          footprint=FOOTPRINT))
+            out = loc.process(scans, t)
+            if out.map_job is not None:
+                grid.update(out.map_job.origins, out.map_job.endpoints,
+                            out.map_job.origin_index)
+            errors.append(pose_error(out.result.pose, pose))
+            if k > 20:
+                vel_errors.append(np.hypot(out.velocity[0] - speed[0], out.velocity[1]))
+        return np.array(errors), np.array(vel_errors)
+
+    def test_localization_tracks_pose_and_velocity(self):
+        grid, _, _ = room_map()
+        version = grid.finest.snapshot.version
+        errors, vel = self._drive(MODE_LOCALIZATION, grid)
+        self.assertLess(errors[:, 0].max(), 0.01)
+        self.assertLess(math.degrees(errors[:, 1].max()), 0.3)
+        self.assertLess(float(np.sqrt(np.mean(vel ** 2))), 0.015)
+        self.assertEqual(grid.finest.snapshot.version, version)   # never written
+
+    def test_mapping_from_an_empty_map(self):
+        grid = MultiResolutionGrid((-7.0, -5.0), (14.0, 10.0), RES, levels=3)
+        errors, _ = self._drive(MODE_MAPPING, grid)
+        # SLAM drifts: 0.64 m and 0.36 rad driven on a map built as it goes
+        self.assertLess(errors[:, 0].max(), 0.03)
+        self.assertLess(math.degrees(errors[:, 1].max()), 0.5)
+
+    def test_bad_config_is_refused(self):
+        with self.assertRaises(MatcherConfigError):
+            MatcherConfig.from_dict({'robust_los': 'cauchy'})
+        with self.assertRaises(MatcherConfigError):
+            MatcherConfig(robust_loss='l1')
+        with self.assertRaises(MatcherConfigError):
+            ScanLocalizer(room_map()[0], VelocityFilter(), mode='slam')
+
+    def test_line_zone_is_a_line_geometry(self):
+        line = LineGeometry(np.zeros(2), 4.0, 1.0, 0.0)
+        self.assertTrue(line.contains(np.array([[0.0, 0.6]]), margin=0.25)[0])
+
+
+if __name__ == '__main__':
+    unittest.main()
