@@ -29,7 +29,15 @@ catkin_package(
 
 # ROS nodes (thin adapters over src/assembly_line_nav); catkin_lint checks none is forgotten.
 catkin_install_python(PROGRAMS
+  scripts/ground_truth_encoder
+  scripts/line_sim
+  scripts/localization_fusion
+  scripts/odometry
+  scripts/path_follower
+  scripts/px4flow_node
   scripts/rviz_markers
+  scripts/scan_matcher
+  scripts/surface_velocity_estimator
   scripts/undercarriage_controller
   scripts/wheel_command_bridge
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
