@@ -29,7 +29,9 @@ command_timeout: 0.5               # s wall, longest wait for them (misses go to
 max_waiting_misses: 10             # misses in a row after which waiting stops until resync
 command_hold_time: 0.1             # s sim, a missed cycle reuses the last command this long
 wait_for_controller: true          # start-up: time stands still until the controller answers
-wait_for_subscribers: {}           # start-up: {topic: subscriber count} to wait for
+wait_for_subscribers: []           # start-up: [[topic, subscriber count], ...] to wait for
+wait_for_messages: []              # each cycle, joint_states waits for one new message on each
+message_timeout: 0.2               # s wall, ... for at most this long (misses on /diagnostics)
 startup_timeout: 30.0              # s wall, then start anyway (with a warning)
 
 # Motor models: velocity servos; rate and torque limits come from the URDF <limit>s.

@@ -48,7 +48,9 @@ class NodeSettings:
     command_timeout: float = 0.5                # s wall, wait for the matching WheelCommands
     startup_timeout: float = 30.0               # s wall, wait for the controller and subscribers
     wait_for_controller: bool = True
-    wait_for_subscribers: dict = field(default_factory=dict)   # topic -> count
+    wait_for_subscribers: dict = field(default_factory=dict)   # topic -> subscriber count
+    wait_for_messages: tuple = ()               # topics answering each cycle's ground truth
+    message_timeout: float = 0.2                # s wall
     command_hold_time: float = 0.1              # s sim, reuse of the last command after a miss
     max_waiting_misses: int = 10                # consecutive misses before waiting stops
     surface_velocity_covariance: float = 1e-6   # m^2/s^2 on the diagonal
@@ -71,7 +73,8 @@ class NodeSettings:
 _TOP_KEYS = {
     'world', 'line_speed', 'cars', 'start_pose', 'seed', 'control_period', 'timestep',
     'settle_time', 'real_time_factor', 'lockstep', 'command_timeout', 'startup_timeout',
-    'wait_for_controller', 'wait_for_subscribers', 'command_hold_time', 'max_waiting_misses',
+    'wait_for_controller', 'wait_for_subscribers', 'wait_for_messages', 'message_timeout',
+    'command_hold_time', 'max_waiting_misses',
     'motors', 'encoders', 'scan', 'belt', 'surface_velocity_covariance',
     'publish_ground_truth_tf', 'publish_markers', 'marker_rate', 'px4flow_devices',
     'encoder_device', 'device_dir', 'texture_quality', 'texture_patches',
@@ -227,11 +230,17 @@ def settings_from_params(params, package_dir=''):
     except ValueError as exc:
         raise SimParamError(str(exc)) from None
 
-    subs = params.get('wait_for_subscribers', {}) or {}
-    if not isinstance(subs, dict) or not all(isinstance(v, int) and v >= 0
-                                             for v in subs.values()):
-        raise SimParamError(f'~wait_for_subscribers must map topic names to subscriber counts, '
-                            f'got {subs!r}')
+    subs = {}
+    for entry in params.get('wait_for_subscribers', []) or []:
+        ok = (isinstance(entry, (list, tuple)) and len(entry) == 2
+              and isinstance(entry[0], str) and isinstance(entry[1], int) and entry[1] >= 0)
+        if not ok:
+            raise SimParamError('~wait_for_subscribers must be a list of [topic, count] pairs, '
+                                f'got entry {entry!r}')
+        subs[entry[0]] = entry[1]
+    sync = params.get('wait_for_messages', []) or []
+    if not isinstance(sync, list) or not all(isinstance(t, str) and t for t in sync):
+        raise SimParamError(f'~wait_for_messages must be a list of topic names, got {sync!r}')
     patches = []
     for p in params.get('texture_patches', []) or []:
         try:
@@ -260,6 +269,8 @@ def settings_from_params(params, package_dir=''):
         startup_timeout=_num(params, 'startup_timeout', 30.0, '', 0.0),
         wait_for_controller=_bool(params, 'wait_for_controller', True),
         wait_for_subscribers=dict(subs),
+        wait_for_messages=tuple(sync),
+        message_timeout=_num(params, 'message_timeout', 0.2, '', positive=True),
         command_hold_time=_num(params, 'command_hold_time', 0.1, '', 0.0),
         max_waiting_misses=misses,
         surface_velocity_covariance=_num(params, 'surface_velocity_covariance', 1e-6, '', 0.0),

@@ -1,0 +1,29 @@
+# hold_on: hold a pose with the robot fully on the line while the line turns on and off at
+# 0.20 m/s, twice (paper Sec. VI-C, Fig. 7 left). Ideal surface sensing.
+# Format: experiments/README.md.
+experiment:
+  description: "Hold a pose fully on the line; line on/off twice at 0.20 m/s"
+  duration_s: 34.0
+  evaluation: hold                 # experiments/evaluations/hold.py
+  evaluation_params:
+    start_s: 0.5                   # s sim, drift counted from here
+  targets:
+    max_drift_m: 0.010
+    max_heading_drift_deg: 0.5
+  launch_args:
+    sensing: ideal
+
+line_sim:
+  world: config/worlds/assembly_hall.yaml
+  cars: []
+  line_speed:
+    on_speed: 0.20
+    ramp_time: 1.0
+    schedule: [[2.0, "on"], [10.0, "off"], [18.0, "on"], [26.0, "off"]]
+    variation: 0.05
+    variation_period: 20.0
+  start_pose: [2.0, 0.0, 0.0]      # centred on the line, along it: all four wheels on
+
+path_follower:
+  waypoints: [[2.0, 0.0, 0.0]]     # one waypoint: hold it
+  start_time: 0.0

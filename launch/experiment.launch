@@ -1,0 +1,43 @@
+<launch>
+  <!-- One experiment run on sim time: line_sim + description + controller (sim.launch), the path
+       follower, and the recorder that ends the run (required). Started by
+       experiments/run_experiment.py, once per controller. The scenario file is loaded last, so
+       its sections (line_sim:, path_follower:, and any node another launch adds) override the
+       nodes' defaults; see experiments/README.md. -->
+  <arg name="scenario" doc="absolute path of the scenario yaml"/>
+  <arg name="duration" doc="s sim, length of the run"/>
+  <arg name="record_file" doc="where the recorder writes its .npz log"/>
+  <arg name="compensate" default="true" doc="compensated (true) or nominal (false) controller"/>
+  <arg name="sensing" default="ideal" doc="ideal (ground-truth surface velocity) or estimated"/>
+  <arg name="real_time_factor" default="0" doc="0 = as fast as possible"/>
+  <arg name="seed" default="0"/>
+  <arg name="wall_timeout" default="30" doc="s wall, the recorder gives up if sim time stalls"/>
+  <arg name="extra_launch" default="" doc="optional launch file to include (estimators, ...)"/>
+
+  <include file="$(find assembly_line_nav)/launch/sim.launch">
+    <arg name="compensate" value="$(arg compensate)"/>
+    <arg name="sensing" value="$(arg sensing)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="seed" value="$(arg seed)"/>
+  </include>
+  <!-- time stands still until the follower and the recorder listen to the ground truth -->
+  <rosparam param="/line_sim/wait_for_subscribers">[[ground_truth/odom, 2]]</rosparam>
+  <!-- each cycle the controller gets the twist computed from that cycle's pose: deterministic -->
+  <rosparam param="/line_sim/wait_for_messages">[/base/twist_controller/command]</rosparam>
+
+  <node pkg="assembly_line_nav" type="path_follower" name="path_follower" output="screen"
+        clear_params="true">
+    <rosparam command="load" file="$(find assembly_line_nav)/config/path_follower.yaml"/>
+  </node>
+
+  <node pkg="assembly_line_nav" type="experiment_recorder" name="experiment_recorder"
+        output="screen" required="true">
+    <param name="duration" value="$(arg duration)"/>
+    <param name="output" value="$(arg record_file)"/>
+    <param name="wall_timeout" value="$(arg wall_timeout)"/>
+  </node>
+
+  <rosparam command="load" file="$(arg scenario)" subst_value="true"/>
+
+  <include file="$(arg extra_launch)" if="$(eval extra_launch != '')"/>
+</launch>
