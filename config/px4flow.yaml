@@ -25,6 +25,10 @@ velocity_sigma_mps: 0.03
 # [ADVANCED] A frame covering more than this much sensor time is not used (after a long
 # dropout the summed flow cannot be trusted), s.
 max_period_s: 0.5
+# [ADVANCED] Period T of each frame: "measured" = difference of consecutive time_usec;
+# "smoothed" = their running mean, for firmware that stamps in whole milliseconds (2013:
+# +-1 ms on an 8 ms period is +-12 % of velocity).
+period_mode: measured
 
 # Reconnection after unplugging: first retry after min, doubling up to max, s.
 reconnect_backoff_min_s: 0.1

@@ -79,6 +79,10 @@ class FlowVelocityConfig:
     :ivar max_period_s: a message covering more time than this is not valid (s).
     :ivar period_smoothing: weight of a new period in the running period estimate that
         replaces ``T`` when a message may have been lost, (0, 1].
+    :ivar period_mode: ``measured``: ``T`` = difference of consecutive ``time_usec``;
+        ``smoothed``: ``T`` = the running estimate. Use ``smoothed`` with firmware that stamps
+        in whole milliseconds (2013: ``time_usec = boot_ms * 1000``, +-1 ms on an 8 ms period
+        is +-12 % of velocity) while the true period is a fixed number of camera frames.
     """
 
     focal_length_px: float = DEFAULT_FOCAL_LENGTH_PX
@@ -87,6 +91,7 @@ class FlowVelocityConfig:
     sigma_mps: float = 0.03
     max_period_s: float = 0.5
     period_smoothing: float = 0.1
+    period_mode: str = "measured"
 
     def __post_init__(self):
         checks = (
@@ -102,6 +107,8 @@ class FlowVelocityConfig:
              f"max_period_s must be > 0, got {self.max_period_s}"),
             (0 < self.period_smoothing <= 1,
              f"period_smoothing must be in (0, 1], got {self.period_smoothing}"),
+            (self.period_mode in ("measured", "smoothed"),
+             f"period_mode must be 'measured' or 'smoothed', got {self.period_mode!r}"),
         )
         for ok, message in checks:
             if not ok:
@@ -172,6 +179,8 @@ class FlowVelocityConverter:
             self._period_estimate_s = dt
         else:
             self._period_estimate_s += self.config.period_smoothing * (dt - self._period_estimate_s)
+        if self.config.period_mode == "smoothed":
+            return self._period_estimate_s, "ok"
         return dt, "ok"
 
     def _finish(self, vx: float, vy: float, period_s: float, quality: int) -> FlowVelocity:

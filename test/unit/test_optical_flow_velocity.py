@@ -142,6 +142,20 @@ class ConverterTest(unittest.TestCase):
         self.assertEqual(self.conv.convert_optical_flow_rad(rad(0.0, 0.0, t_int_us=0)).reason,
                          "bad_period")
 
+    def test_smoothed_period_removes_millisecond_stamp_jitter(self):
+        # 125 Hz flow (8 ms, two 4 ms camera frames) stamped in whole ms: the stamps jitter
+        fx = round(flow_from_velocity(0.2, 0.0, 0.008, F, H)[0])
+        true_us = [1_000_000 + 8000 * i + 500 for i in range(200)]
+        stamps = [(t // 1000) * 1000 + (1000 if i % 3 == 0 else 0) for i, t in
+                  enumerate(true_us)]
+        errors = {}
+        for mode in ("measured", "smoothed"):
+            conv = FlowVelocityConverter(FlowVelocityConfig(period_mode=mode))
+            v = [conv.convert_optical_flow(flow(t, fx, 0)).vx for t in stamps]
+            errors[mode] = max(abs(x - 0.2) for x in v[50:])
+        self.assertGreater(errors["measured"], 0.02)
+        self.assertLess(errors["smoothed"], 0.006)
+
     def test_reset_forgets_previous_time(self):
         self.conv.convert_optical_flow(flow(0, 0, 0))
         self.conv.reset()
@@ -156,7 +170,8 @@ class ConfigTest(unittest.TestCase):
                              ({"min_quality": 256}, "min_quality"),
                              ({"sigma_mps": 0.0}, "sigma_mps"),
                              ({"max_period_s": 0.0}, "max_period_s"),
-                             ({"period_smoothing": 0.0}, "period_smoothing")):
+                             ({"period_smoothing": 0.0}, "period_smoothing"),
+                             ({"period_mode": "sonar"}, "period_mode")):
             with self.assertRaises(ValueError) as ctx:
                 FlowVelocityConfig(**kwargs)
             self.assertIn(name, str(ctx.exception))
