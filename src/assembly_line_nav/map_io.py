@@ -74,6 +74,7 @@ def save_map(yaml_path, prob, unknown, resolution, origin_xy):
     flipped so that its top row is the largest y, as map_server expects)."""
     prob = np.clip(np.asarray(prob, dtype=float), 0.0, 1.0)
     pixels = np.rint(255.0 * (1.0 - prob)).astype(np.uint8)
+    pixels[pixels == UNKNOWN_PIXEL] = UNKNOWN_PIXEL - 1     # keep the unknown code unique
     pixels[np.asarray(unknown, dtype=bool)] = UNKNOWN_PIXEL
     base = os.path.splitext(yaml_path)[0]
     pgm_path = base + '.pgm'

@@ -40,7 +40,7 @@ class MatcherConfig:
     converge_rad: float = 1e-4
     robust_loss: str = 'cauchy'             # 'cauchy', 'huber' or 'none'
     robust_scale: float = 0.5               # residual (1 - M) scale of the robust loss
-    inlier_residual: float = 0.8            # residual below which a point counts as matched
+    inlier_residual: float = 0.5            # residual below which a point counts as matched
     line_margin_m: float = 0.25             # grow the line polygon by this for rejection
     free_space_weight: float = 0.0          # weight of points in known free space (0 rejects)
     degeneracy_ratio: float = 0.02          # eigenvalue ratio below which a direction is weak
@@ -313,8 +313,10 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
                   n_rejected_line=int(over_line.sum()), n_rejected_free=int(free.sum()),
                   map_mask=map_mask)
     if n_matched < cfg.min_points or lam[-1] <= 0:
+        why = (f'only {n_matched} matched points (min_points {cfg.min_points})'
+               if n_matched < cfg.min_points else 'the map gives no gradient at the points')
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
-                           message=f'only {n_matched} matched points', **common)
+                           message=why, **common)
     cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak)
     return MatchResult(ok=True, pose=pose, covariance=cov, **common)
 

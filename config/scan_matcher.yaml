@@ -1,0 +1,60 @@
+# Parameters of scan_matcher (SI units: m, rad, s). Missing keys take the defaults in
+# src/assembly_line_nav/scan_matching.py (MatcherConfig), occupancy_grid.py (GridUpdateModel)
+# and velocity_filter.py (VelocityFilter).
+mode: localization               # mapping (SLAM from an empty map) | localization (saved map)
+base_frame: base_footprint
+odom_frame: odom
+map_frame: map
+publish_map_odom_tf: true        # map -> odom (REP 105); needs odom -> base_footprint
+scan_topics: [scan_front, scan_rear]   # remapped by launch/localization.launch
+scan_wait_s: 0.06                # s wall, match without a silent scanner after this wait
+footprint_margin_m: 0.05         # growth of the body planform, points inside are the robot
+range_min_m: 0.05                # readings closer than this are dropped
+tf_timeout_s: 0.1
+map_publish_period_s: 2.0        # s, latched map republished at most this often when changed
+initial_pose: [0.0, 0.0, 0.0]    # x m, y m, yaw rad of base_footprint in map
+
+map:                             # the mapping grid (localization takes extent from the map)
+  resolution_m: 0.025            # finest cell; level i has 0.025 * 2^i
+  levels: 3
+  origin_xy: [-16.0, -9.0]       # m, lower-left corner in map
+  size_xy: [32.0, 18.0]          # m
+  smoothing_sigma_cells: 0.0     # blur of M for matching (hector: none; blurs bias walls)
+  analysis_sigma_cells: 1.5      # blur of the copy that judges degeneracy (ignores texture)
+
+grid:
+  p_free: 0.4                    # hector's update_factor_free
+  p_occupied: 0.9                # hector's update_factor_occupied
+  log_odds_min: -4.0             # clamps (hector leaves free unclamped)
+  log_odds_max: 6.0
+  free_threshold: -1.0           # log-odds below which a cell is known free
+  occupied_threshold: 0.5
+  free_clearance_m: 0.25         # known free only this far from occupied cells
+
+matcher:
+  iterations: [4, 4, 6]          # Gauss-Newton iterations per level, coarsest first
+  max_step_m: 0.2                # clamp per iteration
+  max_step_rad: 0.2
+  converge_m: 0.0001             # a level stops when a step is below both
+  converge_rad: 0.0001
+  robust_loss: cauchy            # cauchy | huber | none, on the residual 1 - M
+  robust_scale: 0.5
+  inlier_residual: 0.5           # residual (1 - M) below which a point counts as matched
+  line_margin_m: 0.25            # points over the line grown by this are rejected
+  free_space_weight: 0.0         # weight of points in known free space (0 = rejected)
+  degeneracy_ratio: 0.02         # eigenvalue ratio (scaled Hessian) below which a direction is weak
+  covariance_scale: 1.0          # inflation of sigma^2 H^-1 for correlated residuals
+  position_std_floor_m: 0.003    # floors added to the covariance
+  heading_std_floor_rad: 0.001
+  degenerate_std_m: 1.0          # std given along a degenerate direction
+  min_points: 20                 # fewer matched points: match refused, prior kept
+
+map_update:                      # mapping mode only
+  distance_m: 0.1
+  angle_rad: 0.05
+  period_s: 2.0
+
+velocity_filter:
+  accel_noise: 0.005             # m^2/s^3, white acceleration of the body twist
+  angular_accel_noise: 0.005     # rad^2/s^3
+  gate_chi2: 25.0                # Mahalanobis gate on matched poses (3 dof)
