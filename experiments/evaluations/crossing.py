@@ -65,16 +65,17 @@ def plot(logs, scenario, world, out_dir):
 
     # Actual against desired path, the line drawn, nominal and compensated side by side.
     names = [n for n in plotting.ORDER if n in logs]
-    fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 6.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(names), figsize=(4.0 * len(names) + 1.0, 6.5),
+                             squeeze=False)
     pts = path.points
-    lo = pts.min(axis=0) - 1.2
-    hi = pts.max(axis=0) + 1.2
+    lo = pts.min(axis=0) - 0.9
+    hi = pts.max(axis=0) + 0.9
     for ax, name in zip(axes[0], names, strict=True):
         log = logs[name]
         plotting.draw_line(ax, world)
         ax.annotate('', xy=pts[-1], xytext=pts[0],
-                    arrowprops={'arrowstyle': '->', 'color': 'red', 'lw': 2.0})
-        ax.plot(pts[:, 0], pts[:, 1], 'r-', lw=1.0, label='desired path')
+                    arrowprops={'arrowstyle': '->', 'color': 'k', 'lw': 1.0, 'ls': '--'})
+        ax.plot(pts[:, 0], pts[:, 1], 'k--', lw=1.0, label='desired path')
         ax.plot(log.x, log.y, color=plotting.COLORS[name], lw=1.5, label='actual path')
         for ts in np.arange(t0, log.t[-1] + 1e-9, 3.0):
             i = min(int(np.searchsorted(log.t, ts)), len(log.t) - 1)
@@ -82,7 +83,7 @@ def plot(logs, scenario, world, out_dir):
                                     plotting.COLORS[name])
         dev = path.distance(log.xy[log.window(t0)]).max()
         ax.set_title(f'{plotting.LABELS[name]}\nmax deviation {100 * dev:.1f} cm')
-        ax.set_xlim(min(lo[0], log.x.min() - 0.6), max(hi[0], log.x.max() + 0.6))
+        ax.set_xlim(min(lo[0], log.x.min() - 0.5), max(hi[0], log.x.max() + 0.5))
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect('equal')
         ax.set_xlabel('map x (m)  [line moves +x]')
@@ -105,8 +106,8 @@ def plot(logs, scenario, world, out_dir):
     if target:
         ax.axhline(100 * target, color='k', ls='--', lw=0.8, label='target (compensated)')
     ax.set_xlabel('sim time (s)')
-    ax.set_ylabel('deviation from the path (cm)')
-    ax.set_yscale('symlog', linthresh=1.0)
+    ax.set_ylabel('deviation of the centre from the path (cm)')
+    ax.set_ylim(bottom=0)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     out.append(plotting.save(fig, os.path.join(out_dir, 'deviation.png')))

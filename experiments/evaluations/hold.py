@@ -72,9 +72,11 @@ def plot(logs, scenario, world, out_dir):
         log = logs[name]
         m = log.window(t0)
         d, h = drift(log, goal)
-        axes[0].plot(log.t[m], 100 * d[m], color=plotting.COLORS[name],
+        # log scale: both controllers on one plot although they differ by orders of magnitude
+        axes[0].plot(log.t[m], np.maximum(100 * d[m], 1e-3), color=plotting.COLORS[name],
                      label=plotting.LABELS[name])
-        axes[1].plot(log.t[m], h[m], color=plotting.COLORS[name], label=plotting.LABELS[name])
+        axes[1].plot(log.t[m], np.maximum(h[m], 1e-4), color=plotting.COLORS[name],
+                     label=plotting.LABELS[name])
     if targets.get('max_drift_m'):
         axes[0].axhline(100 * targets['max_drift_m'], color='k', ls='--', lw=0.8,
                         label='target (compensated)')
@@ -85,10 +87,10 @@ def plot(logs, scenario, world, out_dir):
     twin = axes[0].twinx()
     twin.plot(ref.line_t, ref.line_speed, color='tab:orange', lw=1.0, alpha=0.8)
     twin.set_ylabel('line speed (m/s)', color='tab:orange')
-    axes[0].set_ylabel('position drift (cm)')
-    axes[0].set_yscale('symlog', linthresh=1.0)
-    axes[1].set_ylabel('heading drift (deg)')
-    axes[1].set_yscale('symlog', linthresh=0.5)
+    axes[0].set_ylabel('position drift (cm, log)')
+    axes[0].set_yscale('log')
+    axes[1].set_ylabel('heading drift (deg, log)')
+    axes[1].set_yscale('log')
     axes[1].set_xlabel('sim time (s)')
     for ax in axes:
         ax.grid(alpha=0.3)

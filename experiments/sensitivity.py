@@ -1,0 +1,159 @@
+#!/usr/bin/env python3
+"""In-process twin of an experiment run, for finding out what limits a metric.
+
+Runs a scenario with the same cores the nodes wrap (LineSimulation, UndercarriageController,
+PathFollower) in one process and lockstep, without ROS, so a run takes about a second and is
+bitwise repeatable. Parameters of any of the three can be overridden to see which one a metric
+depends on, e.g.
+
+    experiments/sensitivity.py --scenario traverse_fast \
+        --vary controller.steer_ctrl.spring=15,60 --vary follower.k_position=1.5,3
+
+prints the scenario's metrics for every combination. It is a diagnostic tool: the experiments
+themselves (run_experiment.py) run the real nodes.
+"""
+import argparse
+import itertools
+import math
+import os
+import sys
+
+import numpy as np
+import yaml
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(ROOT, 'src'))
+
+import run_experiment  # noqa: E402
+from run_log import RunLog  # noqa: E402
+
+from assembly_line_nav.line_world import SpeedProfile, World  # noqa: E402
+from assembly_line_nav.path_following import FollowerConfig, Path, PathFollower  # noqa: E402
+from assembly_line_nav.robot_geometry import default_urdf_path  # noqa: E402
+from assembly_line_nav.sim.sim_params import settings_from_params  # noqa: E402
+from assembly_line_nav.undercarriage_controller import (  # noqa: E402
+    ControllerConfig,
+    UndercarriageController,
+)
+
+
+def controller_config(overrides):
+    with open(os.path.join(ROOT, 'config', 'undercarriage_controller.yaml'),
+              encoding='utf-8') as f:
+        cfg = yaml.safe_load(f) or {}
+    flat = {}
+    for section in ('steer_ctrl', 'limits', 'safety'):
+        flat.update(cfg.get(section, {}) or {})
+    flat.pop('joint_state_timeout', None)
+    for key, value in overrides.items():
+        flat[key.split('.')[-1]] = value
+    return ControllerConfig(**{k: float(v) for k, v in flat.items()
+                               if k in ControllerConfig.__dataclass_fields__})
+
+
+def run(scenario, compensate, overrides, seed=0):
+    """One in-process run; returns a RunLog like the recorder's."""
+    sim_params = dict(scenario.get('line_sim', {}))
+    sim_overrides = {k[4:]: v for k, v in overrides.items() if k.startswith('sim.')}
+    for key, value in sim_overrides.items():
+        section, _, name = key.partition('.')
+        if name:
+            sim_params.setdefault(section, {})
+            sim_params[section] = {**sim_params[section], name: value}
+        else:
+            sim_params[section] = value
+    settings = settings_from_params(sim_params, ROOT)
+    world = World.load(settings.world_path) if settings.world is None else World.from_dict(
+        settings.world)
+    profile = SpeedProfile.from_dict(settings.line_speed, np.random.default_rng(seed))
+    with open(default_urdf_path(), encoding='utf-8') as f:
+        urdf = f.read()
+    from assembly_line_nav.sim.line_simulation import LineSimulation
+    sim = LineSimulation(urdf, world, profile, settings.start_pose, settings.sim, seed,
+                         cars=settings.cars)
+    g = sim.geometry
+    ctl = UndercarriageController(
+        g.steer_axes_xy, g.wheel_radius, g.steer_rate_limit, g.drive_rate_limit,
+        controller_config({k: v for k, v in overrides.items() if k.startswith('controller.')}),
+        compensate=compensate)
+    pf = scenario['path_follower']
+    with open(os.path.join(ROOT, 'config', 'path_follower.yaml'), encoding='utf-8') as f:
+        fcfg = {k: v for k, v in (yaml.safe_load(f) or {}).items()
+                if k in FollowerConfig.__dataclass_fields__}
+    fcfg.update({k.split('.', 1)[1]: v for k, v in overrides.items()
+                 if k.startswith('follower.')})
+    fcfg.update({k: v for k, v in pf.items() if k in FollowerConfig.__dataclass_fields__})
+    path = Path([[x, y, math.radians(yaw)] for x, y, yaw in pf['waypoints']])
+    follower = PathFollower(path, FollowerConfig.from_dict(fcfg),
+                            max(float(pf.get('start_time', 0.0)), sim.time))
+    n = g.num_wheels
+    odom, line, effort, surface, command = [], [], [], [], []
+    duration = float(scenario['experiment']['duration_s'])
+    while sim.time < duration - 1e-9:
+        t = sim.time
+        pose = sim.base_pose()
+        out = follower.update(t, pose)
+        ctl.set_command(t, *out.twist)
+        v, on = sim.surface_velocity()
+        ctl.set_surface_velocity(t, v, on)
+        p, _ = sim.measured_joint_state()
+        cmd = ctl.update(t, p[:n])
+        odom.append((t, *pose, *sim.base_twist()))
+        line.append((t, *sim.belt_velocity()))
+        effort.append((t, *sim.joint_efforts()))
+        surface.append((t, *on.astype(float), *v.ravel()))
+        command.append((t, *out.twist))
+        sim.set_wheel_targets(g.steer_joints, cmd.steer_velocity, g.drive_joints,
+                              cmd.drive_velocity)
+        sim.step()
+    a = {k: np.array(v, dtype=float) for k, v in (('odom', odom), ('line', line),
+                                                   ('effort', effort), ('surface', surface),
+                                                   ('command', command))}
+    return RunLog(t=a['odom'][:, 0], x=a['odom'][:, 1], y=a['odom'][:, 2], yaw=a['odom'][:, 3],
+                  twist=a['odom'][:, 4:7], line_t=a['line'][:, 0], line_v=a['line'][:, 1:3],
+                  effort_t=a['effort'][:, 0], effort=a['effort'][:, 1:],
+                  effort_names=list(sim.joint_names), surface_t=a['surface'][:, 0],
+                  on_line=a['surface'][:, 1:5] > 0.5, command_t=a['command'][:, 0],
+                  command=a['command'][:, 1:4], meta={'complete': True})
+
+
+def parse_vary(items):
+    axes = []
+    for item in items:
+        key, _, values = item.partition('=')
+        if not values:
+            raise SystemExit(f'--vary needs key=v1,v2,...: {item!r}')
+        axes.append((key, [yaml.safe_load(v) for v in values.split(',')]))
+    return axes
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--scenario', required=True)
+    ap.add_argument('--controllers', default='compensated')
+    ap.add_argument('--vary', action='append', default=[],
+                    help='controller.<key>, follower.<key> or sim.<section>.<key> = values')
+    ap.add_argument('--metrics', default='', help='comma-separated metric names to print')
+    args = ap.parse_args(argv)
+    _, scenario = run_experiment.load_scenario(args.scenario)
+    evaluation = __import__(f'evaluations.{scenario["experiment"]["evaluation"]}',
+                            fromlist=['evaluate'])
+    axes = parse_vary(args.vary)
+    keys = [k for k, _ in axes]
+    wanted = [m for m in args.metrics.split(',') if m]
+    for combo in itertools.product(*[v for _, v in axes]) if axes else [()]:
+        overrides = dict(zip(keys, combo, strict=True))
+        for controller in args.controllers.split(','):
+            log = run(scenario, controller == 'compensated', overrides)
+            metrics = evaluation.evaluate(log, scenario)
+            shown = {k: v for k, v in metrics.items() if isinstance(v, float)
+                     and (not wanted or k in wanted)}
+            label = ' '.join(f'{k}={v}' for k, v in overrides.items()) or 'defaults'
+            print(f'{controller:<12} {label:<60} ' +
+                  ' '.join(f'{k} {v:.4f}' for k, v in shown.items()), flush=True)
+
+
+if __name__ == '__main__':
+    main()
