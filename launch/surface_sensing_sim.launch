@@ -1,0 +1,15 @@
+<launch>
+  <!-- Optic-flow sensing in simulation: surface_sensing.launch with the px4flow_nodes reading
+       line_sim's SimulatedPX4Flow ptys (line_sim ~px4flow_devices: true). Scenarios include it
+       with launch_args extra_launch (see config/scenarios/*_sensed.yaml). -->
+  <arg name="device_dir" default="/tmp/assembly_line_nav_devices"
+       doc="line_sim's ~device_dir (its default)"/>
+  <arg name="odom_topic" default="/ground_truth/odom"/>
+  <include file="$(find assembly_line_nav)/launch/surface_sensing.launch">
+    <arg name="port_fl" value="$(arg device_dir)/optic_fl"/>
+    <arg name="port_bl" value="$(arg device_dir)/optic_bl"/>
+    <arg name="port_br" value="$(arg device_dir)/optic_br"/>
+    <arg name="port_fr" value="$(arg device_dir)/optic_fr"/>
+    <arg name="odom_topic" value="$(arg odom_topic)"/>
+  </include>
+</launch>
