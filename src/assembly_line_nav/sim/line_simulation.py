@@ -136,6 +136,7 @@ class LineSimulation:
                          for k, name in enumerate(frames)}
         self._belt_travel = 0.0
         self._periods = 0
+        self._site_ids = {}
         mujoco.mj_forward(m, self.data)
         self._update_cars()
         # Let the robot settle on its wheels with the servos holding, before time t0.
@@ -174,9 +175,12 @@ class LineSimulation:
         n = self.geometry.num_wheels
         t0 = self.time
         q_before = d.qpos[self._belt_q]
+        steer = self.steer_servos.update_many(dt, self._substeps)
+        drive = self.drive_servos.update_many(dt, self._substeps)
+        steer_act, drive_act = self._act[:n], self._act[n:]
         for k in range(self._substeps):
-            d.ctrl[self._act[:n]] = self.steer_servos.update(dt)
-            d.ctrl[self._act[n:]] = self.drive_servos.update(dt)
+            d.ctrl[steer_act] = steer[k]
+            d.ctrl[drive_act] = drive[k]
             d.ctrl[self._belt_act] = self.speed_profile.speed(t0 + k * dt)
             mujoco.mj_step(m, d)
         self._belt_travel += d.qpos[self._belt_q] - q_before
@@ -272,9 +276,12 @@ class LineSimulation:
 
     def frame_pose(self, name):
         """(position (3,), rotation (3, 3)) of a robot frame (URDF link) in map."""
-        sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
-        if sid < 0:
-            raise ValueError(f'no frame {name!r} in the model')
+        sid = self._site_ids.get(name)
+        if sid is None:
+            sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+            if sid < 0:
+                raise ValueError(f'no frame {name!r} in the model')
+            self._site_ids[name] = sid
         return self.data.site_xpos[sid].copy(), self.data.site_xmat[sid].reshape(3, 3).copy()
 
     def ground_velocity_in_frame(self, name):

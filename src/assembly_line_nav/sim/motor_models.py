@@ -53,9 +53,14 @@ class VelocityServoBank:
 
     def update(self, dt):
         """Advance the slew limiter by dt (s); returns the actuator set-points (rad/s)."""
-        step = self.accel_limits * dt
-        self.outputs += np.clip(self.targets - self.outputs, -step, step)
-        return self.outputs.copy()
+        return self.update_many(dt, 1)[0]
+
+    def update_many(self, dt, steps):
+        """Advance by ``steps`` steps of dt at once; returns the (steps, N) set-points."""
+        k = np.arange(1, steps + 1)[:, None] * (self.accel_limits * dt)[None, :]
+        out = self.outputs + np.clip(self.targets - self.outputs, -k, k)
+        self.outputs = out[-1].copy()
+        return out
 
 
 def wrap_to_pi(angle):
