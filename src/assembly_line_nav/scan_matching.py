@@ -420,16 +420,24 @@ class ScanLocalizer:
                 or abs(wrap(d[2])) > self.gate.angle_rad
                 or stamp - self._last_map_stamp > self.gate.period_s)
 
-    def process(self, scans, stamp):
+    def process(self, scans, stamp, odom_prior=None, max_prediction_s=0.3):
         """Match scans (list of :class:`scan_geometry.ProjectedScan` in base_footprint, each
         with its own stamp and origin) jointly at ``stamp``. Requires :meth:`set_pose` first.
 
+        The start estimate is the velocity filter's prediction; when that is older than
+        ``max_prediction_s`` (scans were missed) and ``odom_prior`` (the pose predicted by the
+        odometry, e.g. last map -> odom times odom -> base at ``stamp``) is given, that is used.
         Returns a :class:`LocalizerOutput`; ``map_job`` is set when the map should be updated.
         """
         if not self.initialised:
             raise RuntimeError('ScanLocalizer.process before set_pose')
         stamp = float(stamp)
-        if self.vf.initialised and stamp >= self.vf.stamp:
+        stale = not self.vf.initialised or stamp - self.vf.stamp > max_prediction_s
+        if odom_prior is not None and stale:
+            prior = np.asarray(odom_prior, dtype=float).copy()
+            twist = self.vf.velocity_body()[0] if self.vf.initialised else np.zeros(3)
+            self.vf.reset(prior, stamp, velocity_body=twist)
+        elif self.vf.initialised and stamp >= self.vf.stamp:
             prior, _ = self.vf.predict_pose(stamp)
             twist, _ = self.vf.velocity_body()
         else:

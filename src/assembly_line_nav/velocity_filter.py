@@ -128,7 +128,8 @@ class VelocityFilter:
         if dt < 0:
             return False
         if dt > self.max_gap:
-            self.reset(pose, stamp, covariance)
+            # a gap: restart the pose, keep the velocity (a carried robot keeps moving)
+            self.reset(pose, stamp, covariance, velocity_body=self.kf.x[3:, 0].copy())
             return True
         self.kf.F, self.kf.Q = self._matrices(dt)
         self.kf.predict(u=dt)
