@@ -12,7 +12,8 @@ footprint_margin_m: 0.05         # growth of the body planform, points inside ar
 range_min_m: 0.05                # readings closer than this are dropped
 tf_timeout_s: 0.1
 map_publish_period_s: 2.0        # s, latched map republished at most this often when changed
-initial_pose: [0.0, 0.0, 0.0]    # x m, y m, yaw rad of base_footprint in map
+# initial_pose: [x m, y m, yaw rad] of base_footprint in map, default [0, 0, 0]; set by the
+# launch argument or a scenario (not here, so that those are not overridden).
 
 map:                             # the mapping grid (localization takes extent from the map)
   resolution_m: 0.025            # finest cell; level i has 0.025 * 2^i
@@ -58,3 +59,5 @@ velocity_filter:
   accel_noise: 0.005             # m^2/s^3, white acceleration of the body twist
   angular_accel_noise: 0.005     # rad^2/s^3
   gate_chi2: 25.0                # Mahalanobis gate on matched poses (3 dof)
+  maneuver_chi2: 6.0             # innovation above which a step is a manoeuvre ...
+  maneuver_gain: 50.0            # ... and gets this much more process noise (scaled)

@@ -12,7 +12,8 @@
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"
        doc="hall description: its line polygon is rejected and decides 'static floor'"/>
   <arg name="publish_odom_tf" default="true" doc="the odometry node broadcasts odom -> base_footprint"/>
-  <arg name="initial_pose" default="[0.0, 0.0, 0.0]" doc="x m, y m, yaw rad in map"/>
+  <arg name="initial_pose" default="" doc="[x m, y m, yaw rad] in map; empty: ~initial_pose as set
+       elsewhere (e.g. by a scenario), else [0, 0, 0]"/>
   <arg name="surface_velocity_topic" default="/base/surface_velocity"/>
   <arg name="joint_states_topic" default="/joint_states"/>
   <arg name="fusion" default="true" doc="start localization_fusion"/>
@@ -23,7 +24,8 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="map_file" value="$(arg map_file)"/>
     <param name="world_file" value="$(arg world_file)"/>
-    <rosparam param="initial_pose" subst_value="true">$(arg initial_pose)</rosparam>
+    <rosparam param="initial_pose" subst_value="true"
+              if="$(eval initial_pose != '')">$(arg initial_pose)</rosparam>
     <remap from="scan_front" to="/base_laser_front/scan"/>
     <remap from="scan_rear" to="/base_laser_rear/scan"/>
     <remap from="initialpose" to="/initialpose"/>

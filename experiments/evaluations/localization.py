@@ -157,6 +157,10 @@ def plot(logs, scenario, world, out_dir):
                     ax.plot(xy[:, 0], xy[:, 1], color=style, lw=1.0, ls='--', label=label)
                 elif me.any():
                     ax.plot(e[me, 1], e[me, 2], color=style, lw=1.0, label=label)
+            if m.any():
+                pad = 0.5
+                ax.set_xlim(log.x[m].min() - pad, log.x[m].max() + pad)
+                ax.set_ylim(log.y[m].min() - pad, log.y[m].max() + pad)
             ax.set_aspect('equal')
             ax.set_xlabel('map x (m)')
             ax.set_ylabel('map y (m)')

@@ -45,15 +45,22 @@ class VelocityFilter:
     :param gate_chi2: Mahalanobis gate (3 dof) above which a pose is refused as an outlier.
     :param max_rejections: consecutive refusals after which the filter restarts at the pose.
     :param max_gap_s: a gap between poses longer than this restarts the filter.
+    :param maneuver_chi2: innovation (Mahalanobis^2, 3 dof) above which a step counts as a
+        manoeuvre and gets ``maneuver_gain * (d2 / maneuver_chi2 - 1)`` times the process
+        noise on top: quiet while the twist is steady, quick when it changes.
     """
 
     def __init__(self, accel_noise=0.005, angular_accel_noise=0.005, gate_chi2=25.0,
-                 max_rejections=5, max_gap_s=1.0, initial_velocity_std=0.3):
+                 max_rejections=5, max_gap_s=1.0, initial_velocity_std=0.3,
+                 maneuver_chi2=6.0, maneuver_gain=50.0):
         for name, v in (('accel_noise', accel_noise), ('angular_accel_noise', angular_accel_noise),
                         ('gate_chi2', gate_chi2), ('max_gap_s', max_gap_s),
                         ('initial_velocity_std', initial_velocity_std)):
             if not v > 0:
                 raise ValueError(f'{name} must be > 0, got {v}')
+        self.maneuver_chi2 = float(maneuver_chi2)
+        self.maneuver_gain = float(maneuver_gain)
+        self.maneuvers = 0
         self.q_lin = float(accel_noise)
         self.q_ang = float(angular_accel_noise)
         self.gate = float(gate_chi2)
@@ -133,6 +140,7 @@ class VelocityFilter:
             return True
         self.kf.F, self.kf.Q = self._matrices(dt)
         self.kf.predict(u=dt)
+        q = self.kf.Q
         self.stamp = float(stamp)
         z = pose.copy()
         z[2] = self.kf.x[2, 0] + _wrap(z[2] - self.kf.x[2, 0])
@@ -140,6 +148,13 @@ class VelocityFilter:
         innov = z - self.kf.x[:3, 0]
         s = self.kf.P[:3, :3] + r
         d2 = float(innov @ np.linalg.solve(s, innov))
+        if self.maneuver_chi2 < d2 <= self.gate:
+            # the pose left the constant-twist prediction: a manoeuvre. Give this step more
+            # process noise (in proportion to the surprise) so that the twist follows quickly.
+            self.maneuvers += 1
+            self.kf.P = self.kf.P + q * self.maneuver_gain * (d2 / self.maneuver_chi2 - 1.0)
+            s = self.kf.P[:3, :3] + r
+            d2 = float(innov @ np.linalg.solve(s, innov))
         if d2 > self.gate:
             self.rejections += 1
             self.total_rejections += 1
