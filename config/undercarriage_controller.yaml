@@ -13,7 +13,11 @@ steer_ctrl:
   damp: 2.75            # steering damping
   virt_mass: 0.1        # virtual inertia
   d_phi_max: 12.0       # rad/s, loop velocity cap
-  dd_phi_max: 40.0      # rad/s^2, loop acceleration cap
+  dd_phi_max: 40.0      # rad/s^2, acceleration cap of the loop and of the whole steering command
+  # Feed the steering target's own rate forward (not in cob): target rates up to this are added
+  # to the loop's output, so wheels follow a turning target (edge crossings) without lag.
+  # Faster target jumps are left to the loop. 0 disables it. rad/s, below the 12 rad/s motors.
+  steer_feedforward_max: 10.0
 
 limits:
   max_linear_speed: 1.2       # m/s, on the norm of (vx, vy): the robot's maximum

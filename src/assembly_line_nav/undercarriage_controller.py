@@ -44,6 +44,7 @@ class ControllerConfig:
     virt_mass: float = 0.1               # virtual inertia of the steering loop
     d_phi_max: float = 12.0              # rad/s, steering-loop velocity cap
     dd_phi_max: float = 40.0             # rad/s^2, steering-loop acceleration cap
+    steer_feedforward_max: float = 10.0  # rad/s, target rates up to this are fed forward (0 = off)
     # Twist limits (robot maximum 1.2 m/s).
     max_linear_speed: float = 1.2        # m/s, limit on the norm of (vx, vy)
     max_angular_speed: float = 1.5       # rad/s
@@ -71,7 +72,7 @@ class ControllerConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ControllerConfigError(f'{name} must be a finite number > 0, got {value}')
-        for name in ('wheel_deadband', 'twist_deadband'):
+        for name in ('wheel_deadband', 'twist_deadband', 'steer_feedforward_max'):
             if not getattr(self, name) >= 0:
                 raise ControllerConfigError(f'{name} must be >= 0')
         if not 0 <= self.align_full_speed_error < self.align_zero_speed_error <= math.pi:
@@ -187,6 +188,7 @@ class UndercarriageController:
         self._twist = np.zeros(3)
         self._wheel_cmd = np.zeros((self.n, 2))
         self._steer_u = np.zeros(self.n)
+        self._steer_cmd = np.zeros(self.n)
         self._prev_target = None
         self._gain = 1.0
 
@@ -248,10 +250,12 @@ class UndercarriageController:
                                           cfg.flip_weight_measured, cfg.flip_weight_previous)
         # A wheel without a meaningful command holds its last target angle (deadband).
         steer_target = np.where(moving, steer_target, self._prev_target)
+        target_rate = (wrap_angle(steer_target - self._prev_target) / dt if dt > 0
+                       else np.zeros(self.n))
         self._prev_target = steer_target
         error = wrap_angle(steer_target - measured)
 
-        steer_vel = self._steering_loop(error, dt)
+        steer_vel = self._steering_loop(error, target_rate, dt)
         heading = np.stack([np.cos(measured), np.sin(measured)], axis=-1)
         drive = np.where(moving, np.sum(wheel * heading, axis=1) / self.radius, 0.0)
         drive = np.clip(drive, -self.drive_rate_limit, self.drive_rate_limit)
@@ -303,13 +307,27 @@ class UndercarriageController:
         self._wheel_cmd = self._wheel_cmd + step * scale[:, None]
         return self._wheel_cmd.copy()
 
-    def _steering_loop(self, error, dt):
-        """cob virtual spring-damper: integrate a = (k e - d u) / m into the steering rate."""
+    def _steering_loop(self, error, target_rate, dt):
+        """cob virtual spring-damper, integrating a = (k e - d u) / m into the steering rate,
+        plus the target's own rate as feedforward.
+
+        The slewed wheel commands turn the steering target smoothly (an edge crossing turns it
+        by atan(v_line / v_robot) within a fraction of a second); feeding that rate forward lets
+        the wheel follow instead of lagging by the loop's time constant. A target that jumps
+        faster than ``steer_feedforward_max`` (a new twist from rest, a flip) gets no
+        feedforward: the loop alone takes it, within its velocity and acceleration caps.
+        """
         cfg = self.config
         accel = (cfg.spring * error - cfg.damp * self._steer_u) / cfg.virt_mass
         accel = np.clip(accel, -cfg.dd_phi_max, cfg.dd_phi_max)
         self._steer_u = np.clip(self._steer_u + dt * accel, -cfg.d_phi_max, cfg.d_phi_max)
-        return np.clip(self._steer_u, -self.steer_rate_limit, self.steer_rate_limit)
+        feedforward = np.where(np.abs(target_rate) <= cfg.steer_feedforward_max, target_rate, 0.0)
+        wanted = np.clip(self._steer_u + feedforward, -self.steer_rate_limit,
+                         self.steer_rate_limit)
+        # The command as a whole keeps the loop's acceleration cap (no torque spikes).
+        step = cfg.dd_phi_max * dt
+        self._steer_cmd = self._steer_cmd + np.clip(wanted - self._steer_cmd, -step, step)
+        return self._steer_cmd.copy()
 
     def _brake(self, measured, status, message):
         """Stop every wheel relative to the floor under it and hold the steering angles."""

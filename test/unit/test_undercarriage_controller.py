@@ -171,6 +171,33 @@ class TestDeadbandAndSteering(unittest.TestCase):
         # Overdamped (zeta ~ 1.1): the error never changes sign by more than a hair.
         self.assertGreater(np.min(np.array(errors)), -0.01)
 
+    def test_feedforward_follows_a_turning_target(self):
+        def worst_lag(ff_max):
+            ctrl = make_controller(compensate=False, steer_feedforward_max=ff_max)
+            steering = IdealSteering()
+            t, lag = 0.0, []
+            for k in range(150):
+                heading = 0.8 * t                       # the command turns at 0.8 rad/s
+                ctrl.set_command(t, 0.3 * math.cos(heading), 0.3 * math.sin(heading), 0.0)
+                out = ctrl.update(t, steering.angles)
+                steering.apply(out, DT)
+                if k > 100:
+                    lag.append(np.abs(out.steer_error).max())
+                t += DT
+            return max(lag)
+        with_ff, without_ff = worst_lag(10.0), worst_lag(0.0)
+        self.assertLess(with_ff, 0.01)
+        self.assertGreater(without_ff, 5 * with_ff)
+
+    def test_target_jump_gets_no_feedforward_kick(self):
+        ctrl = make_controller(compensate=False)
+        ctrl.set_command(0.0, 0.0, 0.0, 0.0)
+        ctrl.update(0.0, np.zeros(4))
+        ctrl.set_command(DT, 0.0, 0.3, 0.0)               # 90 deg jump of every target
+        out = ctrl.update(DT, np.zeros(4))
+        # Only the loop acts, under its acceleration cap: at most dd_phi_max * dt.
+        self.assertLessEqual(np.abs(out.steer_velocity).max(), 40.0 * DT + 1e-12)
+
     def test_shortest_path_across_pi(self):
         ctrl = make_controller(compensate=False)
         steering = IdealSteering(np.radians([170.0] * 4))
