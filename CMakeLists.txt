@@ -29,6 +29,8 @@ catkin_package(
 
 # ROS nodes (thin adapters over src/assembly_line_nav); catkin_lint checks none is forgotten.
 catkin_install_python(PROGRAMS
+  experiments/experiment_recorder
+  experiments/localization_recorder
   scripts/ground_truth_encoder
   scripts/line_sim
   scripts/localization_fusion
@@ -43,7 +45,7 @@ catkin_install_python(PROGRAMS
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY config firmware launch rviz urdf
+install(DIRECTORY config firmware launch maps rviz urdf
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
 

@@ -38,7 +38,9 @@ SCENARIO ?= traverse
 # Run a command inside the built workspace with the venv's interpreter first on PATH.
 WSRUN = source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH &&
 
-.PHONY: setup apt venv build lint urdf test demo experiment experiments bench clean screenshot
+.PHONY: setup apt venv build lint urdf map test demo experiment experiments localization bench clean screenshot
+
+HALL_MAP := maps/assembly_hall.yaml
 
 setup: apt venv build
 
@@ -68,11 +70,16 @@ build: venv
 	  -DCATKIN_ENABLE_TESTING=ON -DCMAKE_BUILD_TYPE=Release > $(WS)/build.log 2>&1 \
 	  || { tail -40 $(WS)/build.log; exit 1; }
 
+# The localization map of the simulated hall, made from the world file with known poses.
+map: $(HALL_MAP)
+$(HALL_MAP): maps/generate_hall_map.py config/worlds/assembly_hall.yaml urdf/rob_work3.urdf | venv
+	$(PY) maps/generate_hall_map.py --world config/worlds/assembly_hall.yaml --out $@
+
 urdf: venv
 	$(VENV)/bin/xacro urdf/rob_work3.urdf.xacro -o urdf/rob_work3.urdf
 
 lint: venv
-	$(VENV)/bin/ruff check src scripts test bench experiments
+	$(VENV)/bin/ruff check src scripts test bench experiments maps tools
 	$(VENV)/bin/catkin_lint -W2 --strict $(WS)/src/assembly_line_nav 2>&1 | grep -v rosdep
 	check_urdf urdf/rob_work3.urdf > /dev/null && echo "check_urdf: ok"
 
@@ -84,11 +91,18 @@ test: setup lint
 demo: setup
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario traverse --summary
 
-experiment: setup
+experiment: setup $(HALL_MAP)
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario $(SCENARIO)
 
-experiments: setup
+experiments: setup $(HALL_MAP)
 	$(WSRUN) for s in traverse traverse_fast hold_on hold_straddle; do $(PY) experiments/run_experiment.py --scenario $$s; done
+
+# The localization experiment's four parts (a)-(d), at real-time speed (the matcher must keep
+# pace with the scans); (c) is carried by the line, so it runs the nominal controller.
+localization: setup $(HALL_MAP)
+	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization --controllers compensated --rtf 1
+	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization_straddle --controllers compensated --rtf 1
+	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization_carried --controllers nominal --rtf 1
 
 bench: setup
 	$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
