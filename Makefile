@@ -95,7 +95,7 @@ experiment: setup $(HALL_MAP)
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario $(SCENARIO)
 
 experiments: setup $(HALL_MAP)
-	$(WSRUN) for s in traverse traverse_fast hold_on hold_straddle; do $(PY) experiments/run_experiment.py --scenario $$s; done
+	$(WSRUN) for s in traverse traverse_fast hold_on hold_straddle hold_straddle_across; do $(PY) experiments/run_experiment.py --scenario $$s; done
 
 # The localization experiment's four parts (a)-(d), at real-time speed (the matcher must keep
 # pace with the scans); (c) is carried by the line, so it runs the nominal controller.

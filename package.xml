@@ -32,6 +32,7 @@
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-serial</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-yaml</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-scipy</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-rospkg</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-matplotlib</exec_depend>
   <!-- pip only: filterpy, mujoco (see requirements.txt) -->
 

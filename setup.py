@@ -3,6 +3,6 @@ from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
 setup(**generate_distutils_setup(
-    packages=['assembly_line_nav'],
+    packages=['assembly_line_nav', 'assembly_line_nav.sim'],
     package_dir={'': 'src'},
 ))

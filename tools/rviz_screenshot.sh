@@ -4,8 +4,9 @@
 #   tools/rviz_screenshot.sh [output.png] [seconds to wait] [extra roslaunch args...]
 set -euo pipefail
 out=${1:-results/rviz.png}
-wait_s=${2:-25}
+wait_s=${2:-12}
 shift $(( $# > 2 ? 2 : $# )) || true
+[ $# -gt 0 ] || set -- scenario:=traverse_fast   # the robot on the line, arrows at its wheels
 mkdir -p "$(dirname "$out")"
 port=$(( 12000 + RANDOM % 2000 ))
 display=:$(( 90 + RANDOM % 9 ))
@@ -16,7 +17,7 @@ xvfb=$!
 cleanup() { kill "$launch" 2>/dev/null || true; wait "$launch" 2>/dev/null || true; kill "$xvfb" 2>/dev/null || true; }
 trap cleanup EXIT
 sleep 1
-roslaunch -p "$port" assembly_line_nav screenshot.launch "$@" >/tmp/rviz_screenshot_launch.log 2>&1 &
+roslaunch -p "$port" assembly_line_nav demo_rviz.launch "$@" >/tmp/rviz_screenshot_launch.log 2>&1 &
 launch=$!
 sleep "$wait_s"
 import -window root "$out"

@@ -14,8 +14,8 @@
   y left, z up; base_link identical. Steering angle psi is measured from base +x, CCW.
 -->
 <robot name="rob_work3">
-  <material name="body_grey">
-    <color rgba="0.55 0.57 0.60 1.0"/>
+  <material name="body_blue">
+    <color rgba="0.25 0.42 0.68 1.0"/>
   </material>
   <material name="wheel_black">
     <color rgba="0.08 0.08 0.08 1.0"/>
@@ -41,7 +41,7 @@
       <geometry>
         <box size="1.03 0.57 0.32"/>
       </geometry>
-      <material name="body_grey"/>
+      <material name="body_blue"/>
     </visual>
     <collision>
       <origin rpy="0 0 0" xyz="0 0 0.24"/>

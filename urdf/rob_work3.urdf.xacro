@@ -31,7 +31,7 @@
   <xacro:property name="optic_height" value="0.184"/>
   <xacro:property name="laser_height" value="0.178"/>
 
-  <material name="body_grey"><color rgba="0.55 0.57 0.60 1.0"/></material>
+  <material name="body_blue"><color rgba="0.25 0.42 0.68 1.0"/></material>
   <material name="wheel_black"><color rgba="0.08 0.08 0.08 1.0"/></material>
   <material name="housing_orange"><color rgba="0.95 0.55 0.10 1.0"/></material>
   <material name="laser_yellow"><color rgba="0.95 0.85 0.10 1.0"/></material>
@@ -49,7 +49,7 @@
     <visual>
       <origin xyz="0 0 ${body_clearance + (body_height - body_clearance) / 2}" rpy="0 0 0"/>
       <geometry><box size="${body_length} ${body_width} ${body_height - body_clearance}"/></geometry>
-      <material name="body_grey"/>
+      <material name="body_blue"/>
     </visual>
     <collision>
       <origin xyz="0 0 ${body_clearance + (body_height - body_clearance) / 2}" rpy="0 0 0"/>
