@@ -110,7 +110,7 @@ bench: setup
 screenshot: setup
 	missing=""; for p in $(APT_VIEW_PACKAGES); do dpkg-query -W $$p >/dev/null 2>&1 || missing="$$missing $$p"; done
 	[ -z "$$missing" ] || { $(SUDO) apt-get update -qq; DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $(APT_VIEW_PACKAGES) >/dev/null; }
-	$(WSRUN) tools/rviz_screenshot.sh
+	$(WSRUN) bash tools/rviz_screenshot.sh
 
 clean:
 	rm -rf $(WS) $(VENV) results

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Start the simulated stack with rviz on a virtual screen and save what a user would see.
 # Usage (inside the built workspace, see `make screenshot`):
-#   tools/rviz_screenshot.sh [output.png] [seconds to wait] [extra roslaunch args...]
+#   bash tools/rviz_screenshot.sh [output.png] [seconds to wait] [extra roslaunch args...]
 set -euo pipefail
 out=${1:-results/rviz.png}
 wait_s=${2:-12}
