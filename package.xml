@@ -36,6 +36,7 @@
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-matplotlib</exec_depend>
   <!-- pip only: filterpy, mujoco (see requirements.txt) -->
 
+  <test_depend>roslaunch</test_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
 
