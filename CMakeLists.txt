@@ -56,7 +56,7 @@ if(CATKIN_ENABLE_TESTING)
   # Every launch file resolves: packages, node executables, includes and args.
   # (demo_rviz.launch needs rviz, which only `make screenshot` installs.)
   foreach(_launch bringup controller description experiment ground_truth_encoder localization
-      px4flow sim surface_sensing surface_sensing_sim)
+      px4flow record sim surface_sensing surface_sensing_sim)
     roslaunch_add_file_check(launch/${_launch}.launch IGNORE_UNSET_ARGS)
   endforeach()
   file(GLOB _rostests RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
