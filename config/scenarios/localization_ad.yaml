@@ -1,12 +1,15 @@
-# localization: the localization stack (scan matcher on the saved hall map, rectified odometry,
-# fusion) drives the robot: (a) across the running line with cars riding on it, then (d) a loop
-# with four 90 degree turns north of the line. The path follower takes its pose from
+# localization_ad: parts (a) and (d) of the localization experiment (the suite
+# config/scenarios/localization.yaml runs all four). The localization stack (scan matcher on
+# the saved hall map, rectified odometry, fusion) drives the robot: (a) across the running line
+# with cars riding on it, then (d) a loop with four 90 degree turns north of the line. The path follower takes its pose from
 # /localization/odom. Parts (b) and (c) are localization_straddle and localization_carried.
 # Needs maps/assembly_hall.yaml (maps/generate_hall_map.py). Format: experiments/README.md.
 experiment:
   description: "Localization: (a) cross the line among cars, (d) loop with turns"
   duration_s: 90.0
   evaluation: localization         # experiments/evaluations/localization.py
+  controllers: [compensated]
+  real_time_factor: 1.0            # the matcher must keep pace with the scans
   evaluation_params:
     parts:                         # name: [t_start_s, t_end_s]
       a_cross: [2.0, 22.0]

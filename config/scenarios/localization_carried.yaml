@@ -1,13 +1,15 @@
 # localization_carried: part (c) of the localization experiment: the robot stands fully on the
-# line with its wheels still (no commands: the path follower listens to a silent topic; run it
-# with --controllers nominal, whose zero command holds the wheels: the compensated controller
-# would hold the robot in place against the line) and is carried at 0.20 m/s for ~4.8 m between
+# line with its wheels still (no commands: the path follower listens to a silent topic; it runs
+# the nominal controller, whose zero command holds the wheels: the compensated controller would
+# hold the robot in place against the line) and is carried at 0.20 m/s for ~4.8 m between
 # a car ahead and a car behind. The encoders see nothing; a matcher that trusted the cars would
 # stay put. Format: experiments/README.md.
 experiment:
   description: "Localization (c): carried on the line between two cars, wheels still"
   duration_s: 26.0
   evaluation: localization
+  controllers: [nominal]           # the targets bound this run
+  real_time_factor: 1.0            # the matcher must keep pace with the scans
   evaluation_params:
     parts:
       c_carried: [1.0, 26.0]

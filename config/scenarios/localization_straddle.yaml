@@ -5,6 +5,8 @@ experiment:
   description: "Localization (b): hold straddling the edge while a car passes"
   duration_s: 28.0
   evaluation: localization
+  controllers: [compensated]
+  real_time_factor: 1.0            # the matcher must keep pace with the scans
   evaluation_params:
     parts:
       b_straddle: [1.0, 28.0]

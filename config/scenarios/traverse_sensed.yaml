@@ -9,13 +9,13 @@ experiment:
     start_s: 2.0                   # s sim, deviation counted from here (the follower's start)
   targets:                         # for the compensated controller (checked and reported)
     max_deviation_m: 0.020           # issue 4: <= 2.0 cm at 0.10 m/s
+  # real time: px4flow_node stamps frames with their receive time, so the serial chain must
+  # keep pace with sim time; as fast as possible on 2 shared cores it falls behind and goes
+  # stale (hold_straddle_sensed at rtf 0: one stale stop, 3.2 cm; at rtf 1: 0.5 cm)
+  real_time_factor: 1.0            # run_experiment.py --rtf overrides it
   launch_args:                     # extra arguments of launch/experiment.launch
     sensing: estimated
     extra_launch: $(find assembly_line_nav)/launch/surface_sensing_sim.launch
-    # real time: px4flow_node stamps frames with their receive time, so the serial chain must
-    # keep pace with sim time; as fast as possible on 2 shared cores it falls behind and goes
-    # stale (hold_straddle_sensed at rtf 0: one stale stop, 3.2 cm; at rtf 1: 0.5 cm)
-    real_time_factor: 1.0
 
 line_sim:
   px4flow_devices: true            # one SimulatedPX4Flow pty per optic frame
