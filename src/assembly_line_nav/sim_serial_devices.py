@@ -130,7 +130,33 @@ class PtyDevice:
         self.close()
 
 
-class SimulatedPX4Flow:
+class _PtyBackedDevice:
+    """What every simulated serial device shares: its pty, link path, counters, noise, unplug."""
+
+    _pty: PtyDevice
+
+    @property
+    def link_path(self) -> str:
+        return self._pty.link_path
+
+    @property
+    def bytes_dropped(self) -> int:
+        return self._pty.bytes_dropped
+
+    @property
+    def bytes_written(self) -> int:
+        return self._pty.bytes_written
+
+    def inject_bytes(self, data: bytes) -> None:
+        """Write raw bytes into the stream now (line noise)."""
+        self._pty.write(data)
+
+    def close(self) -> None:
+        """Unplug the device."""
+        self._pty.close()
+
+
+class SimulatedPX4Flow(_PtyBackedDevice):
     """A PX4Flow on a pty, driven by the simulator's true relative velocity.
 
     :param link_path: where to put the symlink to the pty slave.
@@ -179,22 +205,6 @@ class SimulatedPX4Flow:
         self.frames_sent = 0
 
     # public state -------------------------------------------------------------------------
-    @property
-    def link_path(self) -> str:
-        return self._pty.link_path
-
-    @property
-    def bytes_dropped(self) -> int:
-        return self._pty.bytes_dropped
-
-    @property
-    def bytes_written(self) -> int:
-        return self._pty.bytes_written
-
-    def inject_bytes(self, data: bytes) -> None:
-        """Write raw bytes into the stream now (line noise)."""
-        self._pty.write(data)
-
     def corrupt_next_frames(self, count: int = 1) -> None:
         """Flip one payload byte in each of the next ``count`` flow frames (CRC errors)."""
         self._corrupt_next += count
@@ -272,12 +282,8 @@ class SimulatedPX4Flow:
         self._pty.write(frame)
         self.frames_sent += 1
 
-    def close(self) -> None:
-        """Unplug the device."""
-        self._pty.close()
 
-
-class SimulatedEncoderDevice:
+class SimulatedEncoderDevice(_PtyBackedDevice):
     """The ground-truth encoder Arduino on a pty, driven by the true surface speed.
 
     :param link_path: where to put the symlink to the pty slave.
@@ -314,18 +320,6 @@ class SimulatedEncoderDevice:
         self.resets = 0
         self._had_reader = False
 
-    @property
-    def link_path(self) -> str:
-        return self._pty.link_path
-
-    @property
-    def bytes_dropped(self) -> int:
-        return self._pty.bytes_dropped
-
-    def inject_bytes(self, data: bytes) -> None:
-        """Write raw bytes into the stream now (line noise)."""
-        self._pty.write(data)
-
     def update(self, t: float, surface_speed: float) -> None:
         """Advance to sim time ``t`` (s); ``surface_speed`` (m/s) held since the previous call."""
         if self._t_last is None or t < self._t_last:
@@ -354,7 +348,3 @@ class SimulatedEncoderDevice:
             self._next_sample_t += 1.0 / self.rate_hz
         self._position_ticks += surface_speed * (t - cursor) * self.ticks_per_metre
         self._t_last = t
-
-    def close(self) -> None:
-        """Unplug the device."""
-        self._pty.close()
