@@ -18,6 +18,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .config_fields import numeric_dataclass_from_dict
+
 
 class PathError(ValueError):
     """A path or follower parameter is malformed; the message says what to fix."""
@@ -54,15 +56,7 @@ class FollowerConfig:
 
     @classmethod
     def from_dict(cls, cfg):
-        known = {f.name for f in fields(cls)}
-        unknown = set(cfg) - known
-        if unknown:
-            raise PathError(f'unknown follower parameters {sorted(unknown)}; known: '
-                            f'{sorted(known)}')
-        try:
-            out = cls(**{k: float(v) for k, v in cfg.items()})
-        except (TypeError, ValueError) as exc:
-            raise PathError(f'follower parameters must be numbers: {exc}') from None
+        out = numeric_dataclass_from_dict(cls, cfg, PathError, 'follower')
         out.validate()
         return out
 

@@ -18,10 +18,11 @@ surface data (or a wheel on the line flagged stale) brakes every wheel relative 
 The class is pure: time is passed in, nothing here imports rospy.
 """
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
+from .config_fields import numeric_dataclass_from_dict
 from .swerve_kinematics import choose_steering, contact_velocities, wrap_angle
 
 # Status levels, in the order of diagnostic_msgs/DiagnosticStatus.
@@ -86,16 +87,8 @@ class ControllerConfig:
     @classmethod
     def from_dict(cls, values):
         """Build from a parameter dict; unknown keys are an error (catches typos)."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ControllerConfigError(f'unknown controller parameters {unknown}; '
-                                        f'known: {sorted(known)}')
-        try:
-            cfg = cls(**{k: float(v) for k, v in values.items()})
-        except (TypeError, ValueError) as exc:
-            raise ControllerConfigError(f'controller parameters must be numbers: {exc}') from None
-        return cfg.validate()
+        return numeric_dataclass_from_dict(cls, values, ControllerConfigError,
+                                           'controller').validate()
 
 
 @dataclass
