@@ -137,7 +137,13 @@ def main(argv=None):
                     help='controller.<key>, follower.<key> or sim.<section>.<key> = values')
     ap.add_argument('--metrics', default='', help='comma-separated metric names to print')
     args = ap.parse_args(argv)
-    _, scenario = run_experiment.load_scenario(args.scenario)
+    try:
+        _, scenario = run_experiment.load_scenario(args.scenario)
+    except run_experiment.ScenarioError as exc:
+        ap.error(str(exc))
+    if 'parts' in scenario['experiment']:
+        ap.error(f'{args.scenario} is a suite of {scenario["experiment"]["parts"]}: '
+                 'name one of its parts')
     evaluation = __import__(f'evaluations.{scenario["experiment"]["evaluation"]}',
                             fromlist=['evaluate'])
     axes = parse_vary(args.vary)
