@@ -55,9 +55,10 @@ map_update:                      # mapping mode only
   angle_rad: 0.05
   period_s: 2.0
 
-velocity_filter:
-  accel_noise: 0.005             # m^2/s^3, white acceleration of the body twist
-  angular_accel_noise: 0.005     # rad^2/s^3
+velocity_filter:                 # velocity_filter.VelocityFilter: constant body acceleration
+  jerk_noise: 1.56               # m^2/s^5, white jerk: (0.5 * 0.5 m/s^2 per 0.04 s pose)^2 * 0.04 s
+  angular_jerk_noise: 1.56       # rad^2/s^5, the same for yaw
+  smoothing_lag_s: 0.16          # s, the smoothed twist is this far behind the newest pose
   gate_chi2: 25.0                # Mahalanobis gate on matched poses (3 dof)
-  maneuver_chi2: 6.0             # innovation above which a step is a manoeuvre ...
-  maneuver_gain: 50.0            # ... and gets this much more process noise (scaled)
+  max_rejections: 5              # refusals in a row after which the filter restarts at the pose
+  max_gap_s: 1.0                 # s, a longer gap between poses restarts the pose (twist kept)
