@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
-"""Run one experiment scenario with both controllers and write metrics and plots.
+"""Run one experiment scenario with its controllers and write metrics and plots.
 
     experiments/run_experiment.py --scenario traverse [--summary] [--controllers nominal]
 
-For each controller the scenario is one ``roslaunch`` of launch/experiment.launch (the real
-nodes, on sim time) on a master of its own (a free port), ended by the recorder when the
-scenario's duration is reached. The recorder's logs are evaluated by
+For each controller (the scenario's ``experiment.controllers``, default both, unless
+--controllers says otherwise) the scenario is one ``roslaunch`` of launch/experiment.launch (the
+real nodes, on sim time, at the scenario's ``experiment.real_time_factor`` unless --rtf says
+otherwise) on a master of its own (a free port), ended by the recorder when the scenario's
+duration is reached. A suite (``experiment.parts``) runs each part in turn and merges their
+metrics into ``results/<suite>/metrics.json``. The recorder's logs are evaluated by
 ``experiments/evaluations/<kind>.py`` and written to ``results/<scenario>/``: ``metrics.json``
 (objects ``compensated`` and ``nominal``) and PNG plots. Run inside the built workspace
 (``make experiment SCENARIO=<name>`` does that). The scenario format is in experiments/README.md.

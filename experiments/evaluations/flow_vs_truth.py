@@ -378,21 +378,22 @@ def plot(logs, scenario, world, out_dir):
             if m.any():
                 ax.plot(log.line_est_t[m], log.line_est_v[m] @ direction, color='tab:blue',
                         lw=1.4, label='filtered (line_velocity)')
+            m = (log.line_t >= lo) & (log.line_t <= hi)
+            ax.plot(log.line_t[m], log.line_v[m] @ direction, 'k-', lw=2.0,
+                    label='ground truth (line_sim)')
             m = (log.encoder_t >= lo) & (log.encoder_t <= hi)
-            if m.any():
+            if m.any():   # on top of the truth, which it follows to about 1 mm/s
                 ax.plot(log.encoder_t[m], log.encoder_speed[m], color='tab:orange', lw=1.0,
                         ls='--', label='treadmill encoder')
-            m = (log.line_t >= lo) & (log.line_t <= hi)
-            ax.plot(log.line_t[m], log.line_v[m] @ direction, 'k-', lw=1.2,
-                    label='ground truth')
-            for ts, text in ((t_on, 'on'), (t_off, 'off'), (t_rest, 'at rest')):
+            top = ax.get_ylim()[1]
+            for k, (ts, text) in enumerate(((t_on, 'on'), (t_off, 'off'), (t_rest, 'at rest'))):
                 if math.isfinite(ts) and lo <= ts <= hi:
                     ax.axvline(ts, color='k', ls=':', lw=0.8)
-                    ax.text(ts, ax.get_ylim()[1], f' {text}', va='top', fontsize=8)
+                    ax.text(ts, top * (0.97 - 0.07 * k), f' {text}', va='top', fontsize=8)
             ax.set_ylabel('belt speed along the line (m/s)')
             ax.set_title('optic-flow surface sensing against ground truth (cf. paper Fig. 4)')
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc='upper right', ncol=2, markerscale=6)
+            ax.legend(fontsize=7, loc='lower center', ncol=3, markerscale=6)
             ax = axes[1]
             m = (log.line_est_t >= lo) & (log.line_est_t <= hi)
             if m.any():
@@ -403,7 +404,8 @@ def plot(logs, scenario, world, out_dir):
             targets = scenario.get('experiment', {}).get('targets', {})
             if targets.get('rmse_on_mps'):
                 for sign in (-1, 1):
-                    ax.axhline(sign * 100 * targets['rmse_on_mps'], color='k', ls='--', lw=0.7)
+                    ax.axhline(sign * 100 * targets['rmse_on_mps'], color='k', ls='--', lw=0.7,
+                               label='rmse_on_mps target (an RMS bound)' if sign > 0 else None)
             ax.set_ylabel('error (cm/s)')
             ax.set_xlabel('sim time (s)')
             ax.set_xlim(lo, hi)
