@@ -2,7 +2,8 @@
 #
 #   make demo                  set up everything, then run the main job (the traverse experiment)
 #   make test                  set up everything, then lint + unit tests + rostests; ends "N passed, N failed"
-#   make experiment SCENARIO=traverse|traverse_fast|hold_on|hold_straddle|...
+#   make experiment SCENARIO=traverse|traverse_fast|hold_on|hold_straddle|hold_straddle_across|
+#                            traverse_sensed|hold_straddle_sensed|flow_vs_truth|localization
 #   make bench                 benchmarks (print numbers, assert nothing)
 #
 # Set-up is idempotent: apt packages are installed only when missing, the venv only when
@@ -97,12 +98,10 @@ experiment: setup $(HALL_MAP)
 experiments: setup $(HALL_MAP)
 	$(WSRUN) for s in traverse traverse_fast hold_on hold_straddle hold_straddle_across; do $(PY) experiments/run_experiment.py --scenario $$s; done
 
-# The localization experiment's four parts (a)-(d), at real-time speed (the matcher must keep
-# pace with the scans); (c) is carried by the line, so it runs the nominal controller.
+# The localization experiment's four parts (a)-(d): a suite of three scenarios, each with its
+# own controller and real-time factor (config/scenarios/localization*.yaml).
 localization: setup $(HALL_MAP)
-	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization --controllers compensated --rtf 1
-	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization_straddle --controllers compensated --rtf 1
-	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization_carried --controllers nominal --rtf 1
+	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization
 
 bench: setup
 	$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
