@@ -55,9 +55,10 @@ map_update:                      # mapping mode only
   angle_rad: 0.05
   period_s: 2.0
 
-velocity_filter:                 # velocity_filter.VelocityFilter: constant body acceleration
-  jerk_noise: 1.56               # m^2/s^5, white jerk: (0.5 * 0.5 m/s^2 per 0.04 s pose)^2 * 0.04 s
-  angular_jerk_noise: 1.56       # rad^2/s^5, the same for yaw
+velocity_filter:                 # velocity_filter.VelocityFilter (Singer manoeuvre model)
+  maneuver_accel_std: 0.5        # m/s^2, RMS body acceleration (the path follower's cap)
+  angular_maneuver_accel_std: 0.5  # rad/s^2
+  maneuver_time_s: 0.6           # s, correlation time of the acceleration (one speed ramp)
   smoothing_lag_s: 0.16          # s, the smoothed twist is this far behind the newest pose
   gate_chi2: 25.0                # Mahalanobis gate on matched poses (3 dof)
   max_rejections: 5              # refusals in a row after which the filter restarts at the pose

@@ -1,11 +1,15 @@
-"""The robot's absolute velocity from matched poses: a constant-acceleration Kalman filter with a
+"""The robot's absolute velocity from matched poses: a manoeuvring-target Kalman filter with a
 fixed-lag smoother.
 
-State (9, filterpy ``ExtendedKalmanFilter``): the pose ``(x, y, yaw)`` in map, the body twist
-``(vx, vy, wz)`` in base_footprint and its rate ``(ax, ay, alpha)`` (the time derivative of the
-body twist). The twist rate is driven by white jerk (the Wiener-process acceleration model of
-Bar-Shalom, Li and Kirubarajan, *Estimation with Applications to Tracking and Navigation*,
-6.3.3). Each matched pose is a measurement with the matcher's covariance.
+State (9): the pose ``(x, y, yaw)`` in map, the body twist ``(vx, vy, wz)`` in base_footprint and
+its rate ``(ax, ay, alpha)`` (the time derivative of the body twist). The twist rate is a
+manoeuvre acceleration of Singer's model (R. A. Singer, "Estimating optimal tracking filter
+performance for manned maneuvering targets", IEEE Trans. AES 6(4), 1970): a first-order
+Gauss-Markov process with RMS ``maneuver_accel_std`` and correlation time ``maneuver_time_s``.
+Over one pose period it acts as white jerk (a constant-acceleration model that follows a speed
+ramp without lag); over a gap in the poses the acceleration decays, so the prediction falls back
+to constant velocity instead of extrapolating a ramp. Each matched pose is a measurement with the
+matcher's covariance (an extended Kalman filter; the process noise by Van Loan's method).
 
 Two outputs:
 
@@ -25,10 +29,11 @@ estimate stays late at every kink and, turned up to react faster, noisy at stand
 a few poses removes that dilemma: the smoother sees the kink from both sides. Its latency is
 explicit in the stamp.
 
-Jerk density: the acceleration may change by up to ``da`` within one pose period ``T``; for this
-model Bar-Shalom's guideline is ``sqrt(q T)`` in [0.5, 1] ``da``. With the path follower's
-acceleration cap da = 0.5 m/s^2 (and 0.5 rad/s^2), T = 0.04 s and the factor 0.5,
-q = (0.25 m/s^2)^2 / 0.04 s = 1.56 m^2/s^5 (``jerk_noise``, ``angular_jerk_noise``).
+Defaults: the RMS manoeuvre acceleration is the path follower's acceleration cap, 0.5 m/s^2
+(0.5 rad/s^2 for yaw), held for about the duration of one of its speed ramps, 0.6 s
+(0.3 m/s at 0.5 m/s^2); the equivalent white-jerk density over a pose period,
+2 sigma^2 / tau = 0.83 m^2/s^5, is within Bar-Shalom's guideline for a constant-acceleration
+filter (sqrt(q T) of 0.5 to 1 times the acceleration change per period T = 0.04 s).
 
 A constant *body* twist follows a turn without lag (a constant map-frame velocity would lag by
 v * wz); the twist rate also covers a holonomic robot that turns while driving straight (its
@@ -38,7 +43,7 @@ body velocity rotates at wz). Raw differencing of 25 Hz poses is as noisy as the
 import math
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
+from scipy.linalg import expm
 
 DIM = 9
 _POSE = slice(0, 3)
@@ -50,35 +55,44 @@ def _wrap(a):
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-class _TwistRateEKF(ExtendedKalmanFilter):
-    def predict_x(self, u=0):
-        self.x = _move(self.x, u)
+def _gains(alpha, dt):
+    """Singer-model integrals over ``dt``: decay of the acceleration, its effect on the
+    velocity and on the position (dt^2 / 2 for a persistent acceleration)."""
+    e = math.exp(-alpha * dt)
+    g1 = (1.0 - e) / alpha
+    g2 = (dt - g1) / alpha
+    return e, g1, g2
 
 
-def _midpoint(x, dt):
-    """Heading and body velocity at the middle of a step of ``dt`` (the midpoint rule)."""
-    yaw_mid = x[2, 0] + 0.5 * x[5, 0] * dt + 0.125 * x[8, 0] * dt * dt
-    u = x[3:5, 0] + 0.5 * x[6:8, 0] * dt
-    return yaw_mid, u
-
-
-def _move(x, dt):
-    """Propagate the state by ``dt`` s with a constant twist rate (body frame)."""
-    yaw_mid, u = _midpoint(x, dt)
+def _move(x, dt, alpha):
+    """Propagate the state (9,) by ``dt`` s: body twist plus a decaying twist rate; the map
+    displacement by the midpoint rule."""
+    e, g1, g2 = _gains(alpha, dt)
+    g2_half = _gains(alpha, 0.5 * dt)[2]
+    yaw_mid = x[2] + 0.5 * x[5] * dt + x[8] * g2_half
     c, s = math.cos(yaw_mid), math.sin(yaw_mid)
+    u = x[3:5] * dt + x[6:8] * g2                     # body displacement
     x = x.copy()
-    x[0, 0] += (c * u[0] - s * u[1]) * dt
-    x[1, 0] += (s * u[0] + c * u[1]) * dt
-    x[2, 0] += x[5, 0] * dt + 0.5 * x[8, 0] * dt * dt
-    x[3:6, 0] += x[6:9, 0] * dt
+    x[0] += c * u[0] - s * u[1]
+    x[1] += s * u[0] + c * u[1]
+    x[2] += x[5] * dt + x[8] * g2
+    x[3:6] += x[6:9] * g1
+    x[6:9] *= e
     return x
 
 
-def _jerk_block(q, dt):
-    """Discrete covariance of (position, velocity, acceleration) under white jerk ``q``."""
-    return q * np.array([[dt ** 5 / 20, dt ** 4 / 8, dt ** 3 / 6],
-                         [dt ** 4 / 8, dt ** 3 / 3, dt ** 2 / 2],
-                         [dt ** 3 / 6, dt ** 2 / 2, dt]])
+def _axis_noise(alpha, sigma, dt):
+    """Discrete process noise of (position, velocity, acceleration) of one axis of Singer's
+    model (acceleration RMS ``sigma``, decay rate ``alpha``), by Van Loan's method."""
+    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -alpha]])
+    qc = np.zeros((3, 3))
+    qc[2, 2] = 2.0 * alpha * sigma ** 2
+    m = np.zeros((6, 6))
+    m[:3, :3], m[:3, 3:], m[3:, 3:] = -a, qc, a.T
+    v = expm(m * dt)
+    phi = v[3:, 3:].T
+    q = phi @ v[:3, 3:]
+    return 0.5 * (q + q.T)
 
 
 def _positive(name, v):
@@ -88,10 +102,11 @@ def _positive(name, v):
 
 
 class VelocityFilter:
-    """Constant-body-acceleration filter over matched poses, with a fixed-lag smoother.
+    """Manoeuvring-target filter over matched poses, with a fixed-lag smoother.
 
-    :param jerk_noise: white-jerk spectral density of the linear body twist (m^2/s^5).
-    :param angular_jerk_noise: same for yaw (rad^2/s^5).
+    :param maneuver_accel_std: RMS of the body twist rate, linear (m/s^2).
+    :param angular_maneuver_accel_std: same for yaw (rad/s^2).
+    :param maneuver_time_s: correlation time of the twist rate (s).
     :param smoothing_lag_s: how far behind the newest pose :meth:`smoothed_velocity` estimates
         (s); 0 gives the filtered twist at the newest pose.
     :param gate_chi2: Mahalanobis gate (3 dof) above which a pose is refused as an outlier.
@@ -99,18 +114,17 @@ class VelocityFilter:
     :param max_gap_s: a gap between poses longer than this restarts the filter (the twist is
         kept, its rate zeroed).
     :param initial_velocity_std: std of the twist after a (re)start (m/s, rad/s).
-    :param initial_accel_std: std of the twist rate after a (re)start (m/s^2, rad/s^2).
     """
 
-    def __init__(self, jerk_noise=1.56, angular_jerk_noise=1.56, smoothing_lag_s=0.16,
-                 gate_chi2=25.0, max_rejections=5, max_gap_s=1.0, initial_velocity_std=0.3,
-                 initial_accel_std=0.5):
-        self.q_lin = _positive('jerk_noise', jerk_noise)
-        self.q_ang = _positive('angular_jerk_noise', angular_jerk_noise)
+    def __init__(self, maneuver_accel_std=0.5, angular_maneuver_accel_std=0.5,
+                 maneuver_time_s=0.6, smoothing_lag_s=0.16, gate_chi2=25.0, max_rejections=5,
+                 max_gap_s=1.0, initial_velocity_std=0.3):
+        self.sigma_lin = _positive('maneuver_accel_std', maneuver_accel_std)
+        self.sigma_ang = _positive('angular_maneuver_accel_std', angular_maneuver_accel_std)
+        self.alpha = 1.0 / _positive('maneuver_time_s', maneuver_time_s)
         self.gate = _positive('gate_chi2', gate_chi2)
         self.max_gap = _positive('max_gap_s', max_gap_s)
         self.v0_std = _positive('initial_velocity_std', initial_velocity_std)
-        self.a0_std = _positive('initial_accel_std', initial_accel_std)
         if isinstance(smoothing_lag_s, bool) or not isinstance(smoothing_lag_s, (int, float)) \
                 or not 0.0 <= smoothing_lag_s <= self.max_gap:
             raise ValueError('velocity_filter: smoothing_lag_s must be in [0, max_gap_s], got '
@@ -121,8 +135,9 @@ class VelocityFilter:
             raise ValueError(f'velocity_filter: max_rejections must be an integer >= 1, got '
                              f'{max_rejections!r}')
         self.max_rejections = max_rejections
-        self.kf = _TwistRateEKF(dim_x=DIM, dim_z=3)
-        self._h = np.hstack([np.eye(3), np.zeros((3, DIM - 3))])
+        self.x = np.zeros(DIM)
+        self.P = np.eye(DIM)
+        self._noise_cache = {}
         # one entry per step since the last (re)start: (stamp, F into it, prior x, prior P,
         # posterior x, posterior P); the first entry has no F
         self._history = []
@@ -136,37 +151,51 @@ class VelocityFilter:
         return self.stamp is not None
 
     def reset(self, pose, stamp, covariance=None, velocity_body=None):
-        """Restart at ``pose`` (x, y, yaw) with zero (or the given body) twist, zero twist rate."""
-        self.kf.x = np.zeros((DIM, 1))
-        self.kf.x[_POSE, 0] = pose
+        """Restart at ``pose`` (x, y, yaw) with zero (or the given body) twist; the twist rate
+        starts at zero with its stationary spread."""
+        self.x = np.zeros(DIM)
+        self.x[_POSE] = pose
         if velocity_body is not None:
-            self.kf.x[_TWIST, 0] = velocity_body
+            self.x[_TWIST] = velocity_body
         p = np.zeros((DIM, DIM))
         p[_POSE, _POSE] = np.diag([0.01, 0.01, 0.01]) if covariance is None else covariance
         p[_TWIST, _TWIST] = np.eye(3) * self.v0_std ** 2
-        p[_RATE, _RATE] = np.eye(3) * self.a0_std ** 2
-        self.kf.P = p
+        p[_RATE, _RATE] = np.diag([self.sigma_lin ** 2] * 2 + [self.sigma_ang ** 2])
+        self.P = p
         self.stamp = float(stamp)
         self.rejections = 0
-        self._history = [(self.stamp, None, None, None, self.kf.x.copy(), p.copy())]
+        self._history = [(self.stamp, None, None, None, self.x.copy(), p.copy())]
+
+    def _noise_blocks(self, dt):
+        key = round(dt, 6)
+        if key not in self._noise_cache:
+            if len(self._noise_cache) > 64:
+                self._noise_cache.clear()
+            self._noise_cache[key] = (_axis_noise(self.alpha, self.sigma_lin, dt),
+                                      _axis_noise(self.alpha, self.sigma_ang, dt))
+        return self._noise_cache[key]
 
     def _matrices(self, dt):
         """Jacobian F of :func:`_move` and process noise Q for a step of ``dt``."""
-        yaw_mid, u = _midpoint(self.kf.x, dt)
+        x = self.x
+        e, g1, g2 = _gains(self.alpha, dt)
+        g2_half = _gains(self.alpha, 0.5 * dt)[2]
+        yaw_mid = x[2] + 0.5 * x[5] * dt + x[8] * g2_half
         c, s = math.cos(yaw_mid), math.sin(yaw_mid)
         rot = np.array([[c, -s], [s, c]])
-        d_yaw = np.array([-(s * u[0] + c * u[1]) * dt,       # d(map displacement)/d(yaw_mid)
-                          (c * u[0] - s * u[1]) * dt])
+        u = x[3:5] * dt + x[6:8] * g2
+        d_yaw = np.array([-(s * u[0] + c * u[1]), c * u[0] - s * u[1]])   # d(map disp)/d(yaw)
         f = np.eye(DIM)
         f[0:2, 2] = d_yaw
         f[0:2, 5] = d_yaw * dt / 2
-        f[0:2, 8] = d_yaw * dt * dt / 8
+        f[0:2, 8] = d_yaw * g2_half
         f[0:2, 3:5] = rot * dt
-        f[0:2, 6:8] = rot * dt * dt / 2
-        f[2, 5], f[2, 8] = dt, dt * dt / 2
-        f[3, 6] = f[4, 7] = f[5, 8] = dt
+        f[0:2, 6:8] = rot * g2
+        f[2, 5], f[2, 8] = dt, g2
+        f[3, 6] = f[4, 7] = f[5, 8] = g1
+        f[6, 6] = f[7, 7] = f[8, 8] = e
+        b, ba = self._noise_blocks(dt)
         q = np.zeros((DIM, DIM))
-        b = _jerk_block(self.q_lin, dt)
         # position is in map, velocity and rate in the body: rotate the cross terms
         q[0:2, 0:2] = np.eye(2) * b[0, 0]
         q[0:2, 3:5] = rot * b[0, 1]
@@ -178,18 +207,19 @@ class VelocityFilter:
         q[6:8, 0:2] = q[0:2, 6:8].T
         q[6:8, 3:5] = q[3:5, 6:8].T
         yaw_idx = (2, 5, 8)
-        q[np.ix_(yaw_idx, yaw_idx)] = _jerk_block(self.q_ang, dt)
+        q[np.ix_(yaw_idx, yaw_idx)] = ba
         return f, q
+
+    def _predict(self, dt):
+        f, q = self._matrices(dt)
+        return _move(self.x, dt, self.alpha), f @ self.P @ f.T + q, f
 
     def predict_pose(self, stamp):
         """(pose (3,), covariance (3, 3)) predicted at ``stamp``, without changing the state."""
-        dt = float(stamp) - self.stamp
-        f, q = self._matrices(dt)
-        x = _move(self.kf.x, dt)
-        p = f @ self.kf.P @ f.T + q
-        pose = x[_POSE, 0].copy()
+        x, p, _ = self._predict(float(stamp) - self.stamp)
+        pose = x[_POSE].copy()
         pose[2] = _wrap(pose[2])
-        return pose, p[_POSE, _POSE]
+        return pose, p[_POSE, _POSE].copy()
 
     def update(self, pose, covariance, stamp):
         """Fuse a matched pose (x, y, yaw) with covariance (3, 3) taken at ``stamp``.
@@ -212,23 +242,23 @@ class VelocityFilter:
         if dt > self.max_gap:
             # a gap: restart the pose, keep the twist (a carried robot keeps moving)
             self.restarts += 1
-            self.reset(pose, stamp, r, velocity_body=self.kf.x[_TWIST, 0].copy())
+            self.reset(pose, stamp, r, velocity_body=self.x[_TWIST].copy())
             return True
-        f, self.kf.Q = self._matrices(dt)
-        self.kf.F = f
-        self.kf.predict(u=dt)
+        x, p, f = self._predict(dt)
         self.stamp = float(stamp)
-        prior = (self.kf.x.copy(), self.kf.P.copy())
-        z = pose.copy()
-        z[2] = self.kf.x[2, 0] + _wrap(z[2] - self.kf.x[2, 0])
-        innov = z - self.kf.x[_POSE, 0]
-        d2 = float(innov @ np.linalg.solve(self.kf.P[_POSE, _POSE] + r, innov))
+        innov = pose - x[_POSE]
+        innov[2] = _wrap(innov[2])
+        s = p[_POSE, _POSE] + r
+        d2 = float(innov @ np.linalg.solve(s, innov))
         used = d2 <= self.gate
         if used:
             self.rejections = 0
-            self.kf.update(z.reshape(3, 1), HJacobian=lambda _x: self._h, Hx=lambda x: x[_POSE],
-                           R=r)
-            self.kf.x[2, 0] = _wrap(self.kf.x[2, 0])
+            gain = np.linalg.solve(s, p[_POSE, :]).T           # P H^T S^-1
+            x_post = x + gain @ innov
+            x_post[2] = _wrap(x_post[2])
+            ikh = np.eye(DIM)
+            ikh[:, _POSE] -= gain
+            p_post = ikh @ p @ ikh.T + gain @ r @ gain.T       # Joseph form
         else:
             self.rejections += 1
             self.total_rejections += 1
@@ -236,7 +266,10 @@ class VelocityFilter:
                 self.restarts += 1
                 self.reset(pose, stamp, r)
                 return True
-        self._history.append((self.stamp, f, *prior, self.kf.x.copy(), self.kf.P.copy()))
+            x_post, p_post = x.copy(), p.copy()
+        x[2] = _wrap(x[2])
+        self._history.append((self.stamp, f, x, p, x_post, p_post))
+        self.x, self.P = x_post, p_post
         self._trim_history()
         return used
 
@@ -251,11 +284,11 @@ class VelocityFilter:
 
     def velocity_body(self):
         """(vx, vy, wz) in base_footprint at the newest pose (filtered) and its 3x3 covariance."""
-        return self.kf.x[_TWIST, 0].copy(), self.kf.P[_TWIST, _TWIST].copy()
+        return self.x[_TWIST].copy(), self.P[_TWIST, _TWIST].copy()
 
     def acceleration_body(self):
         """(ax, ay, alpha), the rate of the body twist (filtered), and its 3x3 covariance."""
-        return self.kf.x[_RATE, 0].copy(), self.kf.P[_RATE, _RATE].copy()
+        return self.x[_RATE].copy(), self.P[_RATE, _RATE].copy()
 
     def smoothed_velocity(self):
         """(stamp, (vx, vy, wz) in base_footprint, 3x3 covariance) smoothed over the poses up to
@@ -270,21 +303,21 @@ class VelocityFilter:
             x_post, p_post = hist[k - 1][4], hist[k - 1][5]
             gain = np.linalg.solve(p_prior, f @ p_post).T        # P_post F^T P_prior^-1
             d = xs - x_prior
-            d[2, 0] = _wrap(d[2, 0])
+            d[2] = _wrap(d[2])
             xs = x_post + gain @ d
             ps = p_post + gain @ (ps - p_prior) @ gain.T
         ps = 0.5 * (ps + ps.T)
-        return hist[0][0], xs[_TWIST, 0].copy(), ps[_TWIST, _TWIST].copy()
+        return hist[0][0], xs[_TWIST].copy(), ps[_TWIST, _TWIST].copy()
 
     def velocity_map(self):
         """(vx, vy, wz) in map at the newest pose (filtered) and its 3x3 covariance."""
         v, p = self.velocity_body()
-        yaw = self.kf.x[2, 0]
-        c, s = math.cos(yaw), math.sin(yaw)
+        c, s = math.cos(self.x[2]), math.sin(self.x[2])
         rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         return rot @ v, rot @ p @ rot.T
 
     def pose(self):
-        x = self.kf.x[_POSE, 0].copy()
+        """(x, y, yaw) in map at the newest pose (filtered) and its 3x3 covariance."""
+        x = self.x[_POSE].copy()
         x[2] = _wrap(x[2])
-        return x, self.kf.P[_POSE, _POSE].copy()
+        return x, self.P[_POSE, _POSE].copy()

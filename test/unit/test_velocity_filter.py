@@ -6,7 +6,7 @@ matcher's (3 mm, 0.01 deg) and that covariance given to the filter. Stated bound
 
 - noise-free speed ramp at 0.5 m/s^2: the smoothed twist within 0.5 cm/s from 0.2 s after a
   kink of the speed profile and within 2 cm/s at the kinks (it rounds them), the filtered one
-  within 0.5 cm/s from 0.4 s into the ramp (a constant-velocity filter lags by about 5 cm/s all
+  within 1.5 cm/s from 0.4 s into the ramp (a constant-velocity filter lags by about 6 cm/s all
   along the ramp);
 - noise-free turn (yaw rate ramped at 1 rad/s^2) and a holonomic spin while driving straight:
   within 0.5 cm/s and 0.01 rad/s of the truth once the change has settled;
@@ -14,7 +14,7 @@ matcher's (3 mm, 0.01 deg) and that covariance given to the filter. Stated bound
   the filtered twist 4.1-4.5, the former constant-velocity filter 2.9-3.5 cm/s);
 - standstill with noise: smoothed RMS <= 1.5 cm/s, its covariance covering the error (normalised
   error squared of (vx, vy) on average below 3);
-- a trajectory drawn from the filter's own model (white jerk of the stated density) with the
+- a trajectory drawn from the filter's own model (Singer's decaying acceleration) with the
   poses' true covariance: the normalised error squared of the smoothed (vx, vy) averages 2
   (1.5 to 2.6), i.e. the covariance is neither optimistic nor pessimistic.
 """
@@ -22,6 +22,7 @@ import math
 import unittest
 
 import numpy as np
+from scipy.signal import lfilter
 
 from assembly_line_nav.velocity_filter import VelocityFilter
 
@@ -97,7 +98,7 @@ class TestLagFreeTracking(unittest.TestCase):
         _, filtered, smoothed = run(times, poses)
         window = (times >= 1.4) & (times <= 2.2)          # on the ramp (it ends at 2.2 s)
         err = np.abs(filtered[window, 0] - twists[window, 0])
-        self.assertLess(err.max(), 0.005, 'the filtered twist lags the ramp')
+        self.assertLess(err.max(), 0.015, 'the filtered twist lags the ramp')
         e, _ = smoothed_errors(smoothed, times, twists, 1.2, 2.0)
         self.assertLess(np.abs(e[:, 0]).max(), 0.005, 'the smoothed twist lags the ramp')
         e, _ = smoothed_errors(smoothed, times, twists, 0.0, 2.5)
@@ -157,22 +158,26 @@ class TestNoise(unittest.TestCase):
         self.assertLess(np.mean(nees), 3.0, 'velocity covariance does not cover the error')
 
     def test_covariance_consistent_on_the_model(self):
-        # a density that keeps the random drive in a robot's range over the run
-        q, q_ang = 0.02, 0.001
-        step, duration = 0.001, 8.0
+        # Singer's model: the twist rate a first-order Gauss-Markov process
+        sigma, sigma_ang, tau = 0.3, 0.2, 0.6
+        step, duration = 0.001, 6.0
+        decay = math.exp(-step / tau)
+        drive_std = np.array([sigma, sigma, sigma_ang]) * math.sqrt(1.0 - decay ** 2)
         nees = []
         for seed in range(4):
             rng = np.random.default_rng(100 + seed)
             n = int(duration / step) + 1
-            jerk = rng.normal(size=(n, 3)) * np.sqrt(np.array([q, q, q_ang]) / step)
-            rate = np.cumsum(jerk, axis=0) * step
+            drive = rng.normal(size=(n, 3)) * drive_std
+            drive[0] = rng.normal(size=3) * [sigma, sigma, sigma_ang]    # stationary start
+            rate = lfilter([1.0], [1.0, -decay], drive, axis=0)     # AR(1): the exact decay
             twist = np.cumsum(rate, axis=0) * step
 
             def profile(t, twist=twist):
                 return twist[min(int(t / step), len(twist) - 1)]
             times, poses, twists = integrate(profile, duration, step=step)
             _, _, smoothed = run(times, poses, noise=1.0, seed=seed,
-                                 jerk_noise=q, angular_jerk_noise=q_ang)
+                                 maneuver_accel_std=sigma, angular_maneuver_accel_std=sigma_ang,
+                                 maneuver_time_s=tau)
             e, covs = smoothed_errors(smoothed, times, twists, 2.0)
             nees.extend(ei[:2] @ np.linalg.solve(c[:2, :2], ei[:2]) for ei, c in
                         zip(e, covs, strict=True))
@@ -224,6 +229,17 @@ class TestPriorAndRobustness(unittest.TestCase):
         self.assertEqual(vf.restarts, 1)
         self.assertAlmostEqual(vf.velocity_body()[0][1], 0.2, delta=0.01)
 
+    def test_prediction_over_a_gap_does_not_extrapolate_a_ramp(self):
+        # speed ramp at 0.5 m/s^2 that ends at 1.6 s; the poses stop at 1.6 s
+        times, poses, _ = integrate(lambda t: (ramp(t, 1.0, 0.5, 0.3), 0.0, 0.0), 1.6)
+        vf, _, _ = run(times, poses)
+        for gap in (0.2, 0.5, 0.9):
+            pose, _ = vf.predict_pose(times[-1] + gap)
+            cruise = poses[-1][0] + 0.3 * gap                 # it cruises on at 0.3 m/s
+            ramp_on = cruise + 0.25 * gap ** 2                 # a ramp extrapolated
+            self.assertLess(abs(pose[0] - cruise), 0.5 * (ramp_on - cruise) + 0.002,
+                            f'gap {gap} s')
+
     def test_outlier_refused_then_restart(self):
         times, poses, _ = integrate(lambda t: (0.2, 0.0, 0.0), 2.0)
         vf, _, _ = run(times, poses)
@@ -254,10 +270,10 @@ class TestPriorAndRobustness(unittest.TestCase):
         self.assertLess(np.abs(e).max(), 0.005)
 
     def test_bad_configuration(self):
-        for kwargs in ({'jerk_noise': 0.0}, {'angular_jerk_noise': -1.0},
-                       {'jerk_noise': math.nan}, {'gate_chi2': 'x'}, {'max_rejections': 0},
+        for kwargs in ({'maneuver_accel_std': 0.0}, {'angular_maneuver_accel_std': -1.0},
+                       {'maneuver_time_s': math.nan}, {'gate_chi2': 'x'}, {'max_rejections': 0},
                        {'smoothing_lag_s': -0.1}, {'smoothing_lag_s': 5.0},
-                       {'initial_accel_std': 0.0}):
+                       {'initial_velocity_std': 0.0}):
             with self.assertRaises(ValueError, msg=str(kwargs)):
                 VelocityFilter(**kwargs)
         with self.assertRaises(TypeError):
