@@ -61,5 +61,6 @@ velocity_filter:                 # velocity_filter.VelocityFilter (Singer manoeu
   maneuver_time_s: 0.6           # s, correlation time of the acceleration (one speed ramp)
   smoothing_lag_s: 0.16          # s, the smoothed twist is this far behind the newest pose
   gate_chi2: 25.0                # Mahalanobis gate on matched poses (3 dof)
+  robust_chi2: 7.81              # above this (95 % of 3 dof) a pose's covariance is inflated
   max_rejections: 5              # refusals in a row after which the filter restarts at the pose
   max_gap_s: 1.0                 # s, a longer gap between poses restarts the pose (twist kept)

@@ -110,6 +110,10 @@ class VelocityFilter:
     :param smoothing_lag_s: how far behind the newest pose :meth:`smoothed_velocity` estimates
         (s); 0 gives the filtered twist at the newest pose.
     :param gate_chi2: Mahalanobis gate (3 dof) above which a pose is refused as an outlier.
+    :param robust_chi2: Mahalanobis bound (3 dof; default its 95 % quantile) above which a pose
+        is taken with its covariance inflated by ``d2 / robust_chi2`` (Huber): a pose that a
+        partial match (one scanner, a car in view) put off by a centimetre moves the twist
+        little, and the smoother recovers it if the next poses agree.
     :param max_rejections: consecutive refusals after which the filter restarts at the pose.
     :param max_gap_s: a gap between poses longer than this restarts the filter (the twist is
         kept, its rate zeroed).
@@ -118,11 +122,12 @@ class VelocityFilter:
 
     def __init__(self, maneuver_accel_std=0.5, angular_maneuver_accel_std=0.5,
                  maneuver_time_s=0.6, smoothing_lag_s=0.16, gate_chi2=25.0, max_rejections=5,
-                 max_gap_s=1.0, initial_velocity_std=0.3):
+                 max_gap_s=1.0, initial_velocity_std=0.3, robust_chi2=7.81):
         self.sigma_lin = _positive('maneuver_accel_std', maneuver_accel_std)
         self.sigma_ang = _positive('angular_maneuver_accel_std', angular_maneuver_accel_std)
         self.alpha = 1.0 / _positive('maneuver_time_s', maneuver_time_s)
         self.gate = _positive('gate_chi2', gate_chi2)
+        self.robust = _positive('robust_chi2', robust_chi2)
         self.max_gap = _positive('max_gap_s', max_gap_s)
         self.v0_std = _positive('initial_velocity_std', initial_velocity_std)
         if isinstance(smoothing_lag_s, bool) or not isinstance(smoothing_lag_s, (int, float)) \
@@ -253,6 +258,10 @@ class VelocityFilter:
         used = d2 <= self.gate
         if used:
             self.rejections = 0
+            if d2 > self.robust:
+                # Huber: beyond the robust bound the pose counts with its influence capped
+                r = r * (d2 / self.robust)
+                s = p[_POSE, _POSE] + r
             gain = np.linalg.solve(s, p[_POSE, :]).T           # P H^T S^-1
             x_post = x + gain @ innov
             x_post[2] = _wrap(x_post[2])

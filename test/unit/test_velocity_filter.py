@@ -253,6 +253,19 @@ class TestPriorAndRobustness(unittest.TestCase):
         self.assertEqual(vf.restarts, 1)
         np.testing.assert_allclose(vf.pose()[0][:2], (jump + [0.2 * PERIOD * 5, 0, 0])[:2])
 
+    def test_single_outlier_moves_the_twist_little(self):
+        # standstill, one pose 1.5 cm off (a partial match): the Huber update caps its pull
+        times, poses, twists = integrate(lambda t: (0.0, 0.0, 0.0), 4.0)
+        peaks = []
+        for robust in (7.81, 1e6):
+            vf = VelocityFilter(robust_chi2=robust)
+            peak = 0.0
+            for k, (t, p) in enumerate(zip(times, poses, strict=True)):
+                vf.update(p + ([0.015, 0.0, 0.0] if k == 50 else 0.0), R, t)
+                peak = max(peak, abs(vf.smoothed_velocity()[1][0]))
+            peaks.append(peak)
+        self.assertLess(peaks[0], 0.75 * peaks[1])      # measured: 0.018 against 0.027 m/s
+
     def test_bad_poses_refused(self):
         vf = VelocityFilter()
         self.assertTrue(vf.update([0.0, 0.0, 0.0], R, 1.0))
@@ -273,7 +286,7 @@ class TestPriorAndRobustness(unittest.TestCase):
         for kwargs in ({'maneuver_accel_std': 0.0}, {'angular_maneuver_accel_std': -1.0},
                        {'maneuver_time_s': math.nan}, {'gate_chi2': 'x'}, {'max_rejections': 0},
                        {'smoothing_lag_s': -0.1}, {'smoothing_lag_s': 5.0},
-                       {'initial_velocity_std': 0.0}):
+                       {'initial_velocity_std': 0.0}, {'robust_chi2': 0.0}):
             with self.assertRaises(ValueError, msg=str(kwargs)):
                 VelocityFilter(**kwargs)
         with self.assertRaises(TypeError):
