@@ -156,18 +156,27 @@ class VelocityFilter:
         return self.stamp is not None
 
     def reset(self, pose, stamp, covariance=None, velocity_body=None):
-        """Restart at ``pose`` (x, y, yaw) with zero (or the given body) twist; the twist rate
-        starts at zero with its stationary spread."""
-        self.x = np.zeros(DIM)
-        self.x[_POSE] = pose
-        if velocity_body is not None:
-            self.x[_TWIST] = velocity_body
+        """Restart at ``pose`` (x, y, yaw). Without ``velocity_body`` the twist restarts at zero
+        (std ``initial_velocity_std``) and its rate at zero with its stationary spread. With it
+        (the twist carried over a gap or an odometry prior), the twist and its rate are the
+        model's prediction at ``stamp`` with the predicted covariance, so that a restart does
+        not make the twist suddenly free to follow the next poses' noise."""
+        stamp = float(stamp)
+        x = np.zeros(DIM)
         p = np.zeros((DIM, DIM))
+        if velocity_body is not None and self.initialised and stamp >= self.stamp:
+            x_pred, p_pred, _ = self._predict(stamp - self.stamp)
+            x[3:], p[3:, 3:] = x_pred[3:], p_pred[3:, 3:]
+            x[_TWIST] = velocity_body
+        else:
+            if velocity_body is not None:
+                x[_TWIST] = velocity_body
+            p[_TWIST, _TWIST] = np.eye(3) * self.v0_std ** 2
+            p[_RATE, _RATE] = np.diag([self.sigma_lin ** 2] * 2 + [self.sigma_ang ** 2])
+        x[_POSE] = pose
         p[_POSE, _POSE] = np.diag([0.01, 0.01, 0.01]) if covariance is None else covariance
-        p[_TWIST, _TWIST] = np.eye(3) * self.v0_std ** 2
-        p[_RATE, _RATE] = np.diag([self.sigma_lin ** 2] * 2 + [self.sigma_ang ** 2])
-        self.P = p
-        self.stamp = float(stamp)
+        self.x, self.P = x, p
+        self.stamp = stamp
         self.rejections = 0
         self._history = [(self.stamp, None, None, None, self.x.copy(), p.copy())]
 
