@@ -22,6 +22,10 @@ PY := $(VENV)/bin/python
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export ROS_PYTHON_VERSION := 3
 export PYTHONDONTWRITEBYTECODE := 1
+# numpy's small matrices: one BLAS thread per process (many nodes share 2 cores; threaded
+# OpenBLAS spins and starves the scan matcher).
+export OPENBLAS_NUM_THREADS := 1
+export OMP_NUM_THREADS := 1
 
 # Debian 12's ROS 1 (Noetic-era) packages the package builds, runs and tests with.
 APT_PACKAGES := catkin ros-core-dev python3-rospy python3-tf2-ros python3-rostest python3-rosunit \

@@ -4,6 +4,9 @@
          roslaunch assembly_line_nav bringup.launch map_file:=/path/hall.yaml world_file:=/path/hall_line.yaml
        The robot's sensors: two S300s (cob's drivers, /base_laser_{front,rear}/scan) and four
        PX4Flows on USB; use stable /dev/serial/by-path names (all PX4Flows share one serial number). -->
+  <!-- one BLAS thread per node: numpy works on small matrices, threads only contend -->
+  <env name="OPENBLAS_NUM_THREADS" value="1"/>
+  <env name="OMP_NUM_THREADS" value="1"/>
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"
        doc="the hall's line map (the line polygon in map)"/>
   <arg name="map_file" default="$(find assembly_line_nav)/maps/assembly_hall.yaml"

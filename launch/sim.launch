@@ -2,6 +2,9 @@
   <!-- The simulated robot: line_sim (MuJoCo) + robot description + the undercarriage controller,
        on sim time. The controller reads the ideal surface velocity ("perfect sensing") unless
        sensing:=estimated. -->
+  <!-- one BLAS thread per node: numpy works on small matrices, threads only contend -->
+  <env name="OPENBLAS_NUM_THREADS" value="1"/>
+  <env name="OMP_NUM_THREADS" value="1"/>
   <arg name="config" default="$(find assembly_line_nav)/config/line_sim.yaml"
        doc="line_sim parameters"/>
   <arg name="compensate" default="true" doc="Algorithm 1 on (true) or nominal controller"/>

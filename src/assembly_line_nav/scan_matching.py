@@ -369,6 +369,7 @@ class LocalizerOutput:
     velocity_covariance: np.ndarray   # (3, 3)
     prior: np.ndarray                 # (3,) pose the match started from
     map_job: MapUpdateJob = None
+    velocity_stamp: float = None      # s, the time ``velocity`` refers to (smoothed: older)
 
 
 class ScanLocalizer:
@@ -468,7 +469,7 @@ class ScanLocalizer:
             self.failures += 1
             self.pose = prior.copy()
         self.stamp = stamp
-        velocity, vcov = self.vf.velocity_body()
+        velocity_stamp, velocity, vcov = self.vf.smoothed_velocity()
         job = None
         if result.ok and self._map_due(result.pose, stamp):
             keep = result.map_mask
@@ -478,4 +479,4 @@ class ScanLocalizer:
                                origin_index=index[keep], pose=result.pose.copy(), stamp=stamp)
             self._last_map_pose, self._last_map_stamp = result.pose.copy(), stamp
         return LocalizerOutput(result=result, velocity=velocity, velocity_covariance=vcov,
-                               prior=prior, map_job=job)
+                               prior=prior, map_job=job, velocity_stamp=velocity_stamp)
