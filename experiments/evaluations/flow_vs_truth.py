@@ -92,22 +92,23 @@ def motion_intervals(scenario):
     return out
 
 
-def truly_moving(t, intervals):
-    """Boolean mask: the line moves at times ``t`` ([t_on, t_rest) of any interval)."""
+def _within(t, intervals, end):
+    """Boolean mask: ``t`` lies in [t_on, interval[end]) of any (t_on, t_off, t_rest) interval."""
     t = np.asarray(t, dtype=float)
     m = np.zeros(t.shape, dtype=bool)
-    for t_on, _, t_rest in intervals:
-        m |= (t >= t_on) & (t < t_rest)
+    for interval in intervals:
+        m |= (t >= interval[0]) & (t < interval[end])
     return m
+
+
+def truly_moving(t, intervals):
+    """Boolean mask: the line moves at times ``t`` ([t_on, t_rest) of any interval)."""
+    return _within(t, intervals, 2)
 
 
 def schedule_on(t, intervals):
     """Boolean mask: the schedule has the line on at times ``t`` ([t_on, t_off))."""
-    t = np.asarray(t, dtype=float)
-    m = np.zeros(t.shape, dtype=bool)
-    for t_on, t_off, _ in intervals:
-        m |= (t >= t_on) & (t < t_off)
-    return m
+    return _within(t, intervals, 1)
 
 
 def detector_flag(log):
