@@ -335,7 +335,3 @@ class UndercarriageController:
         angles = np.where(np.isfinite(angles), angles, 0.0)
         return WheelCommandArrays(angles, zeros, zeros.copy(), zeros.copy(),
                                   np.zeros((self.n, 2)), np.zeros(3), status, message)
-
-    def zero_command(self):
-        """Zero steering and drive rates, for shutdown and watchdogs."""
-        return np.zeros(self.n), np.zeros(self.n)
