@@ -2,11 +2,35 @@
 """Print catkin_test_results for a results folder and end with ``N passed, N failed``.
 
 Exit status is non-zero when anything failed or when no test ran at all, so that
-``make test`` cannot pass by running nothing.
+``make test`` cannot pass by running nothing. Failing test cases are listed, with the first
+lines of their messages, just above the last line, so that a log cut to its tail still says
+what failed.
 """
+import pathlib
 import re
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
+
+DETAIL_LINES = 12
+
+
+def failure_details(results_dir):
+    """(file, case, first lines of the message) of every failed or erroring test case."""
+    out = []
+    for path in sorted(pathlib.Path(results_dir).rglob('*.xml')):
+        try:
+            root = ET.parse(path).getroot()
+        except ET.ParseError as exc:
+            out.append((path.name, '(unreadable result file)', str(exc)))
+            continue
+        for case in root.iter('testcase'):
+            for bad in list(case.findall('failure')) + list(case.findall('error')):
+                text = (bad.get('message') or '') + '\n' + (bad.text or '')
+                lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+                name = f"{case.get('classname', '')}.{case.get('name', '')}".strip('.')
+                out.append((path.name, name, '\n'.join(lines[-DETAIL_LINES:])))
+    return out
 
 
 def main(results_dir):
@@ -21,6 +45,11 @@ def main(results_dir):
     tests, errors, failures, skipped = (int(g) for g in match.groups())
     failed = errors + failures
     passed = tests - failed - skipped
+    if failed:
+        print('\nFailed test cases:')
+        for fname, case, detail in failure_details(results_dir):
+            print(f'--- {fname}: {case}')
+            print('    ' + detail.replace('\n', '\n    '))
     print(f'{passed} passed, {failed} failed')
     return 0 if failed == 0 and passed > 0 and proc.returncode == 0 else 1
 

@@ -295,16 +295,21 @@ class SimulatedEncoderDevice(_PtyBackedDevice):
         to exercise the wrap.
     :param start_ticks: count at sim time 0.
     :param reset_on_open: behave like an Arduino Uno, which resets when the host opens the
-        port (DTR): on each new open, ``micros()``, the sequence number and the count restart
-        from 0 and a BOOT line is sent first.
+        port (DTR): on each new open the device is silent for ``boot_delay_s`` (the
+        bootloader), then ``micros()``, the sequence number and the count restart from 0 and a
+        BOOT line is sent first. The delay matters: pyserial flushes the input buffer at the
+        end of ``open()``, so a BOOT line sent at the instant of the open could be lost.
+    :param boot_delay_s: silence after an open that resets the device, s of sim time, >= 0.
     """
 
     def __init__(self, link_path: str, seed: int = 0, rate_hz: float = 50.0,
                  ticks_per_rev: int = 2000, wheel_radius_m: float = 0.025,
                  start_time_us: int | None = None, start_ticks: int = 0,
-                 reset_on_open: bool = False):
+                 reset_on_open: bool = False, boot_delay_s: float = 0.2):
         if not (rate_hz > 0 and ticks_per_rev > 0 and wheel_radius_m > 0):
             raise ValueError("rate_hz, ticks_per_rev and wheel_radius_m must be > 0")
+        if not boot_delay_s >= 0:
+            raise ValueError(f"boot_delay_s must be >= 0, got {boot_delay_s}")
         rng = np.random.default_rng(seed)
         self.rate_hz = rate_hz
         self.ticks_per_metre = ticks_per_rev / (2.0 * math.pi * wheel_radius_m)
@@ -317,8 +322,10 @@ class SimulatedEncoderDevice(_PtyBackedDevice):
         self._next_sample_t = 0.0
         self.lines_sent = 0
         self.reset_on_open = reset_on_open
+        self.boot_delay_s = boot_delay_s
         self.resets = 0
         self._had_reader = False
+        self._boot_at: float | None = None  # sim time the bootloader hands over (None: running)
 
     def update(self, t: float, surface_speed: float) -> None:
         """Advance to sim time ``t`` (s); ``surface_speed`` (m/s) held since the previous call."""
@@ -330,12 +337,21 @@ class SimulatedEncoderDevice(_PtyBackedDevice):
         has_reader = self._pty.has_reader
         if has_reader and not self._had_reader:
             if self.reset_on_open:
-                self._start_time_us = -int(round(t * 1e6))  # micros() = 0 now
-                self._position_ticks = 0.0
-                self._seq = 0
+                self._boot_at = t + self.boot_delay_s
                 self.resets += 1
-            self._pty.write(format_boot_line())
+            else:
+                self._pty.write(format_boot_line())
         self._had_reader = has_reader
+        if self._boot_at is not None:
+            if t < self._boot_at:  # in the bootloader: the belt moves, nothing is counted
+                self._t_last = t
+                return
+            self._start_time_us = -int(round(self._boot_at * 1e6))  # micros() = 0 at boot
+            self._seq = 0
+            cursor = self._next_sample_t = self._boot_at
+            self._position_ticks = 0.0
+            self._boot_at = None
+            self._pty.write(format_boot_line())
         while self._next_sample_t <= t:
             self._position_ticks += surface_speed * (self._next_sample_t - cursor) \
                 * self.ticks_per_metre

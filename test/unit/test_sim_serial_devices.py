@@ -5,6 +5,7 @@ import math
 import os
 import shutil
 import tempfile
+import termios
 import unittest
 
 import numpy as np
@@ -257,6 +258,23 @@ class SimulatedEncoderTest(PtyCase):
         _, parser2, _ = self.run_device(dev, host, lambda t: 0.1, 0.5, t0=0.6)
         self.assertEqual(dev.resets, 2)
         self.assertEqual(parser2.stats.boots, 1)
+
+    def test_reset_device_is_silent_in_the_bootloader(self):
+        # pyserial flushes the input at the end of open(): a BOOT line sent at the instant of
+        # the open would be lost. The device waits boot_delay_s first, as an Uno's bootloader.
+        dev = SimulatedEncoderDevice(self.path, reset_on_open=True, boot_delay_s=0.2)
+        self.closers.append(dev.close)
+        dev.update(0.0, 0.1)
+        host = self.host()
+        for k in range(1, 90):  # up to 0.178 s after the open
+            dev.update(0.002 * k, 0.1)
+        termios.tcflush(host.fd, termios.TCIFLUSH)  # what pyserial does, late
+        self.assertEqual(host.read_all(), b"")
+        _, parser, est = self.run_device(dev, host, lambda t: 0.1, 0.5, t0=0.178)
+        self.assertEqual(parser.stats.boots, 1)
+        self.assertEqual(parser.stats.seq_gaps, 0)
+        self.assertEqual(dev.resets, 1)
+        self.assertEqual(est.resets, 0)
 
     def test_step_in_speed(self):
         dev = SimulatedEncoderDevice(self.path)
