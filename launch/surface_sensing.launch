@@ -11,6 +11,10 @@
   <arg name="odom_topic" default="/ground_truth/odom"
        doc="robot pose (map) and absolute twist (base_footprint): ground truth in simulation,
             /localization/odom with the localization stack"/>
+  <arg name="velocity_topic" default=""
+       doc="if set, the robot's absolute twist for eq. 2b from this TwistWithCovarianceStamped
+            (/scan_matcher/velocity) and only the pose from odom_topic; set it with
+            /localization/odom, whose twist is the rectified odometry's"/>
   <arg name="output_topic" default="/base/surface_velocity"/>
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"/>
   <arg name="config" default="$(find assembly_line_nav)/config/surface_velocity_estimator.yaml"/>
@@ -29,6 +33,7 @@
     <rosparam command="load" file="$(arg config)"/>
     <param name="world_file" value="$(arg world_file)"/>
     <param name="odom_topic" value="$(arg odom_topic)"/>
+    <param name="velocity_topic" value="$(arg velocity_topic)"/>
     <remap from="surface_velocity" to="$(arg output_topic)"/>
   </node>
 </launch>

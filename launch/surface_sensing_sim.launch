@@ -5,11 +5,13 @@
   <arg name="device_dir" default="/tmp/assembly_line_nav_devices"
        doc="line_sim's ~device_dir (its default)"/>
   <arg name="odom_topic" default="/ground_truth/odom"/>
+  <arg name="velocity_topic" default="" doc="see launch/surface_sensing.launch"/>
   <include file="$(find assembly_line_nav)/launch/surface_sensing.launch">
     <arg name="port_fl" value="$(arg device_dir)/optic_fl"/>
     <arg name="port_bl" value="$(arg device_dir)/optic_bl"/>
     <arg name="port_br" value="$(arg device_dir)/optic_br"/>
     <arg name="port_fr" value="$(arg device_dir)/optic_fr"/>
     <arg name="odom_topic" value="$(arg odom_topic)"/>
+    <arg name="velocity_topic" value="$(arg velocity_topic)"/>
   </include>
 </launch>

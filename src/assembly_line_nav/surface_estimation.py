@@ -30,6 +30,21 @@ while the line is at rest), the others zero with a small covariance. A wheel on 
 ``stale`` when no accepted measurement from a sensor over the line is younger than
 ``max_age_s``, or when the robot's pose/velocity source is older than ``max_odom_age_s`` (then
 every wheel is stale): the controller then stops the robot.
+
+The robot's velocity in eq. 2b normally comes with its pose (:meth:`add_robot_state`). With
+``velocity_from_odom=False`` it comes from its own source instead (:meth:`add_robot_velocity`,
+e.g. the scan matcher's absolute velocity) while the pose still comes from the odometry. Use it
+whenever the pose source's twist is itself computed from this estimate, as the rectified
+odometry (eq. 3) is: that closes an algebraic loop in which every wrong surface speed is
+self-consistent, because the optic flow then measures exactly the error that the robot's
+velocity carries. A separate velocity is often published late (the scan matcher's smoothed one
+is stamped about 0.16 s back), so a measurement newer than the newest velocity waits
+(``DEFERRED``) until a velocity at or after its stamp arrives, and is then used with the
+velocity interpolated at its own stamp. Holding the old velocity instead would pair the flow
+of one instant with the robot velocity of another: when the compensated controller changes the
+robot's velocity, that mismatch reads as a change of the belt, which the controller answers,
+and the loop oscillates. A measurement still waiting after ``max_velocity_age_s`` is lost
+(``NO_ROBOT_STATE``).
 """
 import bisect
 import math
@@ -53,7 +68,9 @@ NO_TRANSFORM = 'no_transform'     # the sensor's mounting pose is not known yet
 NOT_FINITE = 'not_finite'         # NaN/inf velocity or covariance
 LOW_QUALITY = 'low_quality'       # quality below min_quality
 NO_ROBOT_STATE = 'no_robot_state'  # no robot pose/velocity near the measurement's stamp
+DEFERRED = 'deferred'             # waits for the separate velocity source to reach its stamp
 INCONSISTENT = 'inconsistent'     # the belt cannot move sideways: cross component too large
+MAX_DEFERRED = 500                # measurements waiting for the velocity, at most
 REJECT_REASONS = (NO_TRANSFORM, NOT_FINITE, LOW_QUALITY, NO_ROBOT_STATE, INCONSISTENT)
 
 
@@ -79,9 +96,12 @@ class EstimatorConfig:
     gate_output_by_line_state: bool = True
     reset_on_change: bool = True
     odom_history: int = 100
+    velocity_from_odom: bool = True
+    max_velocity_age_s: float = 0.4
 
     def __post_init__(self):
         positive = ('detect_speed_mps', 'detect_threshold', 'max_age_s', 'max_odom_age_s',
+                    'max_velocity_age_s',
                     'default_measurement_sigma_mps', 'min_measurement_sigma_mps',
                     'cross_gate_sigma', 'cross_line_sigma_mps', 'off_line_sigma_mps')
         for name in positive:
@@ -188,6 +208,16 @@ def point_velocity_jacobian(point_xy):
     return np.array([[1.0, 0.0, -point_xy[1]], [0.0, 1.0, point_xy[0]]])
 
 
+def _valid_cov(cov):
+    """A (3, 3) twist covariance, or None if absent, non-finite or with a negative variance."""
+    if cov is None:
+        return None
+    cov = np.asarray(cov, dtype=float).reshape(3, 3)
+    if not np.all(np.isfinite(cov)) or np.any(np.diag(cov) < 0):
+        return None
+    return cov
+
+
 class SurfaceVelocityEstimator:
     """Per-wheel absolute surface velocity, on-line flags, line state and staleness.
 
@@ -214,6 +244,9 @@ class SurfaceVelocityEstimator:
         self._pending = []           # (t, along, r_along) accepted since the last update
         self._odom_t = []            # ascending stamps
         self._odom = []              # (x, y, yaw, vx, vy, wz, twist_cov (3, 3) or None)
+        self._vel_t = []             # ascending stamps of the separate velocity source
+        self._vel = []               # (vx, vy, wz, twist_cov (3, 3) or None)
+        self._deferred = []          # add_measurement arguments waiting for the velocity
         self._on_line = np.zeros(len(self.wheel_names), dtype=bool)
         self._last_used_t = None
         self._changed = False        # the detector changed state since the last update
@@ -238,34 +271,75 @@ class SurfaceVelocityEstimator:
         """Robot pose (x, y, yaw) in map and absolute twist (vx, vy, wz) in base_footprint at t.
 
         ``twist_cov`` is the (3, 3) covariance of (vx, vy, wz), or None. Returns False (and
-        keeps nothing) for non-finite input.
+        keeps nothing) for non-finite input. With ``velocity_from_odom=False`` the twist only
+        extrapolates the pose; eq. 2b takes the one given to :meth:`add_robot_velocity`.
         """
         values = (float(t), *map(float, pose), *map(float, twist))
         if not all(math.isfinite(v) for v in values):
             return False
-        if twist_cov is not None:
-            twist_cov = np.asarray(twist_cov, dtype=float).reshape(3, 3)
-            if not np.all(np.isfinite(twist_cov)) or np.any(np.diag(twist_cov) < 0):
-                twist_cov = None
-        t = values[0]
-        i = bisect.bisect_left(self._odom_t, t)
-        if i < len(self._odom_t) and self._odom_t[i] == t:
-            self._odom[i] = (*values[1:], twist_cov)
-        else:
-            self._odom_t.insert(i, t)
-            self._odom.insert(i, (*values[1:], twist_cov))
-        excess = len(self._odom_t) - self.config.odom_history
-        if excess > 0:
-            del self._odom_t[:excess]
-            del self._odom[:excess]
+        self._insert(self._odom_t, self._odom, values[0], (*values[1:], _valid_cov(twist_cov)))
         return True
+
+    def add_robot_velocity(self, t, twist, twist_cov=None):
+        """Absolute twist (vx, vy, wz) in base_footprint at t from the separate velocity
+        source (``velocity_from_odom=False``). Returns False (keeping nothing) for non-finite
+        input."""
+        values = (float(t), *map(float, twist))
+        if not all(math.isfinite(v) for v in values):
+            return False
+        self._insert(self._vel_t, self._vel, values[0], (*values[1:], _valid_cov(twist_cov)))
+        if self._deferred:
+            newest = self._vel_t[-1]
+            ready = [m for m in self._deferred if m[1] <= newest]
+            self._deferred = [m for m in self._deferred if m[1] > newest]
+            for args in ready:
+                self._use_measurement(*args)
+        return True
+
+    def _insert(self, stamps, samples, t, sample):
+        """Keep ``sample`` at stamp t in the ascending history, at most odom_history long."""
+        i = bisect.bisect_left(stamps, t)
+        if i < len(stamps) and stamps[i] == t:
+            samples[i] = sample
+        else:
+            stamps.insert(i, t)
+            samples.insert(i, sample)
+        excess = len(stamps) - self.config.odom_history
+        if excess > 0:
+            del stamps[:excess]
+            del samples[:excess]
+
+    def _velocity_at(self, t):
+        """Separate-source twist interpolated at t (held, not extrapolated, beyond the ends
+        for up to max_velocity_age_s): ``(vx, vy, wz, twist_cov)`` or None."""
+        stamps, samples = self._vel_t, self._vel
+        if not stamps:
+            return None
+        i = bisect.bisect_left(stamps, t)
+        if i == len(stamps) or i == 0 or stamps[i] == t:
+            j = min(i, len(stamps) - 1)
+            return samples[j] if abs(t - stamps[j]) <= self.config.max_velocity_age_s else None
+        t0, t1 = stamps[i - 1], stamps[i]
+        a = (t - t0) / (t1 - t0)
+        s0, s1 = samples[i - 1], samples[i]
+        cov = s1[3] if s1[3] is not None else s0[3]
+        return (*(s0[k] + a * (s1[k] - s0[k]) for k in range(3)), cov)
 
     def robot_state_at(self, t):
         """Interpolated (or briefly extrapolated) robot state at t, or None.
 
-        :return: ``(x, y, yaw, vx, vy, wz, twist_cov)`` or None when no sample lies within
-            ``max_odom_age_s`` of t.
+        :return: ``(x, y, yaw, vx, vy, wz, twist_cov)`` or None when no pose lies within
+            ``max_odom_age_s`` of t (or, with ``velocity_from_odom=False``, no separate
+            velocity within ``max_velocity_age_s``).
         """
+        state = self._odom_state_at(t)
+        if state is None or self.config.velocity_from_odom:
+            return state
+        velocity = self._velocity_at(t)
+        return None if velocity is None else (*state[:3], *velocity)
+
+    def _odom_state_at(self, t):
+        """Odometry state (pose and its twist) interpolated or briefly extrapolated at t."""
         if not self._odom_t:
             return None
         max_age = self.config.max_odom_age_s
@@ -302,9 +376,9 @@ class SurfaceVelocityEstimator:
         :param cov: (2, 2) or larger covariance of v_rel in the sensor frame (m^2/s^2); None,
             all zeros or a negative diagonal mean unknown: ``default_measurement_sigma_mps``
         :param quality: sensor quality 0..255, or None if unknown
-        :return: one of the status strings of this module (ACCEPTED, FLOOR, EDGE or a reason)
+        :return: one of the status strings of this module (ACCEPTED, FLOOR, EDGE, DEFERRED or a
+            reason)
         """
-        cfg = self.config
         status = self.sensors.get(name)
         if status is None:
             status = self.sensors[name] = SensorStatus(name)
@@ -315,11 +389,28 @@ class SurfaceVelocityEstimator:
                                       else 0.9 * status.mean_interval_s + 0.1 * dt)
         status.last_stamp = t if status.last_stamp is None else max(status.last_stamp, t)
         status.last_quality = quality
+        if not self.config.velocity_from_odom and (not self._vel_t or t > self._vel_t[-1]):
+            if len(self._deferred) >= MAX_DEFERRED:
+                dropped = self._deferred.pop(0)
+                self._reject(self.sensors[dropped[0]], NO_ROBOT_STATE)
+            self._deferred.append((name, t, v_rel, cov, quality))
+            status.last_status = DEFERRED
+            return DEFERRED
+        return self._use_measurement(name, t, v_rel, cov, quality)
+
+    @staticmethod
+    def _reject(status, reason):
+        status.rejected[reason] += 1
+        status.last_status = reason
+        return reason
+
+    def _use_measurement(self, name, t, v_rel, cov, quality):
+        """The rest of :meth:`add_measurement`, once the robot state at t can be known."""
+        cfg = self.config
+        status = self.sensors[name]
 
         def reject(reason):
-            status.rejected[reason] += 1
-            status.last_status = reason
-            return reason
+            return self._reject(status, reason)
 
         mount = self._mounts.get(name)
         if mount is None:
@@ -419,6 +510,12 @@ class SurfaceVelocityEstimator:
     def update(self, t):
         """Step the filter and the detector to time t and compute the per-wheel output."""
         cfg = self.config
+        if self._deferred:
+            oldest = t - cfg.max_velocity_age_s
+            for name, stamp, *_ in self._deferred:
+                if stamp < oldest:
+                    self._reject(self.sensors[name], NO_ROBOT_STATE)
+            self._deferred = [m for m in self._deferred if m[1] >= oldest]
         n = len(self.wheel_names)
         raw, raw_var = math.nan, math.nan
         if self._pending:
@@ -440,7 +537,10 @@ class SurfaceVelocityEstimator:
         speed_var = self.filter.variance(t)
         moving = self.detector.moving
         speed = self.filter.speed if (moving or not cfg.gate_output_by_line_state) else 0.0
-        line_age = math.inf if self._last_used_t is None else t - self._last_used_t
+        # measurements wait for the separate velocity: their age counts from its newest stamp
+        # (whose own age robot_state_at bounds by max_velocity_age_s)
+        ref_t = t if cfg.velocity_from_odom or not self._vel_t else min(t, self._vel_t[-1])
+        line_age = math.inf if self._last_used_t is None else ref_t - self._last_used_t
         line_fresh = line_age <= cfg.max_age_s
 
         robot = self.robot_state_at(t)

@@ -358,3 +358,96 @@ def test_a_detected_start_restarts_the_filter_at_the_change_point_mean():
             assert first.stamp < 2.05
             sq[reset] += sum((o.line_speed - 0.2) ** 2 for o in out if 2.0 <= o.stamp <= 2.5)
     assert sq[True] < 0.6 * sq[False], sq
+
+
+# ------------------------------------------------------------- separate velocity source
+def test_separate_velocity_source_is_used_for_eq_2b_and_the_pose_for_the_wheels():
+    """velocity_from_odom=False: eq. 2b takes the separate twist, the odometry gives the pose.
+
+    The odometry's twist here is wrong by 0.05 m/s along the belt (as the rectified odometry
+    is when the surface estimate is): with it the belt would read 0.15 m/s, with the separate
+    (scan matcher) velocity it reads the true 0.20 m/s."""
+    pose, true_twist = (0.0, 0.0, 0.0), (0.1, 0.0, 0.0)
+    biased_twist = (0.05, 0.0, 0.0)
+    results = {}
+    for from_odom in (True, False):
+        est = make_estimator(velocity_from_odom=from_odom)
+        rng = np.random.default_rng(5)
+        last = None
+        for k in range(1, 301):
+            t = k / 100.0
+            p = (pose[0] + true_twist[0] * t, pose[1], pose[2])
+            if k % 2 == 0:
+                est.add_robot_state(t, p, biased_twist)
+                est.add_robot_velocity(t - 0.16, true_twist)   # smoothed, stamped back
+            feed(est, t, p, true_twist, 0.2, rng)
+            if k % 2 == 0:
+                last = est.update(t)
+        results[from_odom] = last
+    assert abs(results[True].line_speed - 0.15) < 0.01
+    assert abs(results[False].line_speed - 0.20) < 0.01
+    assert results[False].on_line.all() and not results[False].stale.any()
+
+
+def test_separate_velocity_is_interpolated_and_held_only_up_to_its_age_limit():
+    est = make_estimator(velocity_from_odom=False, max_velocity_age_s=0.3, max_odom_age_s=1.0)
+    pose = (0.0, 5.0, 0.0)
+    est.add_robot_state(1.0, pose, (9.0, 9.0, 9.0))       # its twist is never used for eq. 2b
+    assert est.robot_state_at(1.0) is None                # no separate velocity yet
+    est.add_robot_velocity(0.8, (0.1, 0.0, 0.0), np.eye(3) * 1e-4)
+    est.add_robot_velocity(1.0, (0.3, 0.2, 0.1))
+    state = est.robot_state_at(0.9)
+    assert np.allclose(state[:3], pose)
+    assert np.allclose(state[3:6], (0.2, 0.1, 0.05))
+    assert np.allclose(state[6], np.eye(3) * 1e-4)        # the neighbour's covariance
+    assert np.allclose(est.robot_state_at(1.25)[3:6], (0.3, 0.2, 0.1))   # held, not extrapolated
+    assert est.robot_state_at(1.35) is None
+    assert est.update(1.35).stale.all()
+    assert not est.add_robot_velocity(1.4, (math.nan, 0.0, 0.0))
+
+
+def test_flow_waits_for_the_late_velocity_and_is_paired_with_it_at_its_own_stamp():
+    """The robot speeds up while the velocity source reports 0.16 s late: each flow measurement
+    must meet the velocity of its own instant, or the speed-up reads as a belt change."""
+    est = make_estimator(velocity_from_odom=False)
+    lag = 0.16
+
+    def twist_at(t):
+        return (0.1 * min(max(t - 1.0, 0.0) / 0.5, 1.0), 0.0, 0.0)   # 0 -> 0.1 m/s in 0.5 s
+    raws, statuses = [], set()
+    for k in range(1, 301):
+        t = k / 100.0
+        pose = (0.0, 0.0, 0.0)
+        if k % 2 == 0:
+            est.add_robot_state(t, pose, twist_at(t))
+            tv = round(t - lag, 2)
+            if tv > 0:
+                est.add_robot_velocity(tv, twist_at(tv))
+        statuses |= set(feed(est, t, pose, twist_at(t), 0.2).values())
+        if k % 2 == 0:
+            e = est.update(t)
+            if not math.isnan(e.raw_speed):
+                raws.append(e.raw_speed)
+    assert 'deferred' in statuses
+    assert np.max(np.abs(np.array(raws) - 0.2)) < 1e-9       # noise-free: exactly the belt
+    assert abs(e.line_speed - 0.2) < 0.01 and not e.stale.any()
+
+
+def test_waiting_flow_is_lost_and_the_wheels_stale_when_the_velocity_source_stops():
+    est = make_estimator(velocity_from_odom=False, max_velocity_age_s=0.3)
+    pose = (0.0, 0.0, 0.0)
+    for k in range(1, 101):                     # 1 s with velocity, then it stops
+        t = k / 100.0
+        est.add_robot_state(t, pose, (0.0, 0.0, 0.0))
+        est.add_robot_velocity(t, (0.0, 0.0, 0.0))
+        feed(est, t, pose, (0.0, 0.0, 0.0), 0.2)
+        e = est.update(t)
+    assert e.on_line.all() and not e.stale.any()
+    for k in range(101, 161):
+        t = k / 100.0
+        est.add_robot_state(t, pose, (0.0, 0.0, 0.0))
+        feed(est, t, pose, (0.0, 0.0, 0.0), 0.2)
+        e = est.update(t)
+    assert e.stale.all() and not e.odom_fresh
+    lost = sum(s.rejected[NO_ROBOT_STATE] for s in est.sensors.values())
+    assert lost >= 4 * 25                       # the flow older than 0.3 s behind 1.6 s
