@@ -3,7 +3,8 @@
 #   make demo                  set up everything, then run the main job (the traverse experiment)
 #   make test                  set up everything, then lint + unit tests + rostests; ends "N passed, N failed"
 #   make experiment SCENARIO=traverse|traverse_fast|hold_on|hold_straddle|hold_straddle_across|
-#                            traverse_sensed|hold_straddle_sensed|flow_vs_truth|localization
+#                            traverse_sensed|hold_straddle_sensed|flow_vs_truth|localization|onboard
+#   make onboard               the on-board loop (localization + optic flow, no ground truth in it)
 #   make bench                 benchmarks (print numbers, assert nothing)
 #
 # Set-up is idempotent: apt packages are installed only when missing, the venv only when
@@ -43,7 +44,7 @@ SCENARIO ?= traverse
 # Run a command inside the built workspace with the venv's interpreter first on PATH.
 WSRUN = source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH &&
 
-.PHONY: setup apt venv build lint urdf map test demo experiment experiments localization bench clean screenshot
+.PHONY: setup apt venv build lint urdf map test demo experiment experiments localization onboard bench clean screenshot
 
 HALL_MAP := maps/assembly_hall.yaml
 
@@ -106,6 +107,11 @@ experiments: setup $(HALL_MAP)
 # own controller and real-time factor (config/scenarios/localization*.yaml).
 localization: setup $(HALL_MAP)
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization
+
+# The paper's experiments with the whole on-board loop (config/scenarios/onboard.yaml): a suite of
+# three real-time scenarios.
+onboard: setup $(HALL_MAP)
+	$(WSRUN) $(PY) experiments/run_experiment.py --scenario onboard
 
 bench: setup
 	$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
