@@ -28,6 +28,8 @@ experiment:
 line_sim:
   world: config/worlds/assembly_hall.yaml
   publish_ground_truth_tf: false   # odometry owns odom -> base_footprint, scan_matcher map -> odom
+  # the follower answers the fused localization, not each cycle's ground truth: no lockstep
+  wait_for_messages: []
   cars:                            # [x along the line, length, width, height]
     - [-7.0, 3.0, 0.8, 1.2]
     - [4.0, 3.0, 0.8, 1.2]

@@ -24,6 +24,8 @@ experiment:
 line_sim:
   world: config/worlds/assembly_hall.yaml
   publish_ground_truth_tf: false
+  # the follower answers the fused localization, not each cycle's ground truth: no lockstep
+  wait_for_messages: []
   cars:
     - [-3.5, 3.0, 0.8, 1.2]        # behind: its front 1.5 m behind the robot's rear
     - [3.5, 3.0, 0.8, 1.2]         # ahead

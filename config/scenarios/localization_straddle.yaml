@@ -21,6 +21,8 @@ experiment:
 line_sim:
   world: config/worlds/assembly_hall.yaml
   publish_ground_truth_tf: false
+  # the follower answers the fused localization, not each cycle's ground truth: no lockstep
+  wait_for_messages: []
   cars:
     - [-1.0, 3.0, 0.8, 1.2]        # its front reaches the robot at ~5 s, its rear leaves at ~25 s
   line_speed:
