@@ -4,7 +4,8 @@
 #   make test                  set up everything, then lint + unit tests + rostests; ends "N passed, N failed"
 #   make experiment SCENARIO=traverse|traverse_fast|hold_on|hold_straddle|hold_straddle_across|
 #                            traverse_sensed|hold_straddle_sensed|flow_vs_truth|localization|onboard
-#   make onboard               the on-board loop (localization + optic flow, no ground truth in it)
+#   make onboard               the on-board loop (localization + optic flow, no ground truth in it),
+#                              also with optic-flow sensors failing
 #   make bench                 benchmarks (print numbers, assert nothing)
 #
 # Set-up is idempotent: apt packages are installed only when missing, the venv only when
@@ -109,7 +110,7 @@ localization: setup $(HALL_MAP)
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization
 
 # The paper's experiments with the whole on-board loop (config/scenarios/onboard.yaml): a suite of
-# three real-time scenarios.
+# four real-time scenarios.
 onboard: setup $(HALL_MAP)
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario onboard
 

@@ -69,6 +69,7 @@ class PtyDevice:
         self.bytes_written = 0
         self.bytes_dropped = 0
         self.closed = False
+        self.muted = False  # a hung device: the port stays open, nothing is sent
 
     @property
     def has_reader(self) -> bool:
@@ -81,6 +82,9 @@ class PtyDevice:
         """Queue ``data`` and push as much as the kernel takes, without blocking; drop it if
         nobody has the device open."""
         if self.closed:
+            return
+        if self.muted:
+            self.bytes_dropped += len(data)
             return
         if not self.has_reader:
             self.bytes_dropped += len(data) + len(self._pending)
@@ -151,6 +155,15 @@ class _PtyBackedDevice:
         """Write raw bytes into the stream now (line noise)."""
         self._pty.write(data)
 
+    @property
+    def muted(self) -> bool:
+        """The device hangs: its port stays open but it sends nothing."""
+        return self._pty.muted
+
+    @muted.setter
+    def muted(self, value: bool) -> None:
+        self._pty.muted = bool(value)
+
     def close(self) -> None:
         """Unplug the device."""
         self._pty.close()
@@ -202,6 +215,7 @@ class SimulatedPX4Flow(_PtyBackedDevice):
         self._next_heartbeat_t = 0.0
         self._disp = np.zeros(2)  # ground displacement relative to the sensor since last frame
         self._corrupt_next = 0
+        self.corrupt_all = False  # every flow frame with a broken checksum (a bad cable)
         self.frames_sent = 0
 
     # public state -------------------------------------------------------------------------
@@ -274,8 +288,8 @@ class SimulatedPX4Flow(_PtyBackedDevice):
                 flow_x=int(dpix[0]), flow_y=int(dpix[1]), sensor_id=self.sensor_id,
                 quality=quality, flow_rate_x=float(rate[1]), flow_rate_y=float(-rate[0]))
             frame = mav.pack_optical_flow(msg, self._next_seq(), version=self.mavlink_version)
-        if self._corrupt_next > 0:
-            self._corrupt_next -= 1
+        if self.corrupt_all or self._corrupt_next > 0:
+            self._corrupt_next = max(0, self._corrupt_next - 1)
             frame = bytearray(frame)
             frame[len(frame) // 2] ^= 0x5A
             frame = bytes(frame)

@@ -99,7 +99,26 @@ BAD_SETTINGS = [
     ({'texture_patches': [[0, 0, 1, 1, 2.0]]}, 'quality'),
     ({'seed': -1}, 'seed'),
     ({'lockstep': 'yes'}, 'true or false'),
+    ({'px4flow_devices': True, 'device_faults': [['optic_xx', 1, 2, 'unplug']]}, 'device one of'),
+    ({'px4flow_devices': True, 'device_faults': [['optic_fl', 1, 2, 'melt']]}, 'kind one of'),
+    ({'px4flow_devices': True, 'device_faults': [['optic_fl', 2, 1, 'silent']]}, 'start_s < end_s'),
+    ({'device_faults': [['optic_fl', 1, 2, 'silent']]}, 'needs ~px4flow_devices'),
+    ({'encoder_device': True, 'device_faults': [['surface_encoder', 1, 2, 'corrupt']]},
+     'optic_'),
 ]
+
+
+def test_device_faults_are_parsed_in_order():
+    d = _world_dir()
+    s = settings_from_params({'world': os.path.join(d, 'w.yaml'), 'px4flow_devices': True,
+                              'device_faults': [['optic_fl', 8, 12.5, 'unplug'],
+                                                ['optic_br', 12, 14, 'corrupt']]})
+    shutil.rmtree(d)
+    first, second = s.device_faults
+    assert (first.device, first.start_s, first.end_s, first.kind) == ('optic_fl', 8.0, 12.5,
+                                                                      'unplug')
+    assert second.kind == 'corrupt'
+    assert not first.active(7.99) and first.active(8.0) and not first.active(12.5)
 
 
 def test_bad_settings_say_what_to_fix():

@@ -209,6 +209,25 @@ class SimulatedPX4FlowTest(PtyCase):
         self.assertEqual(parser.stats.seq_gaps, 3)
         self.assertAlmostEqual(len([f for f in frames if f.msgid == 100]), 47, delta=1)
 
+    def test_muted_device_sends_nothing_and_corrupting_one_breaks_every_frame(self):
+        dev = self.px4flow(rate_hz=100.0)
+        host = self.host()
+        frames, parser = self.drive(dev, host, 0.2, (0.1, 0.0))
+        self.assertGreater(len(frames), 15)
+        dev.muted = True
+        frames, parser = self.drive(dev, host, 0.3, (0.1, 0.0), t0=0.2, parser=parser)
+        self.assertEqual(frames, [])
+        self.assertGreater(dev.bytes_dropped, 0)
+        dev.muted = False
+        dev.corrupt_all = True
+        errors0 = parser.stats.crc_errors
+        frames, parser = self.drive(dev, host, 0.3, (0.1, 0.0), t0=0.5, parser=parser)
+        self.assertFalse([f for f in frames if f.msgid == 100])
+        self.assertGreaterEqual(parser.stats.crc_errors - errors0, 25)
+        dev.corrupt_all = False
+        frames, _ = self.drive(dev, host, 0.2, (0.1, 0.0), t0=0.8, parser=parser)
+        self.assertGreater(len([f for f in frames if f.msgid == 100]), 15)
+
     def test_bad_arguments(self):
         for kw in ({"rate_hz": 0.0}, {"mavlink_version": 3}, {"mount_height_m": 0.0}):
             with self.assertRaises(ValueError):

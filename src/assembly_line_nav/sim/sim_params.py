@@ -32,6 +32,26 @@ class TexturePatch:
         return self.x_min <= x <= self.x_max and self.y_min <= y <= self.y_max
 
 
+FAULT_UNPLUG = 'unplug'     # the device disappears (pty closed, link removed), then comes back
+FAULT_SILENT = 'silent'     # the port stays open but nothing is sent
+FAULT_CORRUPT = 'corrupt'   # every frame is sent with a broken checksum
+FAULT_KINDS = (FAULT_UNPLUG, FAULT_SILENT, FAULT_CORRUPT)
+FAULT_DEVICES = ('optic_fl', 'optic_bl', 'optic_br', 'optic_fr', 'surface_encoder')
+
+
+@dataclass(frozen=True)
+class DeviceFault:
+    """A simulated serial device misbehaving from ``start_s`` to ``end_s`` (sim time)."""
+
+    device: str
+    start_s: float
+    end_s: float
+    kind: str
+
+    def active(self, t):
+        return self.start_s <= t < self.end_s
+
+
 @dataclass(frozen=True)
 class NodeSettings:
     """Everything the line_sim node needs besides the robot description."""
@@ -62,6 +82,7 @@ class NodeSettings:
     device_dir: str = '/tmp/assembly_line_nav_devices'
     texture_quality: float = 1.0
     texture_patches: tuple = ()
+    device_faults: tuple = ()                   # DeviceFault, in the order given
 
     def texture_quality_at(self, x, y):
         for p in self.texture_patches:
@@ -77,7 +98,7 @@ _TOP_KEYS = {
     'command_hold_time', 'max_waiting_misses',
     'motors', 'encoders', 'scan', 'belt', 'surface_velocity_covariance',
     'publish_ground_truth_tf', 'publish_markers', 'marker_rate', 'px4flow_devices',
-    'encoder_device', 'device_dir', 'texture_quality', 'texture_patches',
+    'encoder_device', 'device_dir', 'texture_quality', 'texture_patches', 'device_faults',
     'robot_description_param'}
 _MOTOR_KEYS = {'steer_kv', 'drive_kv', 'steer_accel_limit', 'drive_accel_limit',
                'steer_armature', 'drive_armature', 'steer_damping', 'drive_damping',
@@ -251,6 +272,11 @@ def settings_from_params(params, package_dir=''):
         if not 0 <= patch.quality <= 1:
             raise SimParamError(f'~texture_patches quality must be within 0..1, got {p!r}')
         patches.append(patch)
+    faults = tuple(_device_fault(f) for f in params.get('device_faults', []) or [])
+    for fault in faults:
+        needs = 'encoder_device' if fault.device == 'surface_encoder' else 'px4flow_devices'
+        if not params.get(needs, False):
+            raise SimParamError(f'~device_faults on {fault.device} needs ~{needs}: true')
     quality = _num(params, 'texture_quality', 1.0, '', 0.0)
     if quality > 1:
         raise SimParamError(f'~texture_quality must be within 0..1, got {quality}')
@@ -280,4 +306,24 @@ def settings_from_params(params, package_dir=''):
         px4flow_devices=_bool(params, 'px4flow_devices', False),
         encoder_device=_bool(params, 'encoder_device', False),
         device_dir=str(params.get('device_dir', '/tmp/assembly_line_nav_devices')),
-        texture_quality=quality, texture_patches=tuple(patches))
+        texture_quality=quality, texture_patches=tuple(patches), device_faults=faults)
+
+
+def _device_fault(entry):
+    """One ``~device_faults`` entry, [device, start_s, end_s, kind], checked."""
+    usage = (f'~device_faults entries are [device, start_s, end_s, kind] with device one of '
+             f'{list(FAULT_DEVICES)} and kind one of {list(FAULT_KINDS)}, got {entry!r}')
+    if not isinstance(entry, (list, tuple)) or len(entry) != 4:
+        raise SimParamError(usage)
+    device, start, end, kind = entry
+    if device not in FAULT_DEVICES or kind not in FAULT_KINDS:
+        raise SimParamError(usage)
+    if kind == FAULT_CORRUPT and not device.startswith('optic_'):
+        raise SimParamError(f'~device_faults: {kind!r} is for the optic_* sensors, got {entry!r}')
+    try:
+        start, end = float(start), float(end)
+    except (TypeError, ValueError):
+        raise SimParamError(usage) from None
+    if not (math.isfinite(start) and math.isfinite(end) and 0 <= start < end):
+        raise SimParamError(f'~device_faults: need 0 <= start_s < end_s, got {entry!r}')
+    return DeviceFault(device, start, end, kind)
