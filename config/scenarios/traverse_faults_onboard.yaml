@@ -6,7 +6,8 @@
 # px4flow_nodes reconnect, the corrupt frames are counted and skipped, and no wheel goes stale.
 # Format: experiments/README.md.
 experiment:
-  description: "Cross the line as traverse, on-board: localization + optic-flow sensing"
+  description: "traverse_onboard with optic-flow sensors unplugged, corrupt and hung in turn"
+  controllers: [compensated]       # the nominal controller does not read the estimate
   duration_s: 24.0                 # s sim
   evaluation: crossing             # experiments/evaluations/crossing.py
   evaluation_params:
