@@ -139,6 +139,39 @@ def bench_cost(n_updates):
           'core)')
 
 
+def bench_cost_separate_velocity(n_updates, lag_s=0.16):
+    """On board: eq. 2b on the scan matcher's velocity, 25 Hz, stamped lag_s back; the flow
+    waits for it (DEFERRED) and is processed when a velocity at or after its stamp arrives."""
+    est = make_estimator(EstimatorConfig(velocity_from_odom=False))
+    unit = readings_for(0.2, OPTIC_NAMES)
+    cov = np.eye(2) * SIGMA ** 2
+    t_meas, t_vel, t_upd = [], [], []
+    for k in range(1, n_updates + 1):
+        t = k / UPDATE_HZ
+        est.add_robot_state(t, POSE, TWIST)
+        for j, name in enumerate(OPTIC_NAMES):
+            for half in (0.01, 0.0):
+                t0 = time.perf_counter()
+                est.add_measurement(name, t - half, unit[j], cov, quality=200)
+                t_meas.append(time.perf_counter() - t0)
+        if k % 2 == 0 and t > lag_s:
+            t0 = time.perf_counter()
+            est.add_robot_velocity(t - lag_s, TWIST)
+            t_vel.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        est.update(t)
+        t_upd.append(time.perf_counter() - t0)
+    t_meas, t_vel, t_upd = (np.array(x) * 1e6 for x in (t_meas, t_vel, t_upd))
+    print(f'cost with a separate velocity at 25 Hz, {lag_s:g} s late (on board):')
+    print(f'  add_measurement (deferred): median {np.median(t_meas):6.1f} us')
+    print(f'  add_robot_velocity (+ the waiting flow): median {np.median(t_vel):6.1f} us, '
+          f'p95 {np.percentile(t_vel, 95):6.1f} us')
+    print(f'  update:          median {np.median(t_upd):6.1f} us')
+    per_second = 400 * np.median(t_meas) + 25 * np.median(t_vel) + 50 * np.median(t_upd)
+    print(f'  CPU per second of data: {per_second / 1e3:.1f} ms ({per_second / 1e4:.2f} % of a '
+          'core)')
+
+
 def bench_false_alarms(minutes, seeds):
     print(f'false detections, line at rest, {minutes:g} min per run:')
     for count, names in SUBSETS.items():
@@ -184,6 +217,7 @@ def main():
     print(f'detector: mu = {cfg.detect_speed_mps} m/s, threshold = {cfg.detect_threshold} nats; '
           f'filter gain at the nominal period {cfg.filter.nominal_gain:.4f}')
     bench_cost(500 if args.quick else 3000)
+    bench_cost_separate_velocity(500 if args.quick else 3000)
     bench_latency(3 if args.quick else 20)
     bench_false_alarms(1.0 if args.quick else 10.0, (1,) if args.quick else (1, 2, 3))
 
