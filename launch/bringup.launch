@@ -45,6 +45,9 @@
     <arg name="port_br" value="$(arg port_br)"/>
     <arg name="port_fr" value="$(arg port_fr)"/>
     <arg name="odom_topic" value="/localization/odom"/>
+    <!-- eq. 2b on the scan matcher's velocity: /localization/odom's twist is the rectified
+         odometry's, computed from the estimate itself -->
+    <arg name="velocity_topic" value="/scan_matcher/velocity"/>
     <arg name="world_file" value="$(arg world_file)"/>
   </include>
 

@@ -4,7 +4,8 @@
        /localization/odom (nav_msgs/Odometry, pose in map, twist in base_footprint).
        Needs the robot description and tf (launch/description.launch). Point the path follower
        (~pose_topic) and the surface velocity estimator (~odom_topic) at /localization/odom to
-       use it instead of ground truth. In simulation, set line_sim's publish_ground_truth_tf
+       use it instead of ground truth; the estimator then takes its eq. 2b velocity from
+       /scan_matcher/velocity (~velocity_topic), see README. In simulation, set line_sim's publish_ground_truth_tf
        false when publish_odom_tf is true (one node owns odom -> base_footprint). -->
   <arg name="mode" default="localization" doc="mapping (SLAM from an empty map) or localization (saved map)"/>
   <arg name="map_file" default="$(find assembly_line_nav)/maps/assembly_hall.yaml"
