@@ -36,6 +36,7 @@ catkin_install_python(PROGRAMS
   scripts/localization_fusion
   scripts/odometry
   scripts/path_follower
+  scripts/preflight
   scripts/px4flow_node
   scripts/rviz_markers
   scripts/scan_matcher
@@ -56,7 +57,7 @@ if(CATKIN_ENABLE_TESTING)
   # Every launch file resolves: packages, node executables, includes and args.
   # (demo_rviz.launch needs rviz, which only `make screenshot` installs.)
   foreach(_launch bringup controller description experiment ground_truth_encoder localization
-      px4flow record sim surface_sensing surface_sensing_sim)
+      preflight px4flow record sim surface_sensing surface_sensing_sim)
     roslaunch_add_file_check(launch/${_launch}.launch IGNORE_UNSET_ARGS)
   endforeach()
   roslaunch_add_file_check(experiments/flow_vs_truth_sim.launch IGNORE_UNSET_ARGS)

@@ -1,0 +1,24 @@
+# preflight (scripts/preflight): what a running Rob@Work 3 stack must show before it drives.
+# Rates are the minimum over a ~duration_s window; the nominal ones are in the comments.
+duration_s: 3.0                    # s wall
+joint_states_topic: /joint_states  # every steering and drive joint of robot_description
+topics:                            # [topic, minimum rate Hz]
+  - [/joint_states, 40.0]                 # 50 Hz (cob's driver)
+  - [/base_laser_front/scan, 20.0]        # 25 Hz (S300)
+  - [/base_laser_rear/scan, 20.0]
+  - [/optic_fl/twist, 50.0]               # about 100 Hz (PX4Flow, quality-gated)
+  - [/optic_bl/twist, 50.0]
+  - [/optic_br/twist, 50.0]
+  - [/optic_fr/twist, 50.0]
+  - [/scan_matcher/pose, 20.0]            # one per pair of scans
+  - [/scan_matcher/velocity, 20.0]
+  - [/localization/odom, 40.0]            # at the odometry's rate
+  - [/base/surface_velocity, 40.0]        # 50 Hz (surface_velocity_estimator)
+frames:                            # [parent, child]: tf must resolve each
+  - [base_footprint, optic_fl]
+  - [base_footprint, optic_bl]
+  - [base_footprint, optic_br]
+  - [base_footprint, optic_fr]
+  - [base_footprint, base_laser_front_link]
+  - [base_footprint, base_laser_rear_link]
+  - [map, base_footprint]                 # scan matcher (map -> odom) and odometry (odom -> base)

@@ -1,0 +1,103 @@
+"""Pre-flight checks of a running stack: topic rates, joints and tf frames, judged and reported.
+
+Pure core of the ``preflight`` node: receive times and names in, a list of results and a text
+report out, no rospy. A rate is the number of messages received over the window divided by
+the window's length (not by the span between the first and last message, which would hide a
+topic that stopped half way).
+"""
+import math
+from dataclasses import dataclass
+
+
+class PreflightConfigError(ValueError):
+    """A check is malformed; the message says which and what it should be."""
+
+
+@dataclass(frozen=True)
+class TopicCheck:
+    """``topic`` must arrive at ``min_rate_hz`` or faster."""
+
+    topic: str
+    min_rate_hz: float
+
+
+@dataclass(frozen=True)
+class FrameCheck:
+    """tf must resolve ``child`` in ``parent``."""
+
+    parent: str
+    child: str
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    name: str
+    expected: str
+    measured: str
+    ok: bool
+
+
+def parse_topic_checks(entries):
+    """``[[topic, min_rate_hz], ...]`` (a ROS parameter) to :class:`TopicCheck`."""
+    out = []
+    for entry in entries or []:
+        ok = (isinstance(entry, (list, tuple)) and len(entry) == 2 and isinstance(entry[0], str)
+              and entry[0] and isinstance(entry[1], (int, float))
+              and math.isfinite(entry[1]) and entry[1] > 0)
+        if not ok:
+            raise PreflightConfigError(f'~topics entries are [topic, min_rate_hz > 0], '
+                                       f'got {entry!r}')
+        out.append(TopicCheck(entry[0], float(entry[1])))
+    return out
+
+
+def parse_frame_checks(entries):
+    """``[[parent, child], ...]`` (a ROS parameter) to :class:`FrameCheck`."""
+    out = []
+    for entry in entries or []:
+        ok = (isinstance(entry, (list, tuple)) and len(entry) == 2
+              and all(isinstance(f, str) and f and not f.startswith('/') for f in entry))
+        if not ok:
+            raise PreflightConfigError(f'~frames entries are [parent, child] frame names without '
+                                       f'a leading slash, got {entry!r}')
+        out.append(FrameCheck(entry[0], entry[1]))
+    return out
+
+
+def rate_result(check, arrivals, window_s):
+    """Judge one topic from the receive times (s) seen during a window of ``window_s``."""
+    if not window_s > 0:
+        raise ValueError(f'window_s must be > 0, got {window_s}')
+    rate = len(arrivals) / window_s
+    measured = 'nothing received' if not arrivals else f'{rate:.1f} Hz'
+    return CheckResult(f'topic {check.topic}', f'>= {check.min_rate_hz:g} Hz', measured,
+                       rate >= check.min_rate_hz)
+
+
+def joints_result(topic, expected_joints, seen_names):
+    """All of ``expected_joints`` must appear in the names of the ``topic`` messages."""
+    if seen_names is None:
+        return CheckResult(f'joints on {topic}', f'{len(expected_joints)} joints',
+                           'no message', False)
+    missing = [j for j in expected_joints if j not in seen_names]
+    measured = 'all present' if not missing else 'missing ' + ', '.join(missing)
+    return CheckResult(f'joints on {topic}', f'{len(expected_joints)} joints', measured,
+                       not missing)
+
+
+def frame_result(check, error):
+    """``error`` is None when tf resolved the pair, else the lookup's message."""
+    return CheckResult(f'tf {check.parent} <- {check.child}', 'resolves',
+                       'ok' if error is None else error.splitlines()[0][:60], error is None)
+
+
+def report(results):
+    """A fixed-width table and a last line ``preflight: N passed, M failed``."""
+    width = max([len(r.name) for r in results] + [5])
+    lines = [f'{"check":<{width}}  {"expected":<14}  {"measured":<28}  result']
+    for r in results:
+        lines.append(f'{r.name:<{width}}  {r.expected:<14}  {r.measured:<28}  '
+                     f'{"PASS" if r.ok else "FAIL"}')
+    failed = sum(not r.ok for r in results)
+    lines.append(f'preflight: {len(results) - failed} passed, {failed} failed')
+    return '\n'.join(lines)
