@@ -7,9 +7,13 @@
   <arg name="compensate" default="true"/>
   <arg name="real_time_factor" default="1.0"/>
   <arg name="rviz" default="true"/>
+  <arg name="sensing" default="ideal" doc="ideal or estimated (the *_sensed and *_onboard scenarios)"/>
+  <arg name="extra_launch" default="" doc="as in experiment.launch, e.g. the on-board loop:
+       $(find assembly_line_nav)/experiments/onboard_sim.launch with scenario:=traverse_onboard"/>
 
   <include file="$(find assembly_line_nav)/launch/sim.launch">
     <arg name="compensate" value="$(arg compensate)"/>
+    <arg name="sensing" value="$(arg sensing)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="rviz" value="$(arg rviz)"/>
   </include>
@@ -19,4 +23,8 @@
   </node>
   <rosparam command="load" subst_value="true"
             file="$(find assembly_line_nav)/config/scenarios/$(arg scenario).yaml"/>
+  <!-- no recorder here: do not hold the clock for the ground-truth subscriber that the
+       on-board scenarios wait for in an experiment run -->
+  <rosparam param="/line_sim/wait_for_subscribers">[]</rosparam>
+  <include file="$(arg extra_launch)" if="$(eval extra_launch != '')"/>
 </launch>
