@@ -111,63 +111,42 @@ def ramp_profile(t_on, ramp, t_off, speed=0.2):
     return f
 
 
-def bench_cost(n_updates):
-    est = make_estimator()
-    names = OPTIC_NAMES
-    unit = readings_for(0.2, names)
-    cov = np.eye(2) * SIGMA ** 2
-    t_meas, t_upd = [], []
-    for k in range(1, n_updates + 1):
-        t = k / UPDATE_HZ
-        est.add_robot_state(t, POSE, TWIST)
-        for j, name in enumerate(names):
-            for half in (0.01, 0.0):
-                t0 = time.perf_counter()
-                est.add_measurement(name, t - half, unit[j], cov, quality=200)
-                t_meas.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        est.update(t)
-        t_upd.append(time.perf_counter() - t0)
-    t_meas, t_upd = np.array(t_meas) * 1e6, np.array(t_upd) * 1e6
-    print('cost (one core, 4 sensors at 100 Hz, updates at 50 Hz):')
-    print(f'  add_measurement: median {np.median(t_meas):6.1f} us, '
-          f'p95 {np.percentile(t_meas, 95):6.1f} us')
-    print(f'  update:          median {np.median(t_upd):6.1f} us, '
-          f'p95 {np.percentile(t_upd, 95):6.1f} us')
-    per_second = 400 * np.median(t_meas) + 50 * np.median(t_upd)
-    print(f'  CPU per second of data: {per_second / 1e3:.1f} ms ({per_second / 1e4:.2f} % of a '
-          'core)')
-
-
-def bench_cost_separate_velocity(n_updates, lag_s=0.16):
-    """On board: eq. 2b on the scan matcher's velocity, 25 Hz, stamped lag_s back; the flow
-    waits for it (DEFERRED) and is processed when a velocity at or after its stamp arrives."""
-    est = make_estimator(EstimatorConfig(velocity_from_odom=False))
+def bench_cost(n_updates, velocity_lag_s=None):
+    """Cost per call. ``velocity_lag_s`` None: eq. 2b on the odometry's twist; a number: on
+    board, eq. 2b on a separate velocity at 25 Hz stamped that far back, for which the flow
+    waits (DEFERRED) until a velocity at or after its stamp arrives."""
+    separate = velocity_lag_s is not None
+    est = make_estimator(EstimatorConfig(velocity_from_odom=not separate))
     unit = readings_for(0.2, OPTIC_NAMES)
     cov = np.eye(2) * SIGMA ** 2
     t_meas, t_vel, t_upd = [], [], []
+
+    def timed(samples, fn, *args):
+        t0 = time.perf_counter()
+        fn(*args)
+        samples.append((time.perf_counter() - t0) * 1e6)
+
     for k in range(1, n_updates + 1):
         t = k / UPDATE_HZ
         est.add_robot_state(t, POSE, TWIST)
         for j, name in enumerate(OPTIC_NAMES):
             for half in (0.01, 0.0):
-                t0 = time.perf_counter()
-                est.add_measurement(name, t - half, unit[j], cov, quality=200)
-                t_meas.append(time.perf_counter() - t0)
-        if k % 2 == 0 and t > lag_s:
-            t0 = time.perf_counter()
-            est.add_robot_velocity(t - lag_s, TWIST)
-            t_vel.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        est.update(t)
-        t_upd.append(time.perf_counter() - t0)
-    t_meas, t_vel, t_upd = (np.array(x) * 1e6 for x in (t_meas, t_vel, t_upd))
-    print(f'cost with a separate velocity at 25 Hz, {lag_s:g} s late (on board):')
-    print(f'  add_measurement (deferred): median {np.median(t_meas):6.1f} us')
-    print(f'  add_robot_velocity (+ the waiting flow): median {np.median(t_vel):6.1f} us, '
-          f'p95 {np.percentile(t_vel, 95):6.1f} us')
-    print(f'  update:          median {np.median(t_upd):6.1f} us')
-    per_second = 400 * np.median(t_meas) + 25 * np.median(t_vel) + 50 * np.median(t_upd)
+                timed(t_meas, est.add_measurement, name, t - half, unit[j], cov, 200)
+        if separate and k % 2 == 0 and t > velocity_lag_s:
+            timed(t_vel, est.add_robot_velocity, t - velocity_lag_s, TWIST)
+        timed(t_upd, est.update, t)
+    if separate:
+        print(f'cost with a separate velocity at 25 Hz, {velocity_lag_s:g} s late (on board):')
+    else:
+        print('cost (one core, 4 sensors at 100 Hz, updates at 50 Hz):')
+    rows = [('add_measurement', t_meas, 400)]
+    if separate:
+        rows.append(('add_robot_velocity (+ the waiting flow)', t_vel, 25))
+    rows.append(('update', t_upd, 50))
+    for label, samples, _ in rows:
+        print(f'  {label}: median {np.median(samples):6.1f} us, '
+              f'p95 {np.percentile(samples, 95):6.1f} us')
+    per_second = sum(rate * np.median(samples) for _, samples, rate in rows)
     print(f'  CPU per second of data: {per_second / 1e3:.1f} ms ({per_second / 1e4:.2f} % of a '
           'core)')
 
@@ -217,7 +196,7 @@ def main():
     print(f'detector: mu = {cfg.detect_speed_mps} m/s, threshold = {cfg.detect_threshold} nats; '
           f'filter gain at the nominal period {cfg.filter.nominal_gain:.4f}')
     bench_cost(500 if args.quick else 3000)
-    bench_cost_separate_velocity(500 if args.quick else 3000)
+    bench_cost(500 if args.quick else 3000, velocity_lag_s=0.16)
     bench_latency(3 if args.quick else 20)
     bench_false_alarms(1.0 if args.quick else 10.0, (1,) if args.quick else (1, 2, 3))
 
