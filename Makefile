@@ -36,7 +36,8 @@ APT_PACKAGES := catkin ros-core-dev python3-rospy python3-tf2-ros python3-rostes
   ros-robot-state-publisher liburdfdom-tools ros-message-generation ros-message-runtime \
   ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-nav-msgs ros-diagnostic-msgs ros-std-srvs \
   ros-rosgraph-msgs ros-tf2-msgs ros-visualization-msgs python3-visualization-msgs \
-  python3-tf2-geometry-msgs python3-diagnostic-updater
+  python3-tf2-geometry-msgs python3-diagnostic-updater python3-sensor-msgs python3-nav-msgs \
+  python3-std-srvs rosbash
 # Only for `make screenshot` (rviz under Xvfb).
 APT_VIEW_PACKAGES := rviz xvfb x11-apps imagemagick
 
@@ -51,52 +52,71 @@ HALL_MAP := maps/assembly_hall.yaml
 
 setup: apt venv build
 
+# Each set-up step prints one line with its time; its full output goes to $(STEP_LOGS)/<step>.log,
+# whose tail is printed when the step fails (tools/make_step.bash).
+STEP_LOGS ?= $(WS)/logs
+export STEP_LOGS
+STEP = source $(ROOT)/tools/make_step.bash && step
+
 apt:
-	@missing=""; for p in $(APT_PACKAGES); do \
-	  dpkg-query -W -f='$${db:Status-Status}' $$p 2>/dev/null | grep -qx installed || missing="$$missing $$p"; done
+	@$(STEP) apt "Debian packages"
+	installed=$$(dpkg-query -W -f='$${db:Status-Status} $${Package}\n' $(APT_PACKAGES) 2>/dev/null \
+	  | awk '$$1 == "installed" {print $$2}')
+	missing=$$(comm -23 <(printf '%s\n' $(APT_PACKAGES) | sort -u) <(sort -u <<< "$$installed") | tr '\n' ' ')
 	if [ -n "$$missing" ]; then
 	  echo "apt: installing$$missing"
 	  $(SUDO) apt-get update -qq
-	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $(APT_PACKAGES) >/dev/null
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $$missing
+	  STEP_NOTE="$$(echo $$missing | wc -w) installed"
+	else
+	  STEP_NOTE="all $(words $(APT_PACKAGES)) present"
 	fi
 
 venv: $(VENV)/.installed
 
-$(VENV)/.installed: requirements.txt requirements-dev.txt
+$(VENV)/.installed: requirements.txt requirements-dev.txt | apt
+	@$(STEP) venv "pip packages in .venv"
 	[ -x $(PY) ] || /usr/bin/python3 -m venv --system-site-packages $(VENV)
-	$(PY) -m pip install -q --disable-pip-version-check -r requirements-dev.txt 2>&1 | grep -v "is ignored" || true
+	$(PY) -m pip install --disable-pip-version-check -r requirements-dev.txt
 	$(PY) -c "import mujoco, filterpy, rospy, tf2_ros, serial, numpy"
+	STEP_NOTE="$$(grep -c '==' requirements.txt requirements-dev.txt | awk -F: '{n += $$2} END {print n}') pinned"
 	touch $@
 
 build: venv
+	@$(STEP) build "catkin workspace (catkin_make)"
 	mkdir -p $(WS)/src
 	[ -L $(WS)/src/assembly_line_nav ] || ln -sfn $(ROOT) $(WS)/src/assembly_line_nav
 	# catkin_python_setup() keeps PYTHONPATH in the env cache; the dist-packages dir must exist first
 	mkdir -p $(WS)/devel/lib/python3/dist-packages
 	cd $(WS) && catkin_make -DPYTHON_EXECUTABLE=$(PY) -DNOSETESTS="$(PY) -m nose" \
-	  -DCATKIN_ENABLE_TESTING=ON -DCMAKE_BUILD_TYPE=Release > $(WS)/build.log 2>&1 \
-	  || { tail -40 $(WS)/build.log; exit 1; }
+	  -DCATKIN_ENABLE_TESTING=ON -DCMAKE_BUILD_TYPE=Release
 
 # The localization map of the simulated hall, made from the world file with known poses.
 map: $(HALL_MAP)
 $(HALL_MAP): maps/generate_hall_map.py config/worlds/assembly_hall.yaml urdf/rob_work3.urdf | venv
+	@$(STEP) map "localization map $@"
 	$(PY) maps/generate_hall_map.py --world config/worlds/assembly_hall.yaml --out $@
 
 urdf: venv
+	@$(STEP) urdf "urdf/rob_work3.urdf from the xacro"
 	$(VENV)/bin/xacro urdf/rob_work3.urdf.xacro -o urdf/rob_work3.urdf
 
-lint: venv
+lint: venv build
+	@$(STEP) lint "ruff, catkin_lint, check_urdf" test
 	$(VENV)/bin/ruff check src scripts test bench experiments maps tools
 	$(VENV)/bin/catkin_lint -W2 --strict $(WS)/src/assembly_line_nav 2>&1 | grep -v rosdep
 	check_urdf urdf/rob_work3.urdf > /dev/null && echo "check_urdf: ok"
 
 test: setup lint
-	rm -rf $(WS)/build/test_results
-	$(WSRUN) cd $(WS) && catkin_make run_tests -j1 > $(WS)/test.log 2>&1 || true
+	@( $(STEP) tests "unit tests and rostests (catkin_make run_tests)" test
+	  rm -rf $(WS)/build/test_results
+	  $(WSRUN) cd $(WS) && { catkin_make run_tests -j1 || true; } )
 	$(WSRUN) $(PY) $(ROOT)/tools/test_summary.py $(WS)/build/test_results
 
 demo: setup
+	@t0=$$(date +%s)
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario traverse --summary
+	echo "[run]   demo     traverse, both controllers   $$(( $$(date +%s) - t0 )) s"
 
 experiment: setup $(HALL_MAP)
 	$(WSRUN) $(PY) experiments/run_experiment.py --scenario $(SCENARIO)
