@@ -67,7 +67,7 @@ mirror=$(
           if (match($0, /URIs:[ ]*[^ \n]+/)) { u = substr($0, RSTART, RLENGTH); sub(/URIs:[ ]*/, "", u); print u } }'
     cat /etc/apt/sources.list /etc/apt/sources.list.d/*.list 2>/dev/null \
       | awk -v s="$SUITE" '$1 == "deb" { i = 2; if ($2 ~ /^\[/) { while ($i !~ /\]$/) i++; i++ } if ($(i+1) == s) print $i }'
-  } | head -n 1)
+  } | head -n 1 || true)
 [ -n "$mirror" ] || cannot "no apt source for Debian '$SUITE' in /etc/apt/sources.list{,.d} to take the mirror from"
 
 # --- the cached base tarball -------------------------------------------------------------------
