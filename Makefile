@@ -61,7 +61,7 @@ STEP = source $(ROOT)/tools/make_step.bash && step
 apt:
 	@$(STEP) apt "Debian packages"
 	installed=$$(dpkg-query -W -f='$${db:Status-Status} $${Package}\n' $(APT_PACKAGES) 2>/dev/null \
-	  | awk '$$1 == "installed" {print $$2}')
+	  | awk '$$1 == "installed" {print $$2}' || true)
 	missing=$$(comm -23 <(printf '%s\n' $(APT_PACKAGES) | sort -u) <(sort -u <<< "$$installed") | tr '\n' ' ')
 	if [ -n "$$missing" ]; then
 	  echo "apt: installing$$missing"
