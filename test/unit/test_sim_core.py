@@ -225,3 +225,36 @@ def test_model_is_built_from_the_urdf():
     for name in g.drive_joints:
         rng = m.actuator_forcerange[m.actuator(f'{name}_motor').id]
         np.testing.assert_allclose(rng, [-g.drive_torque_limit, g.drive_torque_limit])
+
+
+def test_readings_do_not_depend_on_how_often_the_sensors_are_read():
+    # line_sim repeats t0 until the other nodes are up, for as long as that takes in wall time:
+    # the number of readings before a period must not change that period's noise.
+    def trace(extra_reads):
+        sim = make_sim(speed=0.1, pose=(0.0, -0.75, 0.0), seed=5)
+        drive = SimpleSwerveDrive(sim.geometry)
+        for _ in range(extra_reads):
+            sim.measured_joint_state()
+            sim.scan('base_laser_front_link')
+        out = []
+        for _ in range(20):
+            for _ in range(extra_reads):
+                sim.measured_joint_state()
+            p, v = sim.measured_joint_state()
+            out.append(np.concatenate([p, v, sim.scan('base_laser_front_link')]))
+            run(sim, sim.control_period, drive, (0.1, 0.2, 0.1))
+        return np.concatenate([sim.data.qpos, *out])
+
+    np.testing.assert_array_equal(trace(0), trace(7))
+
+
+def test_one_period_one_reading_the_next_period_new_noise():
+    sim = make_sim(seed=2)
+    a = sim.measured_joint_state()[1], sim.scan('base_laser_rear_link')
+    b = sim.measured_joint_state()[1], sim.scan('base_laser_rear_link')
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    sim.step()
+    c = sim.scan('base_laser_rear_link')
+    hit = np.isfinite(a[1]) & np.isfinite(c)
+    assert hit.sum() > 100 and not np.array_equal(a[1][hit], c[hit])

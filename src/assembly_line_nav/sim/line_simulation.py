@@ -3,7 +3,10 @@
 Plain Python, no rospy: the node sets wheel targets, calls :meth:`LineSimulation.step` once per
 control period and reads the sensors and the ground truth. Time is simulation time in seconds,
 an exact multiple of the control period. Everything is deterministic for a given seed (MuJoCo is
-bitwise deterministic; every noise source draws from its own seeded stream).
+bitwise deterministic; every noise source draws from its own seeded stream). A sensor's noise is
+a function of the seed, the sensor and the control period alone: reading a sensor twice in one
+period gives the same reading, so how often a node reads (line_sim repeats time t0 until the other
+nodes are up, for as long as that takes in wall time) does not change any later reading.
 
 Bookkeeping follows the simulator study: joints are indexed by name through ``jnt_qposadr`` and
 ``jnt_dofadr`` (the belt comes first in the tree); the free joint's linear velocity is in the
@@ -126,22 +129,27 @@ class LineSimulation:
         self.drive_servos = VelocityServoBank(self.geometry.drive_joints,
                                               [self.geometry.drive_rate_limit] * n,
                                               [self.config.drive_accel_limit] * n)
-        streams = np.random.SeedSequence(int(seed)).spawn(8)
-        self._rng = [np.random.default_rng(s) for s in streams]
-        self.steer_encoder = EncoderModel(self.config.steer_encoder, self._rng[0], wrap=True)
-        self.drive_encoder = EncoderModel(self.config.drive_encoder, self._rng[1], wrap=False)
+        self._seed = int(seed)
+        self._periods = 0
+        self.steer_encoder = EncoderModel(self.config.steer_encoder, self._noise(0), wrap=True)
+        self.drive_encoder = EncoderModel(self.config.drive_encoder, self._noise(1), wrap=False)
         frames = laser_frames if laser_frames is not None else (
             'base_laser_front_link', 'base_laser_rear_link')
-        self.scanners = {name: LaserScanner(m, self.data, name, self.config.scan, self._rng[2 + k])
+        self.scanners = {name: LaserScanner(m, self.data, name, self.config.scan,
+                                            self._noise(2 + k))
                          for k, name in enumerate(frames)}
         self._belt_travel = 0.0
-        self._periods = 0
         self._site_ids = {}
         mujoco.mj_forward(m, self.data)
         self._update_cars()
         # Let the robot settle on its wheels with the servos holding, before time t0.
         for _ in range(round(self.config.settle_time / self.config.control_period)):
             self.step()
+
+    def _noise(self, stream):
+        """The generator of noise source ``stream`` for the current control period: seeded by
+        (seed, stream, period), so it does not depend on how many readings came before."""
+        return np.random.default_rng(np.random.SeedSequence((self._seed, stream, self._periods)))
 
     # ---- time and stepping -------------------------------------------------------------------
     @property
@@ -250,6 +258,7 @@ class LineSimulation:
         """(positions, velocities) as the encoders report them."""
         p, v = self.joint_state()
         n = self.geometry.num_wheels
+        self.steer_encoder.rng, self.drive_encoder.rng = self._noise(0), self._noise(1)
         ps, vs = self.steer_encoder.measure(p[:n], v[:n])
         pd, vd = self.drive_encoder.measure(p[n:], v[n:])
         return np.concatenate([ps, pd]), np.concatenate([vs, vd])
@@ -305,4 +314,6 @@ class LineSimulation:
     # ---- sensors -----------------------------------------------------------------------------
     def scan(self, frame):
         """Ranges (REP 117, noisy) of the laser in ``frame`` for the current state."""
-        return self.scanners[frame].scan()
+        scanner = self.scanners[frame]
+        scanner.rng = self._noise(2 + list(self.scanners).index(frame))
+        return scanner.scan()
