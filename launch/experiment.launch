@@ -13,6 +13,10 @@
   <arg name="seed" default="0"/>
   <arg name="wall_timeout" default="30" doc="s wall, the recorder gives up if sim time stalls"/>
   <arg name="extra_launch" default="" doc="optional launch file to include (estimators, ...)"/>
+  <arg name="lockstep_command" default="true"
+       doc="the controller's cycle at t waits for the follower's twist from the pose at t; false
+            when the follower does not answer each cycle's ground truth (with line_sim's
+            wait_for_messages: [])"/>
 
   <include file="$(find assembly_line_nav)/launch/sim.launch">
     <arg name="compensate" value="$(arg compensate)"/>
@@ -20,10 +24,20 @@
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="seed" value="$(arg seed)"/>
   </include>
-  <!-- time stands still until the follower and the recorder listen to the ground truth -->
-  <rosparam param="/line_sim/wait_for_subscribers">[[ground_truth/odom, 2]]</rosparam>
-  <!-- each cycle the controller gets the twist computed from that cycle's pose: deterministic -->
+  <!-- time stands still until the follower and the recorder listen to the ground truth (all of
+       it, so every log starts at t0), and the controller to the surface velocity it uses -->
+  <arg name="surface_listeners" doc="the recorder, and the controller with ideal sensing"
+       value="$(eval 2 if compensate and sensing == 'ideal' else 1)"/>
+  <rosparam param="/line_sim/wait_for_subscribers" subst_value="true">
+    [[ground_truth/odom, 2], [ground_truth/line_velocity, 1], [ground_truth/wheel_effort, 1],
+     [ground_truth/surface_velocity, $(arg surface_listeners)]]
+  </rosparam>
+  <!-- each cycle the follower answers that cycle's pose before joint_states go out, and the
+       controller's cycle waits for that twist and (ideal sensing) that cycle's surface velocity:
+       deterministic -->
   <rosparam param="/line_sim/wait_for_messages">[/base/twist_controller/command]</rosparam>
+  <param name="/base/twist_controller/lockstep/command" value="$(arg lockstep_command)"/>
+  <param name="/base/twist_controller/lockstep/surface" value="$(eval sensing == 'ideal')"/>
 
   <node pkg="assembly_line_nav" type="path_follower" name="path_follower" output="screen"
         clear_params="true">

@@ -24,6 +24,7 @@ experiment:
   launch_args:
     sensing: ideal
     extra_launch: $(find assembly_line_nav)/experiments/localization_sim.launch
+    lockstep_command: false        # nor does the controller wait for each cycle's twist
 
 line_sim:
   world: config/worlds/assembly_hall.yaml

@@ -16,6 +16,7 @@ experiment:
   launch_args:
     sensing: estimated
     extra_launch: $(find assembly_line_nav)/experiments/onboard_sim.launch
+    lockstep_command: false        # nor does the controller wait for each cycle's twist
 
 line_sim:
   px4flow_devices: true            # one SimulatedPX4Flow pty per optic frame
