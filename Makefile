@@ -29,17 +29,14 @@ export PYTHONDONTWRITEBYTECODE := 1
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-# Debian 12's ROS 1 (Noetic-era) packages the package builds, runs and tests with.
-APT_PACKAGES := catkin ros-core-dev python3-rospy python3-tf2-ros python3-rostest python3-rosunit \
-  python3-roslaunch python3-rosbag python3-nose python3-venv python3-numpy python3-scipy \
-  python3-serial python3-yaml python3-matplotlib python3-catkin-pkg python3-lxml \
-  ros-robot-state-publisher liburdfdom-tools ros-message-generation ros-message-runtime \
-  ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-nav-msgs ros-diagnostic-msgs ros-std-srvs \
-  ros-rosgraph-msgs ros-tf2-msgs ros-visualization-msgs python3-visualization-msgs \
-  python3-tf2-geometry-msgs python3-diagnostic-updater python3-sensor-msgs python3-nav-msgs \
-  python3-std-srvs rosbash
+# The Debian 12 packages, derived from package.xml through tools/debian_packages.txt (the rosdep
+# key -> Debian package table; there is no rosdep here), plus the build and test tools.
+APT_PACKAGES := $(shell /usr/bin/python3 $(ROOT)/tools/apt_packages.py)
 # Only for `make screenshot` (rviz under Xvfb).
-APT_VIEW_PACKAGES := rviz xvfb x11-apps imagemagick
+APT_VIEW_PACKAGES := $(shell /usr/bin/python3 $(ROOT)/tools/apt_packages.py --group view)
+ifeq ($(strip $(APT_PACKAGES)),)
+$(error tools/apt_packages.py printed no packages: see its message above)
+endif
 
 SCENARIO ?= traverse
 
