@@ -29,14 +29,8 @@ export PYTHONDONTWRITEBYTECODE := 1
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-# The Debian 12 packages, derived from package.xml through tools/debian_packages.txt (the rosdep
-# key -> Debian package table; there is no rosdep here), plus the build and test tools.
-APT_PACKAGES := $(shell /usr/bin/python3 $(ROOT)/tools/apt_packages.py)
-# Only for `make screenshot` (rviz under Xvfb).
-APT_VIEW_PACKAGES := $(shell /usr/bin/python3 $(ROOT)/tools/apt_packages.py --group view)
-ifeq ($(strip $(APT_PACKAGES)),)
-$(error tools/apt_packages.py printed no packages: see its message above)
-endif
+# The Debian 12 packages come from package.xml through tools/debian_packages.txt (the rosdep key ->
+# Debian package table; there is no rosdep here) plus the build and test tools: tools/apt_install.sh.
 
 SCENARIO ?= traverse
 
@@ -57,17 +51,7 @@ STEP = source $(ROOT)/tools/make_step.bash && step
 
 apt:
 	@$(STEP) apt "Debian packages"
-	installed=$$(dpkg-query -W -f='$${db:Status-Status} $${Package}\n' $(APT_PACKAGES) 2>/dev/null \
-	  | awk '$$1 == "installed" {print $$2}' || true)
-	missing=$$(comm -23 <(printf '%s\n' $(APT_PACKAGES) | sort -u) <(sort -u <<< "$$installed") | tr '\n' ' ')
-	if [ -n "$$missing" ]; then
-	  echo "apt: installing$$missing"
-	  $(SUDO) apt-get update -qq
-	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $$missing
-	  STEP_NOTE="$$(echo $$missing | wc -w) installed"
-	else
-	  STEP_NOTE="all $(words $(APT_PACKAGES)) present"
-	fi
+	STEP_NOTE=$$(bash tools/apt_install.sh)
 
 venv: $(VENV)/.installed
 
@@ -135,8 +119,8 @@ bench: setup
 	$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
 
 screenshot: setup
-	missing=""; for p in $(APT_VIEW_PACKAGES); do dpkg-query -W $$p >/dev/null 2>&1 || missing="$$missing $$p"; done
-	[ -z "$$missing" ] || { $(SUDO) apt-get update -qq; DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $(APT_VIEW_PACKAGES) >/dev/null; }
+	@( $(STEP) view "rviz and Xvfb (Debian packages)"
+	  STEP_NOTE=$$(bash tools/apt_install.sh --group view) )
 	$(WSRUN) bash tools/rviz_screenshot.sh
 
 clean:
