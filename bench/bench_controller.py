@@ -17,8 +17,8 @@ try:
 except ImportError:   # not sourced: the pure modules straight from the source tree
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'src'))
 
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.undercarriage_controller import UndercarriageController
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.control.undercarriage_controller import UndercarriageController
 
 CYCLES = 20000
 DT = 0.02

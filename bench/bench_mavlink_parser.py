@@ -13,7 +13,7 @@ import argparse
 import random
 import time
 
-from assembly_line_nav import mavlink_flow as mf
+from assembly_line_nav.sensing import mavlink_flow as mf
 
 
 def make_streams(n_frames, seed=1):

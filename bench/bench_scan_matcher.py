@@ -20,13 +20,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'src'))
 
-from assembly_line_nav import map_io
-from assembly_line_nav.line_world import World
-from assembly_line_nav.occupancy_grid import MultiResolutionGrid
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.scan_geometry import RayCaster2D, project_scan, simulate_scan
-from assembly_line_nav.scan_matching import MODE_LOCALIZATION, ScanLocalizer
-from assembly_line_nav.velocity_filter import VelocityFilter
+from assembly_line_nav.common.line_world import World
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.localization import map_io
+from assembly_line_nav.localization.occupancy_grid import MultiResolutionGrid
+from assembly_line_nav.localization.scan_geometry import RayCaster2D, project_scan, simulate_scan
+from assembly_line_nav.localization.scan_matching import MODE_LOCALIZATION, ScanLocalizer
+from assembly_line_nav.localization.velocity_filter import VelocityFilter
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
 BEAMS = (-math.radians(135), math.radians(0.5), 541)

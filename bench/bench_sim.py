@@ -19,8 +19,8 @@ except ImportError:   # not sourced: the pure modules straight from the source t
 
 import mujoco
 
-from assembly_line_nav.line_world import SpeedProfile, World
-from assembly_line_nav.robot_geometry import OPTIC_NAMES, default_urdf_path
+from assembly_line_nav.common.line_world import SpeedProfile, World
+from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, default_urdf_path
 from assembly_line_nav.sim.line_simulation import LineSimulation
 from assembly_line_nav.sim.simple_swerve_drive import SimpleSwerveDrive
 

@@ -24,13 +24,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'src'))
 
-from assembly_line_nav.line_world import World
-from assembly_line_nav.robot_geometry import (
+from assembly_line_nav.common.line_world import World
+from assembly_line_nav.common.robot_geometry import (
     OPTIC_NAMES,
     default_urdf_path,
     load_urdf,
 )
-from assembly_line_nav.surface_estimation import (
+from assembly_line_nav.sensing.surface_estimation import (
     EstimatorConfig,
     SurfaceVelocityEstimator,
     relative_ground_velocity,

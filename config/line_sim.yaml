@@ -72,7 +72,7 @@ publish_ground_truth_tf: true      # map -> odom (identity) and odom -> base_foo
 publish_markers: true              # ~markers: walls, obstacles, cars
 marker_rate: 10.0                  # Hz sim
 
-# Simulated serial devices (assembly_line_nav.sim_serial_devices), for the sensing experiments.
+# Simulated serial devices (assembly_line_nav.sim.serial_devices), for the sensing experiments.
 px4flow_devices: false             # one pty per optic frame: <device_dir>/optic_fl, ...
 encoder_device: false              # <device_dir>/surface_encoder (the treadmill's ground truth)
 device_dir: /tmp/assembly_line_nav_devices

@@ -1,6 +1,6 @@
 # Parameters of path_follower (SI units). The same gains serve both controllers (compensated
 # and nominal): they belong to the planner, not to the undercarriage.
-# Missing keys take the defaults in src/assembly_line_nav/path_following.py (FollowerConfig).
+# Missing keys take the defaults in src/assembly_line_nav/control/path_following.py (FollowerConfig).
 pose_topic: /ground_truth/odom     # pose source (localization later)
 pose_type: odometry                # odometry | pose_with_covariance
 frame_id: map

@@ -1,5 +1,5 @@
 # Parameters of scan_matcher (SI units: m, rad, s). Missing keys take the defaults in
-# src/assembly_line_nav/scan_matching.py (MatcherConfig), occupancy_grid.py (GridUpdateModel)
+# src/assembly_line_nav/localization/scan_matching.py (MatcherConfig), occupancy_grid.py (GridUpdateModel)
 # and velocity_filter.py (VelocityFilter).
 mode: localization               # mapping (SLAM from an empty map) | localization (saved map)
 base_frame: base_footprint

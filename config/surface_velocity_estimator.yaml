@@ -37,7 +37,7 @@ full_quality: 0
 # is more than this many sigma off zero.
 cross_gate_sigma: 5.0
 
-# --- line on/off detection (CUSUM, see src/assembly_line_nav/line_state.py)
+# --- line on/off detection (CUSUM, see src/assembly_line_nav/sensing/line_state.py)
 # Smallest belt speed to detect, m/s, and the decision threshold, nats. With 3 cm/s noise at
 # 100 Hz: 0 false detections in 3 x 10 min at rest; on within 0.24 s of the start of a 1 s ramp
 # with 4 sensors over the line (0.34 s with one); off within 0.12 s of the line coming to rest

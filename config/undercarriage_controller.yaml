@@ -1,6 +1,6 @@
 # Parameters of the surface-aware undercarriage controller (node twist_controller, ns /base).
 # SI units. Defaults are the Rob@Work 3 values; a missing key takes the default in
-# src/assembly_line_nav/undercarriage_controller.py (ControllerConfig). Unknown keys are an error.
+# src/assembly_line_nav/control/undercarriage_controller.py (ControllerConfig). Unknown keys are an error.
 
 # Algorithm 1: subtract the absolute surface velocity under each wheel. false = nominal cob
 # behaviour (the surface velocity topic is not subscribed).

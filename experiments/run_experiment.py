@@ -9,15 +9,15 @@ real nodes, on sim time, at the scenario's ``experiment.real_time_factor`` unles
 otherwise) on a master of its own (a free port), ended by the recorder when the scenario's
 duration is reached. A suite (``experiment.parts``) runs each part in turn and merges their
 metrics into ``results/<suite>/metrics.json``. The recorder's logs are evaluated by
-``experiments/evaluations/<kind>.py`` and written to ``results/<scenario>/``: ``metrics.json``
+``assembly_line_nav/evaluation/<kind>.py`` and written to ``results/<scenario>/``: ``metrics.json``
 (objects ``compensated`` and ``nominal``) and PNG plots. Run inside the built workspace
 (``make experiment SCENARIO=<name>`` does that). The scenario format is in experiments/README.md.
 Exit status: 0 when every run completed (and, with --check-targets, the targets were met).
 """
 import argparse
 import importlib
+import importlib.util
 import json
-import math
 import os
 import signal
 import socket
@@ -28,16 +28,20 @@ import time
 
 import yaml
 
+from assembly_line_nav.common.line_world import World
+from assembly_line_nav.evaluation.report import (
+    CONTROLLERS,
+    DEFAULT_SUMMARY_KEYS,
+    check_targets,
+    summary_table,
+)
+from assembly_line_nav.evaluation.run_log import RunLog
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, 'src'))
 
-from run_log import RunLog  # noqa: E402
-
-from assembly_line_nav.line_world import World  # noqa: E402
-
-CONTROLLERS = {'compensated': 'true', 'nominal': 'false'}
+# the controller node's ~compensate for each controller a scenario can run
+COMPENSATE_ARG = {'compensated': 'true', 'nominal': 'false'}
 
 
 class ScenarioError(ValueError):
@@ -90,9 +94,9 @@ def load_scenario(name):
             raise ScenarioError(f'{path}: experiment.{key} is missing')
     if not float(exp['duration_s']) > 0:
         raise ScenarioError(f'{path}: experiment.duration_s must be > 0')
-    if not os.path.isfile(os.path.join(HERE, 'evaluations', f'{exp["evaluation"]}.py')):
+    if importlib.util.find_spec(f'assembly_line_nav.evaluation.{exp["evaluation"]}') is None:
         raise ScenarioError(f'{path}: no evaluation {exp["evaluation"]!r} in '
-                            'experiments/evaluations/')
+                            'src/assembly_line_nav/evaluation/')
     controllers = exp.get('controllers', list(CONTROLLERS))
     if (not isinstance(controllers, list) or not controllers
             or not set(controllers) <= set(CONTROLLERS)
@@ -127,7 +131,7 @@ def launch_run(scenario_path, scenario, controller, out_dir, seed, rtf, timeout)
     env['ROS_MASTER_URI'] = f'http://localhost:{port}'
     env['ROS_HOME'] = tempfile.mkdtemp(prefix=f'ros_{controller}_')
     args = {'scenario': scenario_path, 'duration': str(float(exp['duration_s'])),
-            'record_file': record, 'compensate': CONTROLLERS[controller],
+            'record_file': record, 'compensate': COMPENSATE_ARG[controller],
             'seed': str(seed), 'real_time_factor': str(rtf)}
     for key, value in (exp.get('launch_args') or {}).items():
         args[str(key)] = str(value).lower() if isinstance(value, bool) else str(value)
@@ -155,41 +159,6 @@ def launch_run(scenario_path, scenario, controller, out_dir, seed, rtf, timeout)
     return record, wall, True, ''
 
 
-def check_targets(metrics, targets):
-    """{name: {target, value, met}} for the target controller's bounded metrics."""
-    out = {}
-    for key, bound in (targets or {}).items():
-        value = metrics.get(key)
-        met = isinstance(value, int | float) and math.isfinite(value) and value <= float(bound)
-        out[key] = {'target': float(bound), 'value': value, 'met': bool(met)}
-    return out
-
-
-DEFAULT_SUMMARY_KEYS = ('max_deviation_m', 'rms_deviation_m', 'max_drift_m',
-                        'max_heading_drift_deg', 'final_error_m', 'peak_wheel_torque_nm',
-                        'peak_steer_torque_nm', 'peak_drive_torque_nm')
-
-
-def summary_table(name, result, summary_keys=DEFAULT_SUMMARY_KEYS):
-    keys = [k for k in summary_keys if any(k in result.get(c, {}) for c in CONTROLLERS)]
-    lines = [f'scenario {name}: {result.get("description", "")}',
-             f'{"metric":<26}{"compensated":>14}{"nominal":>14}{"target":>12}']
-    targets = result.get('targets', {})
-    for k in keys:
-        row = f'{k:<26}'
-        for c in CONTROLLERS:
-            v = result.get(c, {}).get(k)
-            row += f'{v:>14.4f}' if isinstance(v, int | float) else f'{"-":>14}'
-        t = targets.get(k, {}).get('target')
-        mark = '' if t is None else (' ok' if targets[k]['met'] else ' MISSED')
-        row += f'{t:>12.4f}{mark}' if t is not None else f'{"":>12}'
-        lines.append(row)
-    lines.append('plots:')
-    lines += [f'  {p}' for p in result.get('plots', [])]
-    lines.append(f'metrics: {result.get("metrics_file", "")}')
-    return '\n'.join(lines)
-
-
 def run_scenario(scenario_path, scenario, args):
     """Run (or re-evaluate) one scenario; returns (exit status, result dict)."""
     name = os.path.splitext(os.path.basename(scenario_path))[0]
@@ -201,7 +170,7 @@ def run_scenario(scenario_path, scenario, args):
     target_controller = scenario_controllers[0]
     out_dir = os.path.join(args.out, name)
     os.makedirs(out_dir, exist_ok=True)
-    evaluation = importlib.import_module(f'evaluations.{exp["evaluation"]}')
+    evaluation = importlib.import_module(f'assembly_line_nav.evaluation.{exp["evaluation"]}')
     # wall time: twice the sim time, more when the run is asked to go slower than real time
     slowdown = 1.0 / rtf if 0.0 < rtf < 1.0 else 1.0
     timeout = args.timeout or 60.0 + 2.0 * float(exp['duration_s']) * slowdown

@@ -16,27 +16,23 @@ import argparse
 import itertools
 import math
 import os
-import sys
 
 import numpy as np
+import run_experiment
 import yaml
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, 'src'))
-
-import run_experiment  # noqa: E402
-from run_log import RunLog  # noqa: E402
-
-from assembly_line_nav.line_world import SpeedProfile, World  # noqa: E402
-from assembly_line_nav.path_following import FollowerConfig, Path, PathFollower  # noqa: E402
-from assembly_line_nav.robot_geometry import default_urdf_path  # noqa: E402
-from assembly_line_nav.sim.sim_params import settings_from_params  # noqa: E402
-from assembly_line_nav.undercarriage_controller import (  # noqa: E402
+from assembly_line_nav.common.line_world import SpeedProfile, World
+from assembly_line_nav.common.robot_geometry import default_urdf_path
+from assembly_line_nav.control.path_following import FollowerConfig, Path, PathFollower
+from assembly_line_nav.control.undercarriage_controller import (
     ControllerConfig,
     UndercarriageController,
 )
+from assembly_line_nav.evaluation.run_log import RunLog
+from assembly_line_nav.sim.sim_params import settings_from_params
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
 
 
 def controller_config(overrides):
@@ -144,7 +140,7 @@ def main(argv=None):
     if 'parts' in scenario['experiment']:
         ap.error(f'{args.scenario} is a suite of {scenario["experiment"]["parts"]}: '
                  'name one of its parts')
-    evaluation = __import__(f'evaluations.{scenario["experiment"]["evaluation"]}',
+    evaluation = __import__(f'assembly_line_nav.evaluation.{scenario["experiment"]["evaluation"]}',
                             fromlist=['evaluate'])
     axes = parse_vary(args.vary)
     keys = [k for k, _ in axes]

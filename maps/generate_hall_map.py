@@ -19,11 +19,11 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, 'src'))
 
-from assembly_line_nav import map_io  # noqa: E402
-from assembly_line_nav.line_world import World  # noqa: E402
-from assembly_line_nav.occupancy_grid import MultiResolutionGrid  # noqa: E402
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf  # noqa: E402
-from assembly_line_nav.scan_geometry import RayCaster2D  # noqa: E402
+from assembly_line_nav.common.line_world import World  # noqa: E402
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf  # noqa: E402
+from assembly_line_nav.localization import map_io  # noqa: E402
+from assembly_line_nav.localization.occupancy_grid import MultiResolutionGrid  # noqa: E402
+from assembly_line_nav.localization.scan_geometry import RayCaster2D  # noqa: E402
 
 
 def main():

@@ -4,12 +4,12 @@
 # -> surface_velocity_estimator), while the line first rests for 10 minutes (false detections),
 # then three times starts from rest, runs at 0.20 m/s and stops again (detection latencies, the
 # filter against ground truth). Ground truth: /ground_truth/line_velocity and the simulated
-# treadmill encoder (ground_truth_encoder). Definitions: experiments/evaluations/flow_vs_truth.py
+# treadmill encoder (ground_truth_encoder). Definitions: src/assembly_line_nav/evaluation/flow_vs_truth.py
 # and experiments/README.md. Format: experiments/README.md.
 experiment:
   description: "Optic flow vs ground truth: 10 min at rest, then 3 x start/run/stop at 0.20 m/s"
   duration_s: 666.0                # s sim; at real time a run takes about 11.5 minutes
-  evaluation: flow_vs_truth        # experiments/evaluations/flow_vs_truth.py
+  evaluation: flow_vs_truth        # src/assembly_line_nav/evaluation/flow_vs_truth.py
   controllers: [compensated]       # holding on the line needs Algorithm 1
   # real time: px4flow_node stamps frames with their receive time, so the serial chain must
   # keep pace with sim time (experiments/README.md has the measurements at 1, 2 and 3)

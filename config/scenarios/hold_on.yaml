@@ -4,7 +4,7 @@
 experiment:
   description: "Hold a pose fully on the line; line on/off twice at 0.20 m/s"
   duration_s: 34.0
-  evaluation: hold                 # experiments/evaluations/hold.py
+  evaluation: hold                 # src/assembly_line_nav/evaluation/hold.py
   evaluation_params:
     start_s: 0.5                   # s sim, drift counted from here
   targets:

@@ -4,7 +4,7 @@
 experiment:
   description: "Hold a pose straddling the line edge (2 wheels on, 2 off); line on/off twice"
   duration_s: 34.0
-  evaluation: hold                 # experiments/evaluations/hold.py
+  evaluation: hold                 # src/assembly_line_nav/evaluation/hold.py
   evaluation_params:
     start_s: 0.5                   # s sim, drift counted from here
   targets:

@@ -5,7 +5,7 @@
 experiment:
   description: "Hold a pose across the line edge (front wheels on, rear off); line on/off twice"
   duration_s: 34.0
-  evaluation: hold                 # experiments/evaluations/hold.py
+  evaluation: hold                 # src/assembly_line_nav/evaluation/hold.py
   evaluation_params:
     start_s: 0.5                   # s sim, drift counted from here
   targets:

@@ -5,7 +5,7 @@
 experiment:
   description: "Hold straddling the edge as hold_straddle, on-board: localization + optic flow"
   duration_s: 34.0
-  evaluation: hold                 # experiments/evaluations/hold.py
+  evaluation: hold                 # src/assembly_line_nav/evaluation/hold.py
   evaluation_params:
     start_s: 0.5                   # s sim, drift counted from here
   targets:

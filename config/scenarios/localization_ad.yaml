@@ -7,7 +7,7 @@
 experiment:
   description: "Localization: (a) cross the line among cars, (d) loop with turns"
   duration_s: 90.0
-  evaluation: localization         # experiments/evaluations/localization.py
+  evaluation: localization         # src/assembly_line_nav/evaluation/localization.py
   controllers: [compensated]
   real_time_factor: 1.0            # the matcher must keep pace with the scans
   evaluation_params:

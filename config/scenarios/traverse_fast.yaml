@@ -4,7 +4,7 @@
 experiment:
   description: "Cross the 1.5 m line at 0.3 m/s, perpendicular to its motion; line at 0.20 m/s"
   duration_s: 24.0                 # s sim
-  evaluation: crossing             # experiments/evaluations/crossing.py
+  evaluation: crossing             # src/assembly_line_nav/evaluation/crossing.py
   evaluation_params:
     start_s: 2.0                   # s sim, deviation counted from here (the follower's start)
   targets:                         # for the compensated controller (checked and reported)

@@ -9,7 +9,7 @@ experiment:
   description: "traverse_onboard with optic-flow sensors unplugged, corrupt and hung in turn"
   controllers: [compensated]       # the nominal controller does not read the estimate
   duration_s: 24.0                 # s sim
-  evaluation: crossing             # experiments/evaluations/crossing.py
+  evaluation: crossing             # src/assembly_line_nav/evaluation/crossing.py
   evaluation_params:
     start_s: 2.0                   # s sim, deviation counted from here (the follower's start)
   targets:                         # for the compensated controller (checked and reported)

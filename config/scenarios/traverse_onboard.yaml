@@ -6,7 +6,7 @@
 experiment:
   description: "Cross the line as traverse, on-board: localization + optic-flow sensing"
   duration_s: 24.0                 # s sim
-  evaluation: crossing             # experiments/evaluations/crossing.py
+  evaluation: crossing             # src/assembly_line_nav/evaluation/crossing.py
   evaluation_params:
     start_s: 2.0                   # s sim, deviation counted from here (the follower's start)
   targets:                         # for the compensated controller (checked and reported)

@@ -5,7 +5,7 @@
 experiment:
   description: "Cross onto the line at 0.3 m/s from 0.55 m off its edge; line at 0.10 m/s (6 s)"
   duration_s: 6.0                  # s sim
-  evaluation: crossing             # experiments/evaluations/crossing.py
+  evaluation: crossing             # src/assembly_line_nav/evaluation/crossing.py
   evaluation_params:
     start_s: 0.5                   # s sim, deviation counted from the follower's start
   targets:

@@ -1,6 +1,6 @@
 // ground_truth_encoder: count a quadrature encoder on a free wheel riding on the treadmill
 // belt and stream the cumulative count to the host, which computes the surface speed
-// (assembly_line_nav ground_truth_encoder node, src/assembly_line_nav/encoder_protocol.py).
+// (assembly_line_nav ground_truth_encoder node, src/assembly_line_nav/sensing/encoder_protocol.py).
 //
 // Board: Arduino Uno / Nano (ATmega328P, 16 MHz). Encoder channel A on pin 2 (INT0), channel B
 // on pin 3 (INT1); both edges of both channels are counted (x4 decoding).

@@ -198,7 +198,7 @@ def scope_of(relpath):
 
 def local_modules(root=ROOT):
     """Top-level names the repository itself provides: the package and the modules of its
-    script folders (experiments/run_log.py, experiments/evaluations/, ...)."""
+    script folders (experiments/run_log.py, src/assembly_line_nav/evaluation/, ...)."""
     names = {PACKAGE}
     for dirpath, dirnames, filenames in _walk(root):
         if os.path.relpath(dirpath, root).split(os.sep)[0] == 'src':

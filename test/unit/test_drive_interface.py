@@ -3,7 +3,7 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.drive_interface import DriveInterfaceError, group_velocity_vector
+from assembly_line_nav.control.drive_interface import DriveInterfaceError, group_velocity_vector
 
 
 class TestGroupVector(unittest.TestCase):

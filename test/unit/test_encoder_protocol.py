@@ -3,7 +3,7 @@
 import math
 import unittest
 
-from assembly_line_nav.encoder_protocol import (
+from assembly_line_nav.sensing.encoder_protocol import (
     EncoderBoot,
     EncoderLineParser,
     EncoderSample,

@@ -3,22 +3,15 @@ detection latencies, false detections, RMSE while on, the optic-flow conversion,
 and cases that must miss a target."""
 import math
 import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..',
-                                'experiments'))
-# last: the catkin devel space (or PYTHONPATH=src) comes first when it is there
-sys.path.append(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'src'))
-
-from evaluations import flow_vs_truth as fvt
-from run_experiment import check_targets
-from run_log import RunLog
-
-from assembly_line_nav.line_world import World
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.surface_estimation import relative_ground_velocity
+from assembly_line_nav.common.line_world import World
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.evaluation import flow_vs_truth as fvt
+from assembly_line_nav.evaluation.report import check_targets
+from assembly_line_nav.evaluation.run_log import RunLog
+from assembly_line_nav.sensing.surface_estimation import relative_ground_velocity
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..'))
 DIRECTION = World.load(os.path.join(ROOT, 'config', 'worlds', 'assembly_hall.yaml')).line.direction

@@ -5,7 +5,7 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.line_world import (
+from assembly_line_nav.common.line_world import (
     LineGeometry,
     SpeedProfile,
     World,

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v10 import common as mav1
 from pymavlink.dialects.v20 import common as mav2
 
-from assembly_line_nav import mavlink_flow as mf
+from assembly_line_nav.sensing import mavlink_flow as mf
 
 
 def bitwise_crc(data: bytes) -> int:

@@ -3,7 +3,7 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.occupancy_grid import (
+from assembly_line_nav.localization.occupancy_grid import (
     GridConfigError,
     GridUpdateModel,
     MultiResolutionGrid,

@@ -3,8 +3,8 @@
 import math
 import unittest
 
-from assembly_line_nav.mavlink_flow import OpticalFlow, OpticalFlowRad
-from assembly_line_nav.optical_flow_velocity import (
+from assembly_line_nav.sensing.mavlink_flow import OpticalFlow, OpticalFlowRad
+from assembly_line_nav.sensing.optical_flow_velocity import (
     DEFAULT_FOCAL_LENGTH_PX,
     FlowVelocityConfig,
     FlowVelocityConverter,

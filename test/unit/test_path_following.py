@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from assembly_line_nav.path_following import FollowerConfig, Path, PathError, PathFollower
+from assembly_line_nav.control.path_following import FollowerConfig, Path, PathError, PathFollower
 
 
 def integrate(follower, pose, t_end, dt=0.02, disturbance=(0.0, 0.0)):

@@ -5,15 +5,15 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.line_world import LineGeometry
-from assembly_line_nav.pose_fusion import (
+from assembly_line_nav.common.line_world import LineGeometry
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.localization.pose_fusion import (
     SOURCE_NOMINAL,
     SOURCE_RECTIFIED,
     SOURCE_SCAN_VELOCITY,
     PoseFusion,
 )
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.wheel_odometry import TwistEstimate
+from assembly_line_nav.localization.wheel_odometry import TwistEstimate
 
 GEO = load_urdf(default_urdf_path())
 LINE = LineGeometry(center=np.array([0.0, 0.0]), length=40.0, width=1.5, yaw=0.0)

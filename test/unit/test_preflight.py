@@ -1,7 +1,7 @@
 """Pre-flight core: parsing of the checks, rates over the window, joints, frames, report."""
 import pytest
 
-from assembly_line_nav.preflight import (
+from assembly_line_nav.ros.preflight import (
     FrameCheck,
     PreflightConfigError,
     TopicCheck,

@@ -1,13 +1,12 @@
 """experiments/repeatability.py's comparison of two runs: exact, row by row, meta included."""
-import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..',
-                                'experiments'))
-
-from repeatability import compare_logs, compare_metrics, lockstep_misses
+from assembly_line_nav.evaluation.repeatability import (
+    compare_logs,
+    compare_metrics,
+    lockstep_misses,
+)
 
 
 def make_log(diag_rtf='2.0'):

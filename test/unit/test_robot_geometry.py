@@ -8,7 +8,7 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.robot_geometry import (
+from assembly_line_nav.common.robot_geometry import (
     GeometryError,
     default_urdf_path,
     load_urdf,

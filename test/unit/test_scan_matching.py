@@ -9,16 +9,16 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav import map_io
-from assembly_line_nav.line_world import LineGeometry, World
-from assembly_line_nav.occupancy_grid import MultiResolutionGrid
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.scan_geometry import (
+from assembly_line_nav.common.line_world import LineGeometry, World
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.localization import map_io
+from assembly_line_nav.localization.occupancy_grid import MultiResolutionGrid
+from assembly_line_nav.localization.scan_geometry import (
     RayCaster2D,
     project_scan,
     simulate_scan,
 )
-from assembly_line_nav.scan_matching import (
+from assembly_line_nav.localization.scan_matching import (
     MODE_LOCALIZATION,
     MODE_MAPPING,
     MatcherConfig,
@@ -29,7 +29,7 @@ from assembly_line_nav.scan_matching import (
     se2_exp,
     wrap,
 )
-from assembly_line_nav.velocity_filter import VelocityFilter
+from assembly_line_nav.localization.velocity_filter import VelocityFilter
 
 BEAMS = (-math.radians(135), math.radians(0.5), 541)
 RES = 0.025

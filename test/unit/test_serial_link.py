@@ -2,7 +2,7 @@
 
 import unittest
 
-from assembly_line_nav.serial_link import ReconnectingSerialReader
+from assembly_line_nav.sensing.serial_link import ReconnectingSerialReader
 
 
 class FakeClock:

@@ -5,8 +5,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from assembly_line_nav.line_world import SpeedProfile, World
-from assembly_line_nav.robot_geometry import default_urdf_path, parse_urdf
+from assembly_line_nav.common.line_world import SpeedProfile, World
+from assembly_line_nav.common.robot_geometry import default_urdf_path, parse_urdf
 from assembly_line_nav.sim.lidar import ScanSpec
 from assembly_line_nav.sim.line_simulation import LineSimulation, SimConfig
 from assembly_line_nav.sim.motor_models import MotorCommandError

@@ -1,15 +1,10 @@
 """The experiment evaluations on synthetic logs with known answers."""
 import math
-import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..',
-                                'experiments'))
-
-from evaluations import crossing, hold
-from run_log import RunLog
+from assembly_line_nav.evaluation import crossing, hold
+from assembly_line_nav.evaluation.run_log import RunLog
 
 NAMES = [f'{w}_caster_rotation_joint' for w in ('fl', 'bl', 'br', 'fr')] + \
         [f'{w}_caster_r_wheel_joint' for w in ('fl', 'bl', 'br', 'fr')]

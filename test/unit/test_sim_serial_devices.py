@@ -10,10 +10,17 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.encoder_protocol import EncoderLineParser, SurfaceSpeedEstimator
-from assembly_line_nav.mavlink_flow import MSG_ID_OPTICAL_FLOW, MavlinkFlowParser, OpticalFlowRad
-from assembly_line_nav.optical_flow_velocity import FlowVelocityConfig, FlowVelocityConverter
-from assembly_line_nav.sim_serial_devices import SimulatedEncoderDevice, SimulatedPX4Flow
+from assembly_line_nav.sensing.encoder_protocol import EncoderLineParser, SurfaceSpeedEstimator
+from assembly_line_nav.sensing.mavlink_flow import (
+    MSG_ID_OPTICAL_FLOW,
+    MavlinkFlowParser,
+    OpticalFlowRad,
+)
+from assembly_line_nav.sensing.optical_flow_velocity import (
+    FlowVelocityConfig,
+    FlowVelocityConverter,
+)
+from assembly_line_nav.sim.serial_devices import SimulatedEncoderDevice, SimulatedPX4Flow
 
 
 class Host:

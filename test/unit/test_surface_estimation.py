@@ -3,10 +3,10 @@ import math
 
 import numpy as np
 
-from assembly_line_nav.line_state import LineStateDetector
-from assembly_line_nav.line_world import LineGeometry
-from assembly_line_nav.robot_geometry import OPTIC_NAMES, default_urdf_path, load_urdf
-from assembly_line_nav.surface_estimation import (
+from assembly_line_nav.common.line_world import LineGeometry
+from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, default_urdf_path, load_urdf
+from assembly_line_nav.sensing.line_state import LineStateDetector
+from assembly_line_nav.sensing.surface_estimation import (
     ACCEPTED,
     EDGE,
     FLOOR,

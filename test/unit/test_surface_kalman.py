@@ -4,7 +4,7 @@ import math
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from assembly_line_nav.surface_kalman import (
+from assembly_line_nav.sensing.surface_kalman import (
     PAPER_MEASUREMENT_SIGMA_MPS,
     PAPER_PROCESS_SIGMA_MPS,
     SteadyStateSurfaceFilter,

@@ -4,8 +4,8 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.swerve_kinematics import (
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.control.swerve_kinematics import (
     body_twist_from_wheel_velocities,
     choose_steering,
     contact_velocities,

@@ -4,9 +4,9 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.swerve_kinematics import contact_velocities, wrap_angle
-from assembly_line_nav.undercarriage_controller import (
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.control.swerve_kinematics import contact_velocities, wrap_angle
+from assembly_line_nav.control.undercarriage_controller import (
     ERROR,
     OK,
     ControllerConfig,

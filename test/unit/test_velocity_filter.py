@@ -24,7 +24,7 @@ import unittest
 import numpy as np
 from scipy.signal import lfilter
 
-from assembly_line_nav.velocity_filter import VelocityFilter
+from assembly_line_nav.localization.velocity_filter import VelocityFilter
 
 PERIOD = 0.04
 POS_STD = 0.003

@@ -4,9 +4,9 @@ import unittest
 
 import numpy as np
 
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.swerve_kinematics import contact_velocities
-from assembly_line_nav.wheel_odometry import SurfaceAtWheels, WheelOdometry
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.control.swerve_kinematics import contact_velocities
+from assembly_line_nav.localization.wheel_odometry import SurfaceAtWheels, WheelOdometry
 
 GEO = load_urdf(default_urdf_path())
 

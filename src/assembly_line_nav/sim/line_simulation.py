@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from ..robot_geometry import parse_urdf
+from assembly_line_nav.common.robot_geometry import parse_urdf
+
 from .encoder_model import EncoderModel, EncoderSpec
 from .lidar import LaserScanner, ScanSpec
 from .mjcf_builder import BELT_ACTUATOR, BELT_JOINT, ROBOT_ROOT, ModelOptions, build_mjcf

@@ -2,7 +2,8 @@
 
 The robot is not re-typed: its bodies, joints, collision shapes, masses and inertias are walked
 out of the URDF (the same file robot_state_publisher serves), with the URDF's joint and link
-names, and the motor limits come from :class:`~assembly_line_nav.robot_geometry.RobotGeometry`.
+names, and the motor limits come from
+:class:`~assembly_line_nav.common.robot_geometry.RobotGeometry`.
 Links fixed to their parent (base_link, the laser and optic-flow mounts) are fused into the
 parent body; every link keeps a site of its own name, so sensors find their frames by name.
 
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot_geometry import GeometryError, make_transform
+from assembly_line_nav.common.robot_geometry import GeometryError, make_transform
 
 LIDAR_GROUP = 0          # walls, obstacles, cars: what the S300s see
 ROBOT_GROUP = 1

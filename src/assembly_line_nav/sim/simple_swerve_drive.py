@@ -7,7 +7,11 @@ exercised without the undercarriage controller; the real stack uses undercarriag
 """
 import numpy as np
 
-from ..swerve_kinematics import choose_steering, contact_velocities, wrap_angle
+from assembly_line_nav.control.swerve_kinematics import (
+    choose_steering,
+    contact_velocities,
+    wrap_angle,
+)
 
 
 class SimpleSwerveDrive:

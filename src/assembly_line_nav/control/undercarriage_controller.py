@@ -22,8 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config_fields import numeric_dataclass_from_dict
-from .swerve_kinematics import choose_steering, contact_velocities, wrap_angle
+from assembly_line_nav.common.config_fields import numeric_dataclass_from_dict
+from assembly_line_nav.control.swerve_kinematics import (
+    choose_steering,
+    contact_velocities,
+    wrap_angle,
+)
 
 # Status levels, in the order of diagnostic_msgs/DiagnosticStatus.
 OK, WARN, ERROR = 0, 1, 2

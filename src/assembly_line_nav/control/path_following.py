@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .config_fields import numeric_dataclass_from_dict
+from assembly_line_nav.common.config_fields import numeric_dataclass_from_dict
 
 
 class PathError(ValueError):

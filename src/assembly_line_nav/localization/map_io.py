@@ -168,7 +168,11 @@ def map_with_known_poses(grid, caster, poses, laser_transforms, beams, range_max
     ``beams`` is ``(angle_min, angle_increment, count)``; ``laser_transforms`` are 4x4
     T_base_laser. Used to build the shipped hall map and the maps of the tests.
     """
-    from assembly_line_nav.scan_geometry import project_scan, simulate_scan, transform_points
+    from assembly_line_nav.localization.scan_geometry import (
+        project_scan,
+        simulate_scan,
+        transform_points,
+    )
     angle_min, angle_inc, count = beams
     for pose in poses:
         pts, origins, index = [], [], []

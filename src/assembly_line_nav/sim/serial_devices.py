@@ -27,9 +27,9 @@ import tty
 
 import numpy as np
 
-from assembly_line_nav import mavlink_flow as mav
-from assembly_line_nav.encoder_protocol import format_boot_line, format_sample_line
-from assembly_line_nav.optical_flow_velocity import DEFAULT_FOCAL_LENGTH_PX
+from assembly_line_nav.sensing import mavlink_flow as mav
+from assembly_line_nav.sensing.encoder_protocol import format_boot_line, format_sample_line
+from assembly_line_nav.sensing.optical_flow_velocity import DEFAULT_FOCAL_LENGTH_PX
 
 #: Tiles the PX4Flow firmware matches per frame (5x5) and how many must match for a flow.
 PX4FLOW_TILES = 25

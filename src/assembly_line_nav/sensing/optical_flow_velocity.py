@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from assembly_line_nav.mavlink_flow import OpticalFlow, OpticalFlowRad
+from assembly_line_nav.sensing.mavlink_flow import OpticalFlow, OpticalFlowRad
 
 #: Lens 16 mm over 6 um pixels binned 4x4 (24 um super-pixels): the PX4Flow's default optics.
 DEFAULT_FOCAL_LENGTH_PX = 16.0 / 0.024

@@ -234,8 +234,9 @@ def default_urdf_path():
     """Path of the generated URDF in the source tree (tools and tests; nodes use the
     ``robot_description`` parameter)."""
     import os
-    path = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)),
-                                         '..', '..', 'urdf', 'rob_work3.urdf'))
+
+    from assembly_line_nav.common.package_paths import SOURCE_DIR
+    path = os.path.join(SOURCE_DIR, 'urdf', 'rob_work3.urdf')
     if not os.path.exists(path):
         raise GeometryError(f'{path} does not exist: run `make urdf`')
     return path

@@ -6,9 +6,9 @@ import math
 import os
 
 import numpy as np
-import plotting
 
-from evaluations.crossing import plot_torques
+from assembly_line_nav.evaluation import plotting
+from assembly_line_nav.evaluation.crossing import plot_torques
 
 TARGET_KEYS = ('max_drift_m', 'max_heading_drift_deg', 'peak_wheel_torque_nm', 'rms_drift_m')
 

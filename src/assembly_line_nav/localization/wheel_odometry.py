@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from assembly_line_nav.swerve_kinematics import (
+from assembly_line_nav.control.swerve_kinematics import (
     body_twist_from_wheel_velocities,
     twist_jacobian,
     wheel_velocities_from_joints,

@@ -7,5 +7,5 @@ Each module provides::
                                              # logs: {"compensated": log, "nominal": log}
     TARGET_KEYS                              # metric names a scenario's targets may bound
 
-``log`` is an :class:`experiments.run_log.RunLog`.
+``log`` is an :class:`assembly_line_nav.evaluation.run_log.RunLog`.
 """

@@ -52,8 +52,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from assembly_line_nav.line_state import LineStateDetector
-from assembly_line_nav.surface_kalman import (
+from assembly_line_nav.sensing.line_state import LineStateDetector
+from assembly_line_nav.sensing.surface_kalman import (
     SteadyStateSurfaceFilter,
     SurfaceFilterConfig,
     fuse_measurements,

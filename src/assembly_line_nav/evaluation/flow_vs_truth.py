@@ -48,13 +48,12 @@ import math
 import os
 
 import numpy as np
-import plotting
 
-from assembly_line_nav.line_world import SpeedProfile, World
-from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
-from evaluations import hold
+from assembly_line_nav.common.line_world import SpeedProfile, World
+from assembly_line_nav.common.package_paths import SOURCE_DIR
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
+from assembly_line_nav.evaluation import hold, plotting
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TARGET_KEYS = ('rmse_on_mps', 'on_detect_latency_s', 'off_detect_latency_s', 'false_detections',
                'rmse_on_steady_mps', 'stale_outputs', 'sequence_gaps', 'max_drift_m')
 SUMMARY_KEYS = ('rmse_on_mps', 'rmse_on_steady_mps', 'raw_rmse_on_mps', 'optic_rmse_on_mps',
@@ -165,7 +164,7 @@ def line_direction(scenario):
     world = scenario.get('line_sim', {}).get('world', 'config/worlds/assembly_hall.yaml')
     if isinstance(world, dict):
         return World.from_dict(world).line.direction
-    path = world if os.path.isabs(world) else os.path.join(ROOT, world)
+    path = world if os.path.isabs(world) else os.path.join(SOURCE_DIR, world)
     return World.load(path).line.direction
 
 

@@ -7,9 +7,9 @@ follower's start time).
 import math
 
 import numpy as np
-import plotting
 
-from assembly_line_nav.path_following import Path
+from assembly_line_nav.control.path_following import Path
+from assembly_line_nav.evaluation import plotting
 
 TARGET_KEYS = ('max_deviation_m', 'rms_deviation_m', 'peak_wheel_torque_nm', 'final_error_m')
 
@@ -56,7 +56,7 @@ def evaluate(log, scenario):
 def plot(logs, scenario, world, out_dir):
     import os
 
-    from assembly_line_nav.robot_geometry import default_urdf_path, load_urdf
+    from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
     plt = plotting.plt
     path = desired_path(scenario)
     t0 = start_time(scenario)

@@ -15,9 +15,9 @@ import math
 import os
 
 import numpy as np
-import plotting
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from assembly_line_nav.common.package_paths import SOURCE_DIR
+from assembly_line_nav.evaluation import plotting
 
 
 def _wrap(a):
@@ -35,7 +35,7 @@ def find_localization_log(log, scenario):
     """The localization log (results/*/*_localization.npz) whose recorded ground truth matches
     the main log's: both recorders heard the same /ground_truth/odom."""
     best, best_err = None, np.inf
-    for path in sorted(glob.glob(os.path.join(ROOT, 'results', '*', '*_localization.npz'))):
+    for path in sorted(glob.glob(os.path.join(SOURCE_DIR, 'results', '*', '*_localization.npz'))):
         d = np.load(path)
         truth = d['truth']
         if len(truth) < 2 or len(log.t) < 2:

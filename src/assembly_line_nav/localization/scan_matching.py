@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from assembly_line_nav.scan_geometry import transform_points
+from assembly_line_nav.localization.scan_geometry import transform_points
 
 
 class MatcherConfigError(ValueError):

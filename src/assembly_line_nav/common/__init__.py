@@ -1,0 +1,1 @@
+"""What every part shares: the robot description, the line world, config reading."""

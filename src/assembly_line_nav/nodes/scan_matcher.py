@@ -1,0 +1,486 @@
+"""Hector-style laser scan matcher for the two S300s: pose, velocity, map, map -> odom.
+
+Each scan is projected into base_footprint with its own scanner pose from tf2 (the S300s are
+mounted upside down; nothing is assumed), its own stamp and origin; the robot's own body is cut
+out by its footprint. When every scanner has delivered a new scan (or one has been silent for
+``~scan_wait_s``), they are matched jointly at the newest stamp (scan_matching.ScanLocalizer).
+In ``mapping`` mode the map is built from an empty grid, with the map updates in a background
+thread (off the critical path); in ``localization`` mode a saved map is loaded and never
+written. Points over the moving line and points in known free space never reach the map.
+
+:ROS Parameters:
+  ``~mode`` (str, ``localization``): ``mapping`` or ``localization``.
+  ``~map_file`` (str, required in localization): map_server YAML of the saved map.
+  ``~world_file`` (str, ""): hall description (config/worlds/*.yaml); its line polygon is
+  rejected. Empty: no line rejection.
+  ``~initial_pose`` ([x m, y m, yaw rad], [0, 0, 0]): start pose of base_footprint in map.
+  ``~base_frame`` (base_footprint), ``~odom_frame`` (odom), ``~map_frame`` (map).
+  ``~publish_map_odom_tf`` (bool, true): broadcast map -> odom (needs odom -> base_frame).
+  ``~scan_topics`` (list, [scan_front, scan_rear]): LaserScan topics, one per scanner.
+  ``~scan_wait_s`` (s, 0.06): match without a silent scanner after this wait.
+  ``~footprint_margin_m`` (m, 0.05): growth of the body planform for the self filter.
+  ``~range_min_m`` (m, 0.05): readings below max(this, range_min) are dropped.
+  ``~tf_timeout_s`` (s, 0.1): wait for a scanner's mount; map -> odom never waits (it is sent
+  as soon as odom -> base_frame at the scan stamp is in tf).
+  ``~map/resolution_m`` (0.025), ``~map/levels`` (3), ``~map/origin_xy`` ([-16, -9]),
+  ``~map/size_xy`` ([32, 18]): the mapping grid (localization takes them from the map file).
+  ``~map/smoothing_sigma_cells`` (0), ``~map/analysis_sigma_cells`` (1.5).
+  ``~grid/*``: occupancy_grid.GridUpdateModel (p_free, p_occupied, log_odds_min/max,
+  free_threshold, occupied_threshold, free_clearance_m).
+  ``~matcher/*``: scan_matching.MatcherConfig (iterations per level coarse to fine, clamps,
+  convergence, robust loss, rejection, degeneracy, covariance scale and floors).
+  ``~map_update/{distance_m, angle_rad, period_s}`` (0.1, 0.05, 2.0): mapping-mode gating.
+  ``~velocity_filter/{maneuver_accel_std (m/s^2), angular_maneuver_accel_std (rad/s^2),
+  maneuver_time_s (s), smoothing_lag_s (s), gate_chi2, robust_chi2, max_rejections, max_gap_s
+  (s), initial_velocity_std (m/s)}`` (0.5, 0.5, 0.6, 0.16, 25, 7.81, 5, 1.0, 0.3):
+  velocity_filter.VelocityFilter; an unknown key or a bad value stops the node at start-up.
+  ``~map_publish_period_s`` (s, 2.0). ``~save_map_path`` (str, ``~/.ros/scan_matcher_map.yaml``).
+:ROS Subscribers:
+  ``~scan_topics`` (sensor_msgs/LaserScan), ``initialpose``
+  (geometry_msgs/PoseWithCovarianceStamped, in map).
+:ROS Publishers:
+  ``~pose`` (geometry_msgs/PoseWithCovarianceStamped, map; covariance in m^2 / rad^2, x, y,
+  yaw rows; z, roll, pitch given 1e-6 for a planar robot), ``~velocity``
+  (geometry_msgs/TwistWithCovarianceStamped, base_frame), ``~map`` (nav_msgs/OccupancyGrid,
+  latched), ``~degenerate`` (std_msgs/Bool), ``/tf`` (map -> odom), ``/diagnostics``.
+:ROS Services:
+  ``~save_map`` (std_srvs/Trigger): write the current map to ``~save_map_path`` (pgm + yaml).
+"""
+import math
+import os
+import queue
+import sys
+import threading
+import time
+
+import numpy as np
+import rospy
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import (
+    PoseWithCovarianceStamped,
+    TransformStamped,
+    TwistWithCovarianceStamped,
+)
+from nav_msgs.msg import OccupancyGrid
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger, TriggerResponse
+
+from assembly_line_nav.common.line_world import World, WorldConfigError
+from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.localization.map_io import MapFormatError, load_map, save_map
+from assembly_line_nav.localization.occupancy_grid import (
+    GridConfigError,
+    GridUpdateModel,
+    MultiResolutionGrid,
+)
+from assembly_line_nav.localization.scan_geometry import project_scan
+from assembly_line_nav.localization.scan_matching import (
+    MODE_LOCALIZATION,
+    MODE_MAPPING,
+    MapUpdateGate,
+    MatcherConfig,
+    MatcherConfigError,
+    ScanLocalizer,
+    se2_compose,
+    se2_inverse,
+)
+from assembly_line_nav.localization.velocity_filter import VelocityFilter
+from assembly_line_nav.ros.node import node_main
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def yaw_of(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def transform_to_matrix(tf):
+    q, t = tf.transform.rotation, tf.transform.translation
+    x, y, z, w = q.x, q.y, q.z, q.w
+    m = np.eye(4)
+    m[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    m[:3, 3] = (t.x, t.y, t.z)
+    return m
+
+
+def planar_cov6(cov3):
+    c = np.diag([0.0, 0.0, 1e-6, 1e-6, 1e-6, 0.0])
+    idx = (0, 1, 5)
+    for i, a in enumerate(idx):
+        for j, b in enumerate(idx):
+            c[a, b] = cov3[i, j]
+    return c.reshape(-1).tolist()
+
+
+def dict_param(name):
+    value = rospy.get_param(name, {})
+    if not isinstance(value, dict):
+        raise ConfigError(f'{name} must be a dictionary, got {value!r}')
+    return value
+
+
+class ScanMatcherNode:
+    def __init__(self):
+        self.mode = rospy.get_param('~mode', MODE_LOCALIZATION)
+        self.base_frame = rospy.get_param('~base_frame', 'base_footprint')
+        self.odom_frame = rospy.get_param('~odom_frame', 'odom')
+        self.map_frame = rospy.get_param('~map_frame', 'map')
+        self.publish_tf = bool(rospy.get_param('~publish_map_odom_tf', True))
+        self.scan_wait = float(rospy.get_param('~scan_wait_s', 0.06))
+        self.tf_timeout = rospy.Duration(float(rospy.get_param('~tf_timeout_s', 0.1)))
+        self.range_min = float(rospy.get_param('~range_min_m', 0.05))
+        self.map_period = float(rospy.get_param('~map_publish_period_s', 2.0))
+        self.save_path = os.path.expanduser(
+            rospy.get_param('~save_map_path', '~/.ros/scan_matcher_map.yaml'))
+        initial = rospy.get_param('~initial_pose', [0.0, 0.0, 0.0])
+        if len(initial) != 3 or not all(math.isfinite(float(v)) for v in initial):
+            raise ConfigError(f'~initial_pose must be [x, y, yaw] finite, got {initial}')
+
+        key = rospy.search_param('robot_description')
+        if key is None:
+            raise GeometryError('robot_description is not set (launch/description.launch)')
+        geometry = parse_urdf(rospy.get_param(key))
+        self.footprint = geometry.footprint_polygon(
+            float(rospy.get_param('~footprint_margin_m', 0.05)))
+
+        world_file = rospy.get_param('~world_file', '')
+        zones = (World.load(world_file).line,) if world_file else ()
+        model = GridUpdateModel(**dict_param('~grid'))
+        map_cfg = dict_param('~map')
+        levels = int(map_cfg.get('levels', 3))
+        smoothing = float(map_cfg.get('smoothing_sigma_cells', 0.0))
+        analysis = float(map_cfg.get('analysis_sigma_cells', 1.5))
+        if self.mode == MODE_LOCALIZATION:
+            map_file = rospy.get_param('~map_file', '')
+            if not map_file:
+                raise ConfigError('~map_file is required in localization mode')
+            loaded = load_map(map_file)
+            rows, cols = loaded.prob.shape
+            self.grid = MultiResolutionGrid(loaded.origin[:2],
+                                            (cols * loaded.resolution, rows * loaded.resolution),
+                                            loaded.resolution, levels, model, smoothing, analysis)
+            self.grid.set_finest_probabilities(loaded.prob, loaded.unknown)
+        elif self.mode == MODE_MAPPING:
+            self.grid = MultiResolutionGrid(map_cfg.get('origin_xy', [-16.0, -9.0]),
+                                            map_cfg.get('size_xy', [32.0, 18.0]),
+                                            float(map_cfg.get('resolution_m', 0.025)), levels,
+                                            model, smoothing, analysis)
+        else:
+            raise ConfigError(f"~mode must be 'mapping' or 'localization', got {self.mode!r}")
+        matcher = MatcherConfig.from_dict(dict_param('~matcher'))
+        gate = MapUpdateGate(**dict_param('~map_update'))
+        vf = VelocityFilter(**dict_param('~velocity_filter'))
+        self.core = ScanLocalizer(self.grid, vf, self.mode, matcher, zones, gate)
+        self.initial_pose = np.array([float(v) for v in initial])
+
+        self.lock = threading.Lock()
+        self.tf_buffer = tf2_ros.Buffer(rospy.Duration(10.0))
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.tf_broadcaster = tf2_ros.TransformBroadcaster()
+        self.laser_tf = {}
+        topics = rospy.get_param('~scan_topics', ['scan_front', 'scan_rear'])
+        if not topics:
+            raise ConfigError('~scan_topics must list at least one LaserScan topic')
+        self.pending = [None] * len(topics)
+        self.first_pending_wall = None
+        self.counters = dict(scans=0, invalid_scans=0, tf_failures=0, matches=0, failed=0,
+                             degenerate=0, map_updates=0, map_updates_dropped=0,
+                             self_filtered=0, rejected_line=0, rejected_free=0,
+                             map_odom_failures=0)
+        self.match_times = []
+        self.update_times = []
+        self.last_result = None
+        self.map_jobs = queue.Queue(maxsize=1)
+        self.map_dirty = self.mode == MODE_LOCALIZATION
+        self.last_map_pub = -1e9
+        self.last_tf_stamp = None
+        self.last_map_odom = None
+        self.pending_tf = []
+
+        self.pose_pub = rospy.Publisher('~pose', PoseWithCovarianceStamped, queue_size=10)
+        self.vel_pub = rospy.Publisher('~velocity', TwistWithCovarianceStamped, queue_size=10)
+        self.degenerate_pub = rospy.Publisher('~degenerate', Bool, queue_size=10)
+        self.map_pub = rospy.Publisher('~map', OccupancyGrid, queue_size=1, latch=True)
+        self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
+        for k, topic in enumerate(topics):
+            rospy.Subscriber(topic, LaserScan, self.on_scan, callback_args=k, queue_size=2,
+                             buff_size=2 ** 20, tcp_nodelay=True)
+        rospy.Subscriber('initialpose', PoseWithCovarianceStamped, self.on_initial_pose,
+                         queue_size=1)
+        rospy.Service('~save_map', Trigger, self.on_save_map)
+        self.worker = threading.Thread(target=self.map_worker, daemon=True)
+        self.worker.start()
+        rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
+        rospy.Timer(rospy.Duration(0.1), self.on_map_timer)
+        rospy.Timer(rospy.Duration(0.02), self.on_tf_timer)
+        rospy.on_shutdown(self.on_shutdown)
+        rospy.loginfo('scan_matcher up: mode %s, %d scanners, map %dx%d cells of %.3f m, '
+                      '%d levels', self.mode, len(topics), self.grid.finest.shape[1],
+                      self.grid.finest.shape[0], self.grid.resolution, len(self.grid.levels))
+
+    # -- inputs ------------------------------------------------------------------------------
+    def laser_transform(self, frame, stamp):
+        if frame not in self.laser_tf:
+            tf = self.tf_buffer.lookup_transform(self.base_frame, frame, stamp, self.tf_timeout)
+            self.laser_tf[frame] = transform_to_matrix(tf)     # a fixed mount: look up once
+        return self.laser_tf[frame]
+
+    def on_scan(self, msg, index):
+        self.counters['scans'] += 1
+        if (len(msg.ranges) < 2 or not math.isfinite(msg.angle_increment)
+                or msg.angle_increment == 0 or not msg.range_max > 0):
+            self.counters['invalid_scans'] += 1
+            rospy.logwarn_throttle(5.0, f'scan {index} from {msg.header.frame_id!r} is '
+                                   'malformed (beams, increment or range_max): skipped')
+            return
+        try:
+            t = self.laser_transform(msg.header.frame_id, msg.header.stamp)
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+                tf2_ros.ExtrapolationException) as exc:
+            self.counters['tf_failures'] += 1
+            rospy.logwarn_throttle(5.0, f'no tf {self.base_frame} <- {msg.header.frame_id}: '
+                                   f'{exc}')
+            return
+        scan = project_scan(msg.ranges, msg.angle_min, msg.angle_increment,
+                            max(self.range_min, msg.range_min), msg.range_max, t,
+                            msg.header.stamp.to_sec(), self.footprint)
+        self.counters['self_filtered'] += scan.rejected_self
+        with self.lock:
+            if self.pending[index] is not None:
+                # a second scan from this scanner before the others: match what is pending
+                self.match([p for p in self.pending if p is not None])
+                self.pending = [None] * len(self.pending)
+                self.first_pending_wall = None
+            self.pending[index] = scan
+            if self.first_pending_wall is None:
+                self.first_pending_wall = time.monotonic()
+            ready = all(p is not None for p in self.pending)
+            waited = time.monotonic() - self.first_pending_wall > self.scan_wait
+            if not (ready or waited):
+                return
+            scans = [p for p in self.pending if p is not None]
+            self.pending = [None] * len(self.pending)
+            self.first_pending_wall = None
+            self.match(scans)
+
+    def on_initial_pose(self, msg):
+        if msg.header.frame_id and msg.header.frame_id.lstrip('/') != self.map_frame:
+            rospy.logerr(f'initialpose must be in {self.map_frame}, got '
+                         f'{msg.header.frame_id!r}: ignored')
+            return
+        p = msg.pose.pose
+        pose = np.array([p.position.x, p.position.y, yaw_of(p.orientation)])
+        if not np.all(np.isfinite(pose)):
+            rospy.logerr('initialpose is not finite: ignored')
+            return
+        stamp = msg.header.stamp.to_sec() or rospy.get_time()
+        with self.lock:
+            self.core.set_pose(pose, stamp)
+        rospy.loginfo('scan_matcher: pose set to (%.3f, %.3f, %.3f)', *pose)
+
+    # -- matching ------------------------------------------------------------------------------
+    def match(self, scans):
+        stamp = max(s.stamp for s in scans)
+        if not self.core.initialised:
+            self.core.set_pose(self.initial_pose, stamp)
+        if self.core.stamp is not None and stamp < self.core.stamp:
+            return            # older than the last match (time jumped back or a late scan)
+        start = time.process_time()
+        out = self.core.process(scans, stamp, odom_prior=self.odom_prior(stamp))
+        self.match_times.append(time.process_time() - start)
+        del self.match_times[:-500]
+        r = out.result
+        self.last_result = r
+        self.counters['matches' if r.ok else 'failed'] += 1
+        self.counters['degenerate'] += int(r.degenerate)
+        self.counters['rejected_line'] += r.n_rejected_line
+        self.counters['rejected_free'] += r.n_rejected_free
+        if not r.ok:
+            rospy.logwarn_throttle(2.0, f'scan match failed: {r.message}; keeping the prior')
+        if out.map_job is not None and self.counters['map_updates'] == 0:
+            self.grid.update(out.map_job.origins, out.map_job.endpoints,
+                             out.map_job.origin_index)     # the first map before the next match
+            self.counters['map_updates'] += 1
+            self.map_dirty = True
+        elif out.map_job is not None:
+            try:
+                self.map_jobs.put_nowait(out.map_job)
+            except queue.Full:
+                self.counters['map_updates_dropped'] += 1
+        self.publish(out, rospy.Time.from_sec(stamp))
+
+    def publish(self, out, stamp):
+        r = out.result
+        pose = PoseWithCovarianceStamped()
+        pose.header.stamp, pose.header.frame_id = stamp, self.map_frame
+        pose.pose.pose.position.x, pose.pose.pose.position.y = r.pose[0], r.pose[1]
+        pose.pose.pose.orientation.z = math.sin(r.pose[2] / 2)
+        pose.pose.pose.orientation.w = math.cos(r.pose[2] / 2)
+        pose.pose.covariance = planar_cov6(r.covariance)
+        self.pose_pub.publish(pose)
+        vel = TwistWithCovarianceStamped()
+        vel.header.frame_id = self.base_frame
+        vel.header.stamp = (stamp if out.velocity_stamp is None
+                            else rospy.Time.from_sec(out.velocity_stamp))
+        vel.twist.twist.linear.x, vel.twist.twist.linear.y = out.velocity[0], out.velocity[1]
+        vel.twist.twist.angular.z = out.velocity[2]
+        vel.twist.covariance = planar_cov6(out.velocity_covariance)
+        self.vel_pub.publish(vel)
+        self.degenerate_pub.publish(Bool(data=r.degenerate))
+        if self.publish_tf and r.ok:
+            self.pending_tf.append((stamp, r.pose.copy()))
+            self.flush_map_odom()
+
+    def odom_base(self, stamp):
+        """odom -> base_frame at ``stamp`` as (x, y, yaw), or None if tf does not have it yet
+        (never blocks: the odometry may lag behind the scans)."""
+        try:
+            tf = self.tf_buffer.lookup_transform(self.odom_frame, self.base_frame, stamp)
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+                tf2_ros.ExtrapolationException):
+            return None
+        t = tf.transform
+        return np.array([t.translation.x, t.translation.y, yaw_of(t.rotation)])
+
+    def odom_prior(self, stamp):
+        """The pose the odometry predicts at ``stamp`` with the last map -> odom, or None."""
+        if self.last_map_odom is None:
+            return None
+        ob = self.odom_base(rospy.Time.from_sec(stamp))
+        if ob is None:
+            ob = self.odom_base(rospy.Time(0))
+        return None if ob is None else se2_compose(self.last_map_odom, ob)
+
+    def on_tf_timer(self, _event):
+        with self.lock:
+            if self.pending_tf:
+                self.flush_map_odom()
+
+    def flush_map_odom(self):
+        """Publish map -> odom for every matched pose whose odom -> base is now in tf."""
+        keep = []
+        newest = self.pending_tf[-1][0] if self.pending_tf else None
+        for stamp, pose in self.pending_tf:
+            ob = self.odom_base(stamp)
+            if ob is not None:
+                self.publish_map_odom(pose, stamp, ob)
+            elif (newest - stamp).to_sec() < 1.0:
+                keep.append((stamp, pose))
+            else:
+                self.counters['map_odom_failures'] += 1
+                rospy.logwarn_throttle(5.0, f'no {self.odom_frame} -> {self.base_frame} within '
+                                       '1 s of a scan stamp: map -> odom not published for it')
+        self.pending_tf = keep
+
+    def publish_map_odom(self, pose, stamp, odom_base):
+        if self.last_tf_stamp is not None and stamp <= self.last_tf_stamp:
+            return            # tf2 refuses a second transform at the same stamp
+        self.last_tf_stamp = stamp
+        map_odom = se2_compose(pose, se2_inverse(odom_base))      # REP 105
+        self.last_map_odom = map_odom
+        msg = TransformStamped()
+        msg.header.stamp, msg.header.frame_id = stamp, self.map_frame
+        msg.child_frame_id = self.odom_frame
+        msg.transform.translation.x, msg.transform.translation.y = map_odom[0], map_odom[1]
+        msg.transform.rotation.z = math.sin(map_odom[2] / 2)
+        msg.transform.rotation.w = math.cos(map_odom[2] / 2)
+        self.tf_broadcaster.sendTransform(msg)
+
+    # -- map -------------------------------------------------------------------------------------
+    def map_worker(self):
+        while not rospy.is_shutdown():
+            try:
+                job = self.map_jobs.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            start = time.process_time()
+            self.grid.update(job.origins, job.endpoints, job.origin_index)
+            self.update_times.append(time.process_time() - start)
+            del self.update_times[:-200]
+            self.counters['map_updates'] += 1
+            self.map_dirty = True
+
+    def on_map_timer(self, _event):
+        now = time.monotonic()
+        if self.map_dirty and now - self.last_map_pub >= self.map_period:
+            self.map_dirty = False
+            self.last_map_pub = now
+            self.map_pub.publish(self.occupancy_msg())
+
+    def occupancy_msg(self):
+        level = self.grid.finest
+        msg = OccupancyGrid()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = self.map_frame
+        msg.info.resolution = level.resolution
+        msg.info.height, msg.info.width = level.shape
+        msg.info.origin.position.x, msg.info.origin.position.y = level.origin
+        msg.info.origin.orientation.w = 1.0
+        msg.data = self.grid.occupancy_values(0).reshape(-1).tolist()
+        return msg
+
+    def on_save_map(self, _req):
+        level = self.grid.finest
+        lo = level.log_odds.astype(float)
+        prob = 1.0 / (1.0 + np.exp(-lo))
+        try:
+            os.makedirs(os.path.dirname(self.save_path) or '.', exist_ok=True)
+            save_map(self.save_path, prob, np.abs(lo) < 1e-3, level.resolution, level.origin)
+        except OSError as exc:
+            return TriggerResponse(success=False, message=f'cannot write {self.save_path}: {exc}')
+        rospy.loginfo('map saved to %s', self.save_path)
+        return TriggerResponse(success=True, message=self.save_path)
+
+    # -- health ----------------------------------------------------------------------------------
+    def publish_diagnostics(self, _event):
+        status = DiagnosticStatus(name='scan_matcher', hardware_id='base_lasers')
+        r = self.last_result
+        if r is None:
+            status.level, status.message = DiagnosticStatus.WARN, 'no scans matched yet'
+        elif not r.ok:
+            status.level, status.message = DiagnosticStatus.ERROR, f'match failed: {r.message}'
+        elif r.degenerate:
+            status.level, status.message = DiagnosticStatus.WARN, 'degenerate scan geometry'
+        else:
+            status.level, status.message = DiagnosticStatus.OK, f'tracking ({self.mode})'
+        values = dict(self.counters)
+
+        def stats(name, samples):
+            if samples:
+                values[f'{name}_median_ms'] = f'{1e3 * float(np.median(samples)):.2f}'
+                values[f'{name}_p95_ms'] = f'{1e3 * float(np.percentile(samples, 95)):.2f}'
+        stats('match', self.match_times)
+        stats('map_update', self.update_times)
+        if r is not None:
+            values.update(matched_points=r.n_matched, points=r.n_points,
+                          iterations=r.iterations, residual_rms=f'{r.residual_rms:.3f}')
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = rospy.Time.now()
+        self.diag_pub.publish(msg)
+
+    def on_shutdown(self):
+        rospy.loginfo('scan_matcher: %d matches, %d failed', self.counters['matches'],
+                      self.counters['failed'])
+
+
+@node_main
+def main():
+    rospy.init_node('scan_matcher')
+    # under /use_sim_time the clock reads 0 until /clock arrives; wait on the wall clock (a
+    # ROS-time sleep would block for as long as a simulation holds its clock at start-up)
+    while not rospy.is_shutdown() and rospy.get_time() == 0.0:
+        time.sleep(0.01)
+    try:
+        ScanMatcherNode()
+    except (ConfigError, GeometryError, GridConfigError, MatcherConfigError, MapFormatError,
+            WorldConfigError, TypeError, ValueError) as exc:
+        rospy.logfatal(f'scan_matcher: bad configuration: {exc}')
+        sys.exit(1)
+    rospy.spin()

@@ -1,0 +1,477 @@
+"""surface_velocity_estimator: absolute surface velocity under each wheel from optic flow.
+
+Wires :class:`~assembly_line_nav.sensing.surface_estimation.SurfaceVelocityEstimator` to ROS:
+the optic
+frames' mounting poses come from tf2 (robot_state_publisher on the URDF), the wheel contact
+points from ``robot_description``, the line from ``~world_file``, the robot's absolute velocity
+and pose from ``~odom_topic``. Eq. 2b with the rotation term turns each sensor's relative ground
+velocity into the absolute one; a steady-state Kalman filter (the paper's 3 sigma = 1 cm/s
+process, 3 cm/s measurement noise) and a CUSUM on/off detector estimate the belt; wheels whose
+contact point lies over the line get the belt velocity, the others zero. A wheel on the line
+without a fresh trustworthy measurement over the line is flagged ``stale`` (the controller then
+stops).
+
+:ROS Parameters:
+    ``~world_file`` (str, required): the hall's YAML (config/worlds/*.yaml), line in map.
+    ``robot_description`` (str, required): URDF, for the wheel contact points.
+    ``~sensors`` (list of str, default [optic_fl, optic_bl, optic_br, optic_fr]): sensor frames;
+    each is read from ``<name>/twist`` (and, when ``~min_quality`` or ``~full_quality`` is set,
+    ``<name>/opt_flow`` for its quality).
+    ``~odom_topic`` (str, default ``/ground_truth/odom``): nav_msgs/Odometry with the pose in
+    map and the absolute twist in base_footprint (ground truth in simulation, the fused
+    localization later).
+    ``~velocity_topic`` (str, default empty): if set, the robot's absolute velocity for eq. 2b
+    comes from this geometry_msgs/TwistWithCovarianceStamped in ``~base_frame`` (the scan
+    matcher's ``/scan_matcher/velocity``) and only the pose from ``~odom_topic``. Set it
+    whenever ``~odom_topic`` carries the rectified odometry's twist (``/localization/odom``):
+    that twist is computed from this node's output, and eq. 2b on it cannot see its own error.
+    ``~max_velocity_age_s`` (float, default 0.4): a ``~velocity_topic`` sample is held for at
+    most this long (the scan matcher's smoothed velocity is stamped about 0.16 s back), s.
+    ``~base_frame`` (str, default ``base_footprint``): frame of the output and the twist.
+    ``~publish_rate_hz`` (float, default 50): output rate, Hz (rospy.Timer on ROS time).
+    ``~max_age_s`` (float, default 0.3): a wheel on the line is stale when the newest accepted
+    over-line measurement is older than this, s.
+    ``~max_odom_age_s`` (float, default 0.2): older robot state makes every wheel stale, s.
+    ``~process_sigma_mps`` (float, default 0.00333): process noise (1 sigma) per
+    ``~process_period_s`` (float, default 0.01), m/s and s: the paper's 3 sigma = 1 cm/s.
+    ``~measurement_sigma_mps`` (float, default 0.03): nominal measurement noise, m/s (sets the
+    nominal gain; each measurement's own covariance is used in the update).
+    ``~default_measurement_sigma_mps`` (float, default 0.03): used when a twist has no
+    covariance (all zeros or negative), m/s.
+    ``~min_measurement_sigma_mps`` (float, default 0.005): covariance floor, m/s.
+    ``~min_quality`` (int, default 0) / ``~full_quality`` (int, default 0): quality gate and
+    extra down-weighting from ``opt_flow`` quality (0 / 0: off; px4flow_node already gates and
+    inflates the covariance with quality).
+    ``~detect_speed_mps`` (float, default 0.05): smallest belt speed the on/off CUSUM detects.
+    ``~detect_threshold`` (float, default 16): CUSUM threshold, nats.
+    ``~bidirectional`` (bool, default true): also detect motion against the line's direction.
+    ``~reset_on_change`` (bool, default true): restart the filter at a detected change.
+    ``~gate_output_by_line_state`` (bool, default true): zero output while the line rests.
+    ``~wheel_hysteresis_m`` (float, default 0.02): on-line band around the line's edge, m.
+    ``~sensor_margin_m`` (float, default 0.02): sensors this close to the edge are ignored, m.
+    ``~cross_gate_sigma`` (float, default 5): reject a measurement whose velocity across the
+    belt exceeds this many sigma.
+    ``~cross_line_sigma_mps`` (float, default 0.002): sigma across the belt in the output, m/s.
+    ``~off_line_sigma_mps`` (float, default 0.001): sigma of the zero output off the line, m/s.
+    ``~use_odom_covariance`` (bool, default true): add the odometry twist covariance.
+
+:ROS Subscribers:
+    ``<sensor>/twist`` (geometry_msgs/TwistWithCovarianceStamped, frame ``<sensor>``): velocity
+    of the ground relative to the sensor, in the sensor frame (px4flow_node).
+    ``<sensor>/opt_flow`` (assembly_line_nav/OpticalFlowRaw): quality of the sensor's frames
+    (only with the quality gate on).
+    ``~odom_topic`` (nav_msgs/Odometry): robot pose in map, twist in base_footprint.
+    ``~velocity_topic`` (geometry_msgs/TwistWithCovarianceStamped, if set): robot twist.
+    ``/tf``, ``/tf_static``: the optic frames in ``~base_frame`` (fixed mounts: looked up once,
+    then the tf listener is dropped).
+
+:ROS Publishers:
+    ``surface_velocity`` (assembly_line_nav/SurfaceVelocityArray, frame ``~base_frame``): per
+    wheel (fl, bl, br, fr) absolute surface velocity, covariance, on_line, line_moving, stale;
+    remapped to ``/base/surface_velocity`` by launch/surface_sensing.launch.
+    ``~line_velocity`` (geometry_msgs/TwistWithCovarianceStamped, frame map): the filtered belt
+    velocity (not zeroed at rest), for plots and bags.
+    ``~line_velocity_raw`` (geometry_msgs/TwistWithCovarianceStamped, frame map): the fused,
+    unfiltered measurement of each update that had one.
+    ``/diagnostics``: per sensor rate, age, quality, sigma, counts; the line state; staleness.
+"""
+import math
+import sys
+import threading
+import time
+
+import diagnostic_updater
+import numpy as np
+import rospy
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import TwistWithCovarianceStamped
+from nav_msgs.msg import Odometry
+
+from assembly_line_nav.common.line_world import World, WorldConfigError
+from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, GeometryError, parse_urdf
+from assembly_line_nav.msg import OpticalFlowRaw, SurfaceVelocityArray, WheelSurfaceVelocity
+from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.sensing.surface_estimation import (
+    REJECT_REASONS,
+    EstimatorConfig,
+    SurfaceVelocityEstimator,
+)
+from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
+
+TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+             tf2_ros.ExtrapolationException)
+FLOAT_PARAMS = ('max_age_s', 'max_odom_age_s', 'max_velocity_age_s',
+                'default_measurement_sigma_mps',
+                'min_measurement_sigma_mps', 'detect_speed_mps', 'detect_threshold',
+                'wheel_hysteresis_m', 'sensor_margin_m', 'cross_gate_sigma',
+                'cross_line_sigma_mps', 'off_line_sigma_mps')
+BOOL_PARAMS = ('bidirectional', 'reset_on_change', 'gate_output_by_line_state')
+INT_PARAMS = ('min_quality', 'full_quality')
+
+
+class ConfigError(ValueError):
+    """A parameter is missing or malformed; the message says what to fix."""
+
+
+def quaternion_to_matrix(q):
+    """3x3 rotation of a geometry_msgs Quaternion (normalised first)."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not (math.isfinite(n) and n > 1e-9):
+        raise ValueError('quaternion is zero or not finite')
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def yaw_of(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def read_config():
+    """All parameters, validated; raises ConfigError saying what to fix."""
+    def get(name, default, kind):
+        value = rospy.get_param('~' + name, default)
+        try:
+            if kind is bool:
+                if not isinstance(value, bool):
+                    raise TypeError
+                return value
+            return kind(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f'~{name} must be a {kind.__name__}, got {value!r}') from None
+
+    world_file = rospy.get_param('~world_file', None)
+    if not world_file:
+        raise ConfigError('~world_file is required (e.g. config/worlds/assembly_hall.yaml)')
+    urdf = rospy.get_param('robot_description', None)
+    if not urdf:
+        raise ConfigError('robot_description is not set: include launch/description.launch')
+    sensors = rospy.get_param('~sensors', list(OPTIC_NAMES))
+    if (not isinstance(sensors, list) or not sensors
+            or not all(isinstance(s, str) and s and not s.startswith('/') for s in sensors)):
+        raise ConfigError(f'~sensors must be a non-empty list of frame names without a '
+                          f'leading slash, got {sensors!r}')
+    kwargs = {name: get(name, getattr(EstimatorConfig, name), float) for name in FLOAT_PARAMS}
+    kwargs.update({name: get(name, getattr(EstimatorConfig, name), bool) for name in BOOL_PARAMS})
+    kwargs.update({name: get(name, getattr(EstimatorConfig, name), int) for name in INT_PARAMS})
+    velocity_topic = get('velocity_topic', '', str)
+    kwargs['velocity_from_odom'] = not velocity_topic
+    try:
+        filt = SurfaceFilterConfig(
+            process_sigma_mps=get('process_sigma_mps', SurfaceFilterConfig.process_sigma_mps,
+                                  float),
+            process_period_s=get('process_period_s', SurfaceFilterConfig.process_period_s,
+                                 float),
+            measurement_sigma_mps=get('measurement_sigma_mps',
+                                      SurfaceFilterConfig.measurement_sigma_mps, float))
+        est_cfg = EstimatorConfig(filter=filt, **kwargs)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    rate = get('publish_rate_hz', 50.0, float)
+    if not (math.isfinite(rate) and 0 < rate <= 1000):
+        raise ConfigError(f'~publish_rate_hz must be in (0, 1000], got {rate}')
+    try:
+        world = World.load(world_file)
+    except OSError as exc:
+        raise ConfigError(f'~world_file {world_file!r} cannot be read: {exc}') from None
+    return {
+        'estimator': est_cfg, 'world': world, 'geometry': parse_urdf(urdf),
+        'sensors': sensors, 'rate': rate,
+        'odom_topic': get('odom_topic', '/ground_truth/odom', str),
+        'velocity_topic': velocity_topic,
+        'base_frame': get('base_frame', 'base_footprint', str),
+        'use_odom_covariance': get('use_odom_covariance', True, bool),
+    }
+
+
+class SurfaceVelocityEstimatorNode:
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.base_frame = cfg['base_frame']
+        self.world = cfg['world']
+        geometry = cfg['geometry']
+        self.wheel_names = geometry.wheel_names
+        self._lock = threading.Lock()
+        self._make_core = lambda: SurfaceVelocityEstimator(
+            geometry.wheel_names, geometry.steer_axes_xy, self.world.line, cfg['estimator'])
+        self.core = self._make_core()
+        self.sensors = cfg['sensors']
+        self._quality = dict.fromkeys(self.sensors)
+        # the quality gate off (px4flow_node gates and weights already): opt_flow is not read,
+        # which spares deserialising 100 messages a second per sensor
+        est = cfg['estimator']
+        self.uses_quality = est.min_quality > 0 or est.full_quality > 0
+        self._mounts = {}
+        self._wrong_frame = dict.fromkeys(self.sensors, 0)
+        self._odom_rejected = 0
+        self._last_t = None
+        self._last = None
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+
+        self.pub = rospy.Publisher('surface_velocity', SurfaceVelocityArray, queue_size=5)
+        self.pub_line = rospy.Publisher('~line_velocity', TwistWithCovarianceStamped,
+                                        queue_size=5)
+        self.pub_raw = rospy.Publisher('~line_velocity_raw', TwistWithCovarianceStamped,
+                                       queue_size=5)
+        self.updater = diagnostic_updater.Updater()
+        self.updater.setHardwareID('surface_velocity_estimator')
+        self.updater.add('line state', self._diag_line)
+        for name in self.sensors:
+            self.updater.add(f'sensor {name}', lambda stat, n=name: self._diag_sensor(stat, n))
+        self.subs = [rospy.Subscriber(cfg['odom_topic'], Odometry, self._on_odom,
+                                      queue_size=20)]
+        if cfg['velocity_topic']:
+            self.subs.append(rospy.Subscriber(cfg['velocity_topic'], TwistWithCovarianceStamped,
+                                              self._on_velocity, queue_size=20))
+        for name in self.sensors:
+            self.subs.append(rospy.Subscriber(f'{name}/twist', TwistWithCovarianceStamped,
+                                              self._on_twist, callback_args=name,
+                                              queue_size=20))
+            if self.uses_quality:
+                self.subs.append(rospy.Subscriber(f'{name}/opt_flow', OpticalFlowRaw,
+                                                  self._on_opt_flow, callback_args=name,
+                                                  queue_size=20))
+        self.timer = rospy.Timer(rospy.Duration(1.0 / cfg['rate']), self._on_timer)
+        rospy.on_shutdown(self._on_shutdown)
+        rospy.loginfo(f'surface_velocity_estimator: {len(self.sensors)} sensors, line '
+                      f'{self.world.line.length:g} x {self.world.line.width:g} m, pose from '
+                      f'{cfg["odom_topic"]}, velocity from '
+                      f'{cfg["velocity_topic"] or cfg["odom_topic"]}, output at '
+                      f'{cfg["rate"]:g} Hz')
+
+    # ------------------------------------------------------------------------- inputs
+    def _lookup_mounts(self):
+        for name in self.sensors:
+            if name in self._mounts:
+                continue
+            try:
+                tf = self.tf_buffer.lookup_transform(self.base_frame, name, rospy.Time(0))
+            except TF_ERRORS as exc:
+                rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: no transform '
+                                       f'{self.base_frame} <- {name} yet: {exc}')
+                continue
+            p, q = tf.transform.translation, tf.transform.rotation
+            try:
+                rot = quaternion_to_matrix(q)
+                with self._lock:
+                    self.core.set_sensor_pose(name, rot, (p.x, p.y, p.z))
+            except ValueError as exc:
+                rospy.logerr_throttle(5.0, f'surface_velocity_estimator: bad transform of '
+                                      f'{name}: {exc}')
+                continue
+            self._mounts[name] = (rot, (p.x, p.y, p.z))
+            rospy.loginfo(f'surface_velocity_estimator: {name} at ({p.x:.3f}, {p.y:.3f}, '
+                          f'{p.z:.3f}) m in {self.base_frame}')
+        if len(self._mounts) == len(self.sensors) and self.tf_listener is not None:
+            # the sensors are fixed mounts: once all are known, stop deserialising every /tf
+            # message (the robot's joints and odometry at 50 Hz each) for nothing
+            self.tf_listener.unregister()
+            self.tf_listener = None
+
+    def _on_opt_flow(self, msg, name):
+        self._quality[name] = int(msg.quality)
+
+    def _on_twist(self, msg, name):
+        frame = msg.header.frame_id.lstrip('/')
+        if frame and frame != name:
+            self._wrong_frame[name] += 1
+            rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: {name}/twist is in frame '
+                                   f'{frame!r}, expected {name!r}: dropped')
+            return
+        c = msg.twist.covariance
+        cov = np.array([[c[0], c[1]], [c[6], c[7]]])
+        v = msg.twist.twist.linear
+        quality = self._quality[name]
+        with self._lock:
+            self.core.add_measurement(name, msg.header.stamp.to_sec(), (v.x, v.y), cov, quality)
+
+    def _on_odom(self, msg):
+        child = msg.child_frame_id.lstrip('/')
+        if child and child != self.base_frame:
+            self._odom_rejected += 1
+            rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: odometry twist is in '
+                                   f'{child!r}, expected {self.base_frame!r}: dropped')
+            return
+        p = msg.pose.pose
+        tw = msg.twist.twist
+        cov = self._planar_twist_cov(msg.twist)
+        with self._lock:
+            ok = self.core.add_robot_state(msg.header.stamp.to_sec(),
+                                           (p.position.x, p.position.y, yaw_of(p.orientation)),
+                                           (tw.linear.x, tw.linear.y, tw.angular.z), cov)
+        if not ok:
+            self._odom_rejected += 1
+            rospy.logwarn_throttle(5.0, 'surface_velocity_estimator: non-finite odometry '
+                                   'dropped')
+
+    def _planar_twist_cov(self, twist_with_cov):
+        """(3, 3) covariance of (vx, vy, wz), or None (unused, or all zeros: unknown)."""
+        if not self.cfg['use_odom_covariance']:
+            return None
+        c = np.asarray(twist_with_cov.covariance, dtype=float).reshape(6, 6)
+        c = c[np.ix_((0, 1, 5), (0, 1, 5))]
+        return c if np.any(c) else None
+
+    def _on_velocity(self, msg):
+        frame = msg.header.frame_id.lstrip('/')
+        if frame and frame != self.base_frame:
+            self._odom_rejected += 1
+            rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: velocity is in {frame!r}, '
+                                   f'expected {self.base_frame!r}: dropped')
+            return
+        tw = msg.twist.twist
+        cov = self._planar_twist_cov(msg.twist)
+        with self._lock:
+            ok = self.core.add_robot_velocity(msg.header.stamp.to_sec(),
+                                              (tw.linear.x, tw.linear.y, tw.angular.z), cov)
+        if not ok:
+            self._odom_rejected += 1
+            rospy.logwarn_throttle(5.0, 'surface_velocity_estimator: non-finite velocity '
+                                   'dropped')
+
+    # ------------------------------------------------------------------------- output
+    def _on_timer(self, _event):
+        now = rospy.Time.now()
+        if now.is_zero():
+            return
+        t = now.to_sec()
+        if len(self._mounts) < len(self.sensors):
+            self._lookup_mounts()
+        with self._lock:
+            if self._last_t is not None and t < self._last_t - 1.0:
+                rospy.logwarn('surface_velocity_estimator: time jumped backwards: reset')
+                self.core = self._make_core()
+                for name, (rot, pos) in self._mounts.items():
+                    self.core.set_sensor_pose(name, rot, pos)
+            self._last_t = t
+            est = self.core.update(t)
+            self._last = est
+        self.pub.publish(self._to_msg(est, now))
+        self._publish_line(est, now)
+        self.updater.update()
+
+    def _to_msg(self, est, stamp):
+        msg = SurfaceVelocityArray()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.base_frame
+        for i, name in enumerate(est.wheel_names):
+            w = WheelSurfaceVelocity()
+            w.wheel = name
+            w.velocity.x, w.velocity.y = float(est.velocity[i, 0]), float(est.velocity[i, 1])
+            w.covariance = [float(v) for v in est.covariance[i].reshape(-1)]
+            w.on_line = bool(est.on_line[i])
+            w.line_moving = bool(est.line_moving[i])
+            w.stale = bool(est.stale[i])
+            msg.wheels.append(w)
+        return msg
+
+    def _line_twist(self, speed, var, stamp):
+        msg = TwistWithCovarianceStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.world.frame_id
+        d = self.world.line.direction
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(speed * d[0]), float(
+            speed * d[1])
+        cov = np.zeros((6, 6))
+        cov[:2, :2] = var * np.outer(d, d)
+        msg.twist.covariance = [float(v) for v in cov.reshape(-1)]
+        return msg
+
+    def _publish_line(self, est, stamp):
+        self.pub_line.publish(self._line_twist(est.line_speed, est.line_speed_var, stamp))
+        if math.isfinite(est.raw_speed):
+            self.pub_raw.publish(self._line_twist(est.raw_speed, est.raw_speed_var, stamp))
+
+    # ------------------------------------------------------------------------- health
+    def _diag_line(self, stat):
+        with self._lock:
+            est = self._last
+            det = self.core.detector
+            changes = det.changes
+        if est is None:
+            stat.summary(DiagnosticStatus.WARN, 'no estimate yet')
+            return stat
+        stat.add('line moving', str(est.line_state_moving))
+        stat.add('line speed (m/s)', f'{est.line_speed:.4f}')
+        stat.add('line speed sigma (m/s)', f'{math.sqrt(est.line_speed_var):.4f}')
+        stat.add('detector changes', str(changes))
+        stat.add('newest over-line measurement age (s)', f'{est.line_age_s:.3f}')
+        stat.add('odometry fresh', str(est.odom_fresh))
+        stat.add('odometry dropped', str(self._odom_rejected))
+        stat.add('on line', ' '.join(n for n, o in zip(est.wheel_names, est.on_line,
+                                                       strict=True) if o) or 'none')
+        stale = [n for n, s in zip(est.wheel_names, est.stale, strict=True) if s]
+        stat.add('stale', ' '.join(stale) or 'none')
+        if not est.odom_fresh:
+            stat.summary(DiagnosticStatus.ERROR, 'no fresh robot pose/velocity: all stale')
+        elif stale:
+            stat.summary(DiagnosticStatus.ERROR, 'wheel on the line without a fresh '
+                         'measurement over the line: stale')
+        else:
+            stat.summary(DiagnosticStatus.OK, 'line ' + ('moving' if est.line_state_moving
+                                                        else 'at rest'))
+        return stat
+
+    def _diag_sensor(self, stat, name):
+        cfg = self.cfg['estimator']
+        with self._lock:
+            s = self.core.sensors.get(name)
+            t = self._last_t
+        if name not in self._mounts:
+            stat.summary(DiagnosticStatus.ERROR, f'no transform {self.base_frame} <- {name}')
+            return stat
+        if s is None or s.last_stamp is None:
+            stat.summary(DiagnosticStatus.ERROR, 'no measurement received')
+            return stat
+        age = s.age(t) if t is not None else math.inf
+        stat.add('rate (Hz)', f'{s.rate_hz:.1f}')
+        stat.add('age (s)', f'{age:.3f}')
+        stat.add('last quality', str(s.last_quality) if self.uses_quality
+                 else 'not read (quality gate off)')
+        stat.add('sigma (m/s)', f'{s.last_sigma_mps:.4f}' if s.last_sigma_mps else 'n/a')
+        stat.add('over line', str(s.over_line))
+        stat.add('last status', str(s.last_status))
+        stat.add('accepted', str(s.accepted))
+        stat.add('floor checks', str(s.floor))
+        stat.add('edge', str(s.edge))
+        for reason in REJECT_REASONS:
+            stat.add(f'rejected {reason}', str(s.rejected[reason]))
+        stat.add('wrong frame', str(self._wrong_frame[name]))
+        stat.add('consistency (NIS, ~1 healthy)', f'{s.consistency:.2f}')
+        nominal = cfg.filter.measurement_sigma_mps
+        if age > cfg.max_age_s:
+            stat.summary(DiagnosticStatus.WARN, f'dropped out: no measurement for {age:.2f} s')
+        elif s.last_status in REJECT_REASONS:
+            stat.summary(DiagnosticStatus.WARN, f'last measurement rejected: {s.last_status}')
+        elif s.last_sigma_mps and s.last_sigma_mps > 2.0 * nominal:
+            stat.summary(DiagnosticStatus.WARN, f'down-weighted: sigma {s.last_sigma_mps:.3f} '
+                         'm/s (low quality)')
+        elif s.consistency > 4.0:
+            stat.summary(DiagnosticStatus.WARN, 'inconsistent with the belt/floor model')
+        else:
+            stat.summary(DiagnosticStatus.OK, 'ok')
+        return stat
+
+    def _on_shutdown(self):
+        self.timer.shutdown()
+
+
+@node_main
+def main():
+    rospy.init_node('surface_velocity_estimator')
+    try:
+        cfg = read_config()
+    except (ConfigError, GeometryError, WorldConfigError) as exc:
+        rospy.logfatal(f'surface_velocity_estimator: bad configuration: {exc}')
+        sys.exit(2)
+    # under /use_sim_time the clock reads 0 until /clock arrives
+    while not rospy.is_shutdown() and rospy.Time.now().is_zero():
+        time.sleep(0.01)
+    SurfaceVelocityEstimatorNode(cfg)
+    rospy.spin()

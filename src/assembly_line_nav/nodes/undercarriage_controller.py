@@ -1,0 +1,302 @@
+"""Surface-aware undercarriage controller node (stand-in for cob_undercarriage_ctrl).
+
+Runs one control cycle per ``joint_states`` message (read, update, write, as ros_control does)
+and stamps its wheel commands with that message's stamp, so a lock-stepped simulator can wait
+for them. A watchdog timer sends zero commands when joint states stop.
+
+In a lock-stepped simulation (``~lockstep``) the cycle for the joint_states stamped t first waits
+for the inputs stamped t: the path follower's twist computed from the pose at t and line_sim's
+surface velocity at t. Each input comes over a connection of its own, served by a thread of its
+own, so without the wait a cycle uses this period's input or the last one as the threads happen
+to run, and two runs of one scenario differ.
+
+:ROS Parameters:
+  ``~compensate`` (bool, true): Algorithm 1; false = nominal controller, surface not subscribed.
+  ``~steer_ctrl/{spring,damp,virt_mass,d_phi_max,dd_phi_max}``: steering loop (see
+  config/undercarriage_controller.yaml for units and defaults).
+  ``~limits/*``: twist and wheel limits; ``~safety/cmd_timeout`` (s, 0.5),
+  ``~safety/surface_timeout`` (s, 0.25), ``~safety/joint_state_timeout`` (s, 0.2).
+  ``robot_description`` (str, required, searched upwards): the URDF, source of the geometry
+  and of the motor limits.
+  ``~lockstep/command`` (bool, false): take the twist from ``~command_stamped`` instead of
+  ``~command`` and wait for the one stamped like each joint_states message.
+  ``~lockstep/surface`` (bool, false): wait for the surface velocity stamped like it (ideal
+  sensing: line_sim stamps it so).
+  ``~lockstep/timeout`` (s wall, 0.3): longest wait; a miss runs the cycle on the newest inputs
+  and is counted on /diagnostics (not at the first stamp, which the simulator repeats while the
+  nodes come up). With either wait on, the joint-state watchdog measures ROS
+  (sim) time, in which the simulator never lets time pass without joint states.
+:ROS Subscribers:
+  ``~command`` (geometry_msgs/Twist): desired twist of base_footprint (not with
+  ``~lockstep/command``).
+  ``~command_stamped`` (geometry_msgs/TwistStamped): the same, stamped with the time of the
+  pose it was computed from (only with ``~lockstep/command``).
+  ``joint_states`` (sensor_msgs/JointState): steering angles (and drive rates), by joint name.
+  ``surface_velocity`` (assembly_line_nav/SurfaceVelocityArray): absolute surface velocity at
+  each wheel in base_footprint (only with ~compensate).
+:ROS Publishers:
+  ``~wheel_commands`` (assembly_line_nav/WheelCommands): steering and drive set-points.
+  ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): state, refused inputs, timeouts.
+"""
+import sys
+import threading
+import time
+
+import numpy as np
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from sensor_msgs.msg import JointState
+
+from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.control.undercarriage_controller import (
+    ControllerConfig,
+    ControllerConfigError,
+    UndercarriageController,
+)
+from assembly_line_nav.msg import SurfaceVelocityArray, WheelCommands
+from assembly_line_nav.ros.node import node_main
+
+STATUS_LEVEL = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
+
+
+def read_config():
+    values = {}
+    for group in ('steer_ctrl', 'limits', 'safety'):
+        params = rospy.get_param('~' + group, {})
+        if not isinstance(params, dict):
+            raise ControllerConfigError(f'~{group} must be a dictionary')
+        values.update(params)
+    joint_state_timeout = float(values.pop('joint_state_timeout', 0.2))
+    if not joint_state_timeout > 0:
+        raise ControllerConfigError('~safety/joint_state_timeout must be > 0')
+    return ControllerConfig.from_dict(values), joint_state_timeout
+
+
+LOCKSTEP_DEFAULTS = {'command': False, 'surface': False, 'timeout': 0.3}
+
+
+def read_lockstep():
+    """(wait for the command, wait for the surface velocity, timeout s) from ~lockstep."""
+    params = rospy.get_param('~lockstep', {})
+    if not isinstance(params, dict):
+        raise ControllerConfigError('~lockstep must be a dictionary')
+    unknown = sorted(set(params) - set(LOCKSTEP_DEFAULTS))
+    if unknown:
+        raise ControllerConfigError(f'unknown ~lockstep parameters {unknown}; known: '
+                                    f'{sorted(LOCKSTEP_DEFAULTS)}')
+    values = dict(LOCKSTEP_DEFAULTS, **params)
+    for key in ('command', 'surface'):
+        if not isinstance(values[key], bool):
+            raise ControllerConfigError(f'~lockstep/{key} must be true or false')
+    timeout = values['timeout']
+    if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not timeout > 0:
+        raise ControllerConfigError(f'~lockstep/timeout must be a number > 0, got {timeout!r}')
+    return values['command'], values['surface'], float(timeout)
+
+
+class UndercarriageControllerNode:
+    def __init__(self):
+        key = rospy.search_param('robot_description')
+        if key is None:
+            raise GeometryError('parameter robot_description is not set: load the URDF '
+                                '(launch/description.launch)')
+        geometry = parse_urdf(rospy.get_param(key))
+        config, self.joint_state_timeout = read_config()
+        self.compensate = bool(rospy.get_param('~compensate', True))
+        self.sync_command, sync_surface, self.sync_timeout = read_lockstep()
+        self.sync_surface = sync_surface and self.compensate
+        # the newest stamps (ns) of the inputs a lock-stepped cycle waits for
+        self.command_stamp_ns = -1
+        self.surface_stamp_ns = -1
+        self.sync_misses = 0
+        self.first_stamp_ns = None
+        # no joint states for a while: wall time, or sim time when lock-stepped
+        self.watchdog_clock = (rospy.get_time if self.sync_command or self.sync_surface
+                               else time.monotonic)
+        self.geometry = geometry
+        self.core = UndercarriageController(
+            geometry.steer_axes_xy, geometry.wheel_radius, geometry.steer_rate_limit,
+            geometry.drive_rate_limit, config, compensate=self.compensate)
+        # guards the core; the inputs' callbacks notify the cycle waiting for them
+        self.lock = threading.Condition()
+        self.steer_index = None
+        self._names_len = 0
+        self.last_joint_wall = None
+        self.last_status = (DiagnosticStatus.WARN, 'waiting for joint states')
+        self.cycles = 0
+        self.cycle_time_sum = 0.0
+        self.stopped_by_watchdog = False
+        self.wheel_names = {name: i for i, name in enumerate(geometry.wheel_names)}
+
+        self.pub = rospy.Publisher('~wheel_commands', WheelCommands, queue_size=1)
+        self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
+        if self.sync_command:
+            rospy.Subscriber('~command_stamped', TwistStamped, self.on_command_stamped,
+                             queue_size=1, tcp_nodelay=True)
+        else:
+            rospy.Subscriber('~command', Twist, self.on_command, queue_size=1)
+        rospy.Subscriber('joint_states', JointState, self.on_joint_states, queue_size=1,
+                         tcp_nodelay=True)
+        if self.compensate:
+            rospy.Subscriber('surface_velocity', SurfaceVelocityArray, self.on_surface,
+                             queue_size=1, tcp_nodelay=True)
+        rospy.Timer(rospy.Duration(0.05), self.on_watchdog)
+        rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
+        rospy.on_shutdown(self.on_shutdown)
+        rospy.loginfo('undercarriage controller up: %d wheels, compensate=%s, lock-stepped '
+                      'command=%s surface=%s', geometry.num_wheels, self.compensate,
+                      self.sync_command, self.sync_surface)
+
+    # ----- inputs -------------------------------------------------------------------------
+    def on_command(self, msg):
+        with self.lock:
+            ok = self.core.set_command(rospy.get_time(), msg.linear.x, msg.linear.y,
+                                       msg.angular.z)
+        if not ok:
+            rospy.logerr_throttle(1.0, 'refused a non-finite twist command '
+                                  f'({msg.linear.x}, {msg.linear.y}, {msg.angular.z})')
+
+    def on_command_stamped(self, msg):
+        v, w = msg.twist.linear, msg.twist.angular
+        with self.lock:
+            ok = self.core.set_command(msg.header.stamp.to_sec(), v.x, v.y, w.z)
+            self.command_stamp_ns = max(self.command_stamp_ns, msg.header.stamp.to_nsec())
+            self.lock.notify_all()
+        if not ok:
+            rospy.logerr_throttle(1.0, f'refused a non-finite twist command ({v.x}, {v.y}, {w.z})')
+
+    def on_surface(self, msg):
+        n = self.geometry.num_wheels
+        velocity = np.zeros((n, 2))
+        on_line = np.zeros(n, dtype=bool)
+        stale = np.ones(n, dtype=bool)
+        seen = np.zeros(n, dtype=bool)
+        for wheel in msg.wheels:
+            i = self.wheel_names.get(wheel.wheel)
+            if i is None:
+                rospy.logerr_throttle(5.0, f'surface velocity for unknown wheel {wheel.wheel!r}')
+                continue
+            velocity[i] = (wheel.velocity.x, wheel.velocity.y)
+            on_line[i], stale[i], seen[i] = wheel.on_line, wheel.stale, True
+        if not seen.all():
+            rospy.logerr_throttle(5.0, 'surface velocity message lacks wheels '
+                                  f'{[w for w, i in self.wheel_names.items() if not seen[i]]}')
+            return
+        stamp = msg.header.stamp.to_sec() or rospy.get_time()
+        with self.lock:
+            ok = self.core.set_surface_velocity(stamp, velocity, on_line, stale)
+            self.surface_stamp_ns = max(self.surface_stamp_ns, msg.header.stamp.to_nsec())
+            self.lock.notify_all()
+        if not ok:
+            rospy.logerr_throttle(1.0, 'refused a non-finite surface velocity')
+
+    def on_joint_states(self, msg):
+        if self.steer_index is None or len(msg.name) != self._names_len:
+            try:
+                self.steer_index = [msg.name.index(j) for j in self.geometry.steer_joints]
+                self._names_len = len(msg.name)
+            except ValueError:
+                self.steer_index = None
+                rospy.logerr_throttle(5.0, 'joint_states lacks steering joints '
+                                      f'{list(self.geometry.steer_joints)}')
+                return
+        try:
+            angles = np.array([msg.position[i] for i in self.steer_index])
+        except IndexError:
+            rospy.logerr_throttle(5.0, 'joint_states has fewer positions than names')
+            return
+        stamp = msg.header.stamp if not msg.header.stamp.is_zero() else rospy.Time.now()
+        with self.lock:
+            self.wait_for_inputs(stamp.to_nsec())
+            start = time.perf_counter()
+            out = self.core.update(stamp.to_sec(), angles)
+            self.last_joint_wall = self.watchdog_clock()
+            self.stopped_by_watchdog = False
+        self.cycle_time_sum += time.perf_counter() - start
+        self.cycles += 1
+        self.last_status = (STATUS_LEVEL[out.status], out.message)
+        if out.status == 2:
+            rospy.logwarn_throttle(2.0, out.message)
+        self.publish(stamp, out.steer_position, out.steer_velocity, out.steer_error,
+                     out.drive_velocity)
+
+    def wait_for_inputs(self, stamp_ns):
+        """Lock-stepped: wait (self.lock held) until the inputs stamped stamp_ns are in."""
+        if not (self.sync_command or self.sync_surface):
+            return
+
+        def arrived():
+            return ((not self.sync_command or self.command_stamp_ns >= stamp_ns)
+                    and (not self.sync_surface or self.surface_stamp_ns >= stamp_ns))
+        if self.first_stamp_ns is None:
+            self.first_stamp_ns = stamp_ns
+        if not self.lock.wait_for(arrived, timeout=self.sync_timeout):
+            if stamp_ns == self.first_stamp_ns:
+                return      # the simulator repeats t0 while the other nodes come up: no miss
+            self.sync_misses += 1
+            rospy.logwarn_throttle(5.0, f'lock-stepped inputs for {stamp_ns * 1e-9:.3f} s not in '
+                                   f'within {self.sync_timeout:.2f} s ({self.sync_misses} '
+                                   'misses): cycle run on the newest inputs')
+
+    # ----- outputs ------------------------------------------------------------------------
+    def publish(self, stamp, steer_pos, steer_vel, steer_err, drive_vel):
+        msg = WheelCommands()
+        msg.header.stamp = stamp
+        msg.header.frame_id = 'base_footprint'
+        msg.steer_joint_names = list(self.geometry.steer_joints)
+        msg.drive_joint_names = list(self.geometry.drive_joints)
+        msg.steer_target_position = [float(v) for v in steer_pos]
+        msg.steer_target_velocity = [float(v) for v in steer_vel]
+        msg.steer_target_error = [float(v) for v in steer_err]
+        msg.drive_target_velocity = [float(v) for v in drive_vel]
+        self.pub.publish(msg)
+
+    def publish_zero(self):
+        zeros = np.zeros(self.geometry.num_wheels)
+        self.publish(rospy.Time.now(), zeros, zeros, zeros, zeros)
+
+    def on_watchdog(self, _event):
+        with self.lock:
+            silent = (self.last_joint_wall is not None
+                      and self.watchdog_clock() - self.last_joint_wall > self.joint_state_timeout)
+            if silent and not self.stopped_by_watchdog:
+                self.core.reset()
+                self.stopped_by_watchdog = True
+        if silent:
+            self.last_status = (DiagnosticStatus.ERROR, 'joint states stopped: wheels stopped')
+            rospy.logerr_throttle(2.0, f'no joint states for {self.joint_state_timeout:.2f} s: '
+                                  'sending zero commands')
+            self.publish_zero()
+
+    def publish_diagnostics(self, _event=None):
+        level, message = self.last_status
+        status = DiagnosticStatus(level=level, name='base: undercarriage controller',
+                                  message=message, hardware_id='rob_work3')
+        mean_ms = 1e3 * self.cycle_time_sum / self.cycles if self.cycles else 0.0
+        values = {'compensate': self.compensate, 'cycles': self.cycles,
+                  'mean cycle time ms': f'{mean_ms:.3f}',
+                  'refused commands': self.core.refused_commands,
+                  'refused surface messages': self.core.refused_surface,
+                  'command timeouts': self.core.timeouts,
+                  'lock-stepped input misses': self.sync_misses}
+        status.values = [KeyValue(k, str(v)) for k, v in values.items()]
+        array = DiagnosticArray()
+        array.header.stamp = rospy.Time.now()
+        array.status = [status]
+        self.diag_pub.publish(array)
+
+    def on_shutdown(self):
+        rospy.loginfo('undercarriage controller shutting down: zero wheel commands')
+        self.publish_zero()
+
+
+@node_main
+def main():
+    rospy.init_node('twist_controller')
+    try:
+        UndercarriageControllerNode()
+    except (GeometryError, ControllerConfigError) as exc:
+        rospy.logfatal(f'undercarriage controller: bad configuration: {exc}')
+        sys.exit(2)
+    rospy.spin()

@@ -1,0 +1,3 @@
+"""The ROS side of the core: what a running stack is checked against, rviz marker geometry, node
+entry points.
+"""
