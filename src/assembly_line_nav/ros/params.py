@@ -40,13 +40,13 @@ def coerce(name, value, kind, *, low=None, high=None, low_inclusive=True, high_i
             fail('true or false')
         return value
     if kind is int:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             fail('an integer')
         if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
             fail('an integer')
         value = int(value)
     elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             fail('a number' + (f' ({unit})' if unit else ''))
         value = float(value)
         if math.isnan(value) or (math.isinf(value) and not allow_inf):
