@@ -43,7 +43,6 @@ pose, and may or may not be in when the run ends).
 import json
 import math
 import os
-import sys
 import threading
 import time
 
@@ -55,7 +54,9 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from assembly_line_nav.msg import OpticalFlowRaw, SurfaceVelocityArray
+from assembly_line_nav.ros.conversions import yaw_of
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
 
 #: Columns of the sensing arrays (the original five keep their layout, see run_log.py).
 SENSING_COLUMNS = {
@@ -78,10 +79,6 @@ DEFAULT_TOPICS = {
 
 #: the streams line_sim publishes every cycle; the run ends when all have reached the duration
 GROUND_TRUTH = ('odom', 'line', 'effort', 'surface')
-
-
-def yaw_of(q):
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
 class Recorder:
@@ -249,28 +246,29 @@ class Recorder:
                 self.save(complete=False)
 
 
+def read_config(params):
+    """Recorder arguments from a ParamReader; raises ConfigError."""
+    duration = params.get('duration', REQUIRED, float, low=0.0, low_inclusive=False, unit='s')
+    output = params.get('output', REQUIRED, str)
+    wall_timeout = params.get('wall_timeout', 30.0, float, low=0.0, low_inclusive=False,
+                              unit='s')
+    topics = {key: params.get(f'{key}_topic', default, str)
+              for key, default in DEFAULT_TOPICS.items()}
+    optic_sensors = params.get('optic_sensors', [], list)
+    if not all(isinstance(n, str) and n and not n.startswith('/') for n in optic_sensors):
+        raise ConfigError('~optic_sensors must be a list of sensor names without a leading '
+                          f'slash (e.g. [optic_fl]), got {optic_sensors!r}')
+    params.check_unknown()
+    return dict(duration=duration, output=output, wall_timeout=wall_timeout, topics=topics,
+                optic_sensors=optic_sensors)
+
+
 @node_main
 def main():
     rospy.init_node('experiment_recorder')
     try:
-        duration = float(rospy.get_param('~duration'))
-        output = str(rospy.get_param('~output'))
-    except KeyError as exc:
-        rospy.logfatal(f'experiment_recorder: parameter {exc} is required')
-        sys.exit(1)
-    if not duration > 0:
-        rospy.logfatal(f'experiment_recorder: ~duration must be > 0 s, got {duration}')
-        sys.exit(1)
-    topics = {key: str(rospy.get_param(f'~{key}_topic', default))
-              for key, default in DEFAULT_TOPICS.items()}
-    optic_sensors = rospy.get_param('~optic_sensors', [])
-    if (not isinstance(optic_sensors, list)
-            or not all(isinstance(n, str) and n and not n.startswith('/')
-                       for n in optic_sensors)):
-        rospy.logfatal('experiment_recorder: ~optic_sensors must be a list of sensor names '
-                       f'without a leading slash (e.g. [optic_fl]), got {optic_sensors!r}')
-        sys.exit(1)
-    recorder = Recorder(duration, output, float(rospy.get_param('~wall_timeout', 30.0)),
-                        topics, optic_sensors)
+        recorder = Recorder(**read_config(ParamReader.from_ros()))
+    except ConfigError as exc:
+        exit_on_config_error(exc)
     rospy.on_shutdown(lambda: recorder.save(complete=False))
     recorder.watch()

@@ -28,7 +28,9 @@ import tf2_ros
 from sensor_msgs.msg import JointState
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.ros.conversions import TF_ERRORS
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.preflight import (
     PreflightConfigError,
     frame_result,
@@ -39,35 +41,33 @@ from assembly_line_nav.ros.preflight import (
     report,
 )
 
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-             tf2_ros.ExtrapolationException)
 
-
-def read_config():
-    duration = rospy.get_param('~duration_s', 3.0)
-    if not isinstance(duration, (int, float)) or not duration > 0:
-        raise PreflightConfigError(f'~duration_s must be a number > 0, got {duration!r}')
-    joints_topic = rospy.get_param('~joint_states_topic', '/joint_states')
+def read_config(params, urdf):
+    """(duration s, topic checks, frame checks, joint-states topic, joint names) from a
+    ParamReader and the URDF text; raises ConfigError, PreflightConfigError or GeometryError."""
+    duration = params.get('duration_s', 3.0, float, low=0.0, low_inclusive=False, unit='s')
+    joints_topic = params.get('joint_states_topic', '/joint_states', str, allow_empty=True)
+    topics = parse_topic_checks(params.get('topics', [], list))
+    frames = parse_frame_checks(params.get('frames', [], list))
+    params.check_unknown()
     joints = []
     if joints_topic:
-        urdf = rospy.get_param('robot_description', '')
         if not urdf:
             raise PreflightConfigError('robot_description is not set (launch/description.launch)'
                                        ' and ~joint_states_topic asks for the joints')
         geometry = parse_urdf(urdf)
         joints = list(geometry.steer_joints) + list(geometry.drive_joints)
-    return (float(duration), parse_topic_checks(rospy.get_param('~topics', [])),
-            parse_frame_checks(rospy.get_param('~frames', [])), joints_topic, joints)
+    return duration, topics, frames, joints_topic, joints
 
 
 @node_main
 def main():
     rospy.init_node('preflight')
     try:
-        duration, topics, frames, joints_topic, joints = read_config()
-    except (PreflightConfigError, GeometryError) as exc:
-        rospy.logfatal(f'preflight: bad configuration: {exc}')
-        sys.exit(2)
+        duration, topics, frames, joints_topic, joints = read_config(
+            ParamReader.from_ros(), rospy.get_param('robot_description', ''))
+    except (ConfigError, PreflightConfigError, GeometryError) as exc:
+        exit_on_config_error(exc)
     lock = threading.Lock()
     arrivals = {c.topic: [] for c in topics}
     names = {'seen': None}

@@ -11,8 +11,6 @@
   ``~surface_velocity`` (visualization_msgs/MarkerArray): one arrow per wheel in the message's
   frame (base_footprint); green off the line, orange on it, red when stale.
 """
-import sys
-
 import rospy
 from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
@@ -22,6 +20,7 @@ from assembly_line_nav.common.line_world import World, WorldConfigError
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
 from assembly_line_nav.msg import SurfaceVelocityArray
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.visualization import line_direction_arrows, line_outline, surface_arrows
 
 OFF_LINE = ColorRGBA(0.2, 0.8, 0.2, 1.0)
@@ -53,15 +52,22 @@ def line_markers(world):
     return MarkerArray(markers=markers)
 
 
+def read_config(params):
+    """(world file, arrow scale s) from a ParamReader; raises ConfigError."""
+    world_file = params.get('world_file', REQUIRED, str)
+    scale = params.get('arrow_scale_s', 3.0, float, low=0.0, low_inclusive=False, unit='s')
+    params.check_unknown()
+    return world_file, scale
+
+
 class RvizMarkers:
-    def __init__(self):
-        world_file = rospy.get_param('~world_file')
+    def __init__(self, world_file, scale):
         self.world = World.load(world_file)
         key = rospy.search_param('robot_description')
         if key is None:
             raise GeometryError('robot_description is not set')
         self.geometry = parse_urdf(rospy.get_param(key))
-        self.scale = float(rospy.get_param('~arrow_scale_s', 3.0))
+        self.scale = scale
         self.index = {name: i for i, name in enumerate(self.geometry.wheel_names)}
         self.line_pub = rospy.Publisher('~line', MarkerArray, queue_size=1, latch=True)
         self.arrow_pub = rospy.Publisher('~surface_velocity', MarkerArray, queue_size=1)
@@ -92,11 +98,7 @@ class RvizMarkers:
 def main():
     rospy.init_node('rviz_markers')
     try:
-        RvizMarkers()
-    except KeyError as exc:
-        rospy.logfatal(f'rviz_markers: required parameter {exc} is not set')
-        sys.exit(2)
-    except (WorldConfigError, GeometryError, OSError) as exc:
-        rospy.logfatal(f'rviz_markers: bad configuration: {exc}')
-        sys.exit(2)
+        RvizMarkers(*read_config(ParamReader.from_ros()))
+    except (ConfigError, WorldConfigError, GeometryError, OSError) as exc:
+        exit_on_config_error(exc)
     rospy.spin()
