@@ -20,6 +20,7 @@ import shlex
 import subprocess
 import sys
 import tempfile
+import unittest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..'))
 PACKAGE = 'assembly_line_nav'
@@ -522,111 +523,113 @@ def repository_problems(root=ROOT):
 
 # --- tests -------------------------------------------------------------------------------------
 
-def test_everything_used_is_declared():
-    checked, problems = repository_problems()
-    assert checked > 50, f'only {checked} files checked: is ROOT ({ROOT}) the package?'
-    assert not problems, 'undeclared dependencies:\n  ' + '\n  '.join(map(str, problems))
-
 
 def _declared_without(*names, scope='run'):
     return declared_by_scope()[scope] - {_norm(n) for n in names}
 
 
-def test_an_undeclared_import_is_reported_with_file_and_line():
-    source = '#!/usr/bin/env python3\nimport rospy\nfrom sensor_msgs.msg import LaserScan\n'
-    problems = python_problems('scripts/fake_node', source, _declared_without('sensor_msgs'),
-                               'run')
-    assert [str(p).split(': needs')[0] for p in problems] == [
-        'scripts/fake_node:3: import sensor_msgs'], problems
-    assert 'sensor_msgs' in str(problems[0])
-    assert python_problems('scripts/fake_node', source, _declared_without(), 'run') == []
+class TestDependencies(unittest.TestCase):
+    def test_everything_used_is_declared(self):
+        checked, problems = repository_problems()
+        assert checked > 50, f'only {checked} files checked: is ROOT ({ROOT}) the package?'
+        assert not problems, 'undeclared dependencies:\n  ' + '\n  '.join(map(str, problems))
+
+    def test_an_undeclared_import_is_reported_with_file_and_line(self):
+        source = '#!/usr/bin/env python3\nimport rospy\nfrom sensor_msgs.msg import LaserScan\n'
+        problems = python_problems('scripts/fake_node', source, _declared_without('sensor_msgs'),
+                                   'run')
+        assert [str(p).split(': needs')[0] for p in problems] == [
+            'scripts/fake_node:3: import sensor_msgs'], problems
+        assert 'sensor_msgs' in str(problems[0])
+        assert python_problems('scripts/fake_node', source, _declared_without(), 'run') == []
+
+    def test_unknown_and_dynamic_imports_are_reported(self):
+        source = ('import importlib\nimport json\nimport no_such_module_anywhere\n'
+                  'importlib.import_module("yaml")\n')
+        problems = python_problems('src/fake.py', source, _declared_without('python3-yaml'), 'run')
+        text = '\n'.join(map(str, problems))
+        assert 'src/fake.py:3: import no_such_module_anywhere: no provider known' in text, text
+        assert 'src/fake.py:4: import yaml: needs python3-yaml' in text, text
+        assert len(problems) == 2, text
+
+    def test_a_test_depend_is_not_enough_for_a_node(self):
+        declared = declared_by_scope()
+        source = 'import rostest\n'
+        assert python_problems('test/rostest/check_x', source, declared['test'], 'test') == []
+        problems = python_problems('scripts/fake_node', source, declared['run'], 'run')
+        assert len(problems) == 1 and 'exec_depend' in str(problems[0]), problems
+
+    def test_undeclared_tools_are_reported_in_python_shell_launch_and_makefile(self):
+        declared = _declared_without('rosbash', 'rviz', 'xacro', 'python3-yaml', 'python3-nose',
+                                     scope='test')
+        py = ('import subprocess\ncmd = ["rosrun", "rviz", "rviz"]\nsubprocess.run(cmd)\n'
+              'subprocess.run(["rostopic", "echo", "/odom"])\n')
+        problems = list(map(str, python_problems('test/rostest/check_x', py, declared, 'test')))
+        assert any(p.startswith('test/rostest/check_x:2: runs rosrun: needs rosbash')
+                   for p in problems), problems
+        assert any(p.startswith('test/rostest/check_x:2: rosrun rviz') for p in problems), problems
+        self.assertTrue(any(p.startswith('test/rostest/check_x:4: runs rostopic')
+                            for p in problems), problems)
+
+        sh = ('#!/bin/bash\n# rosrun in a comment is fine\necho "rosrun as text too"\n'
+              'v=$(rosmsg show x) && sudo rosrun rviz rviz\ncat <<EOF\nrosrun here is text\nEOF\n')
+        problems = list(map(str, shell_problems('tools/x.sh', sh, declared, 'test')))
+        assert [p.split(':')[1] for p in problems] == ['4', '4', '4'], problems
+        assert 'rosmsg' in problems[0] and 'rosbash' in problems[1] and 'rviz' in problems[2]
+
+        launch = ('<launch>\n  <!-- <node pkg="ignored" type="x"/> -->\n'
+                  '  <param name="d" command="$(find xacro)/xacro $(find assembly_line_nav)/a"/>\n'
+                  '  <node pkg="rviz" type="rviz" name="rviz"/>\n</launch>\n')
+        problems = list(map(str, launch_problems('launch/x.launch', launch, declared, 'run')))
+        assert sorted(p.split(': needs')[0] for p in problems) == [
+            'launch/x.launch:3: $(find xacro)', 'launch/x.launch:3: runs xacro',
+            'launch/x.launch:4: <node pkg="rviz">'], problems
+
+        make = ('lint:\n\t$(VENV)/bin/xacro a -o b\n\t$(PY) -c "import yaml, json"\n'
+                'build:\n\tcd $(WS) && catkin_make -DNOSETESTS="$(PY) -m nose" \\\n\t  -DX=1\n'
+                '\tcheck_urdf x | grep -v rosdep\n')
+        problems = list(map(str, shell_problems('Makefile', make, declared, 'test', makefile=True)))
+        self.assertEqual(sorted(p.split(': needs')[0] for p in problems), [
+            'Makefile:2: runs xacro', 'Makefile:3: import yaml', 'Makefile:5: import nose'],
+            problems)
+
+    def test_every_key_has_debian_packages(self):
+        for types in (APT.TYPES, ('exec',), ('build',), ('test',)):
+            assert APT.apt_packages(types), types
+        assert 'rviz' in APT.apt_packages(groups=('view',))
+        assert 'rviz' not in APT.apt_packages()
+        # a message package is its .msg files (ros-NAME) and its Python modules (python3-NAME)
+        table = APT.read_table(APT.TABLE)
+        for key, packages in table['keys'].items():
+            if key.endswith(('_msgs', '_srvs')):
+                debian = key.replace('_', '-')
+                assert {f'ros-{debian}', f'python3-{debian}'} <= set(packages), (key, packages)
+
+    def test_apt_packages_names_a_key_missing_from_the_table(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            xml = os.path.join(tmp, 'package.xml')
+            with open(xml, 'w', encoding='utf-8') as f:
+                f.write('<package format="3"><name>x</name><exec_depend>rospy</exec_depend>'
+                        '<exec_depend condition="$ROS_PYTHON_VERSION == 2">'
+                        'python-yaml</exec_depend>'
+                        '<test_depend>no_such_key</test_depend></package>')
+            run = [sys.executable, APT_SCRIPT, '--package-xml', xml]
+            ok = subprocess.run(run + ['--types', 'exec'], capture_output=True, text=True)
+            assert (ok.returncode, ok.stdout.strip()) == (0, 'python3-rospy'), ok
+            bad = subprocess.run(run, capture_output=True, text=True)
+            assert bad.returncode == 1 and bad.stdout == '', bad
+            assert len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+            assert "test key 'no_such_key'" in bad.stderr, bad.stderr
+
+    def test_apt_packages_needs_only_the_standard_library(self):
+        with open(APT_SCRIPT, encoding='utf-8') as f:
+            tree = ast.parse(f.read())
+        imported = {a.name.split('.')[0] for n in ast.walk(tree) if isinstance(n, ast.Import)
+                    for a in n.names}
+        imported |= {n.module.split('.')[0] for n in ast.walk(tree)
+                     if isinstance(n, ast.ImportFrom) and n.module}
+        assert imported <= set(sys.stdlib_module_names), imported - set(sys.stdlib_module_names)
 
 
-def test_unknown_and_dynamic_imports_are_reported():
-    source = ('import importlib\nimport json\nimport no_such_module_anywhere\n'
-              'importlib.import_module("yaml")\n')
-    problems = python_problems('src/fake.py', source, _declared_without('python3-yaml'), 'run')
-    text = '\n'.join(map(str, problems))
-    assert 'src/fake.py:3: import no_such_module_anywhere: no provider known' in text, text
-    assert 'src/fake.py:4: import yaml: needs python3-yaml' in text, text
-    assert len(problems) == 2, text
-
-
-def test_a_test_depend_is_not_enough_for_a_node():
-    declared = declared_by_scope()
-    source = 'import rostest\n'
-    assert python_problems('test/rostest/check_x', source, declared['test'], 'test') == []
-    problems = python_problems('scripts/fake_node', source, declared['run'], 'run')
-    assert len(problems) == 1 and 'exec_depend' in str(problems[0]), problems
-
-
-def test_undeclared_tools_are_reported_in_python_shell_launch_and_makefile():
-    declared = _declared_without('rosbash', 'rviz', 'xacro', 'python3-yaml', 'python3-nose',
-                                 scope='test')
-    py = ('import subprocess\ncmd = ["rosrun", "rviz", "rviz"]\nsubprocess.run(cmd)\n'
-          'subprocess.run(["rostopic", "echo", "/odom"])\n')
-    problems = list(map(str, python_problems('test/rostest/check_x', py, declared, 'test')))
-    assert any(p.startswith('test/rostest/check_x:2: runs rosrun: needs rosbash')
-               for p in problems), problems
-    assert any(p.startswith('test/rostest/check_x:2: rosrun rviz') for p in problems), problems
-    assert any(p.startswith('test/rostest/check_x:4: runs rostopic') for p in problems), problems
-
-    sh = ('#!/bin/bash\n# rosrun in a comment is fine\necho "rosrun as text too"\n'
-          'v=$(rosmsg show x) && sudo rosrun rviz rviz\ncat <<EOF\nrosrun here is text\nEOF\n')
-    problems = list(map(str, shell_problems('tools/x.sh', sh, declared, 'test')))
-    assert [p.split(':')[1] for p in problems] == ['4', '4', '4'], problems
-    assert 'rosmsg' in problems[0] and 'rosbash' in problems[1] and 'rviz' in problems[2]
-
-    launch = ('<launch>\n  <!-- <node pkg="ignored" type="x"/> -->\n'
-              '  <param name="d" command="$(find xacro)/xacro $(find assembly_line_nav)/a"/>\n'
-              '  <node pkg="rviz" type="rviz" name="rviz"/>\n</launch>\n')
-    problems = list(map(str, launch_problems('launch/x.launch', launch, declared, 'run')))
-    assert sorted(p.split(': needs')[0] for p in problems) == [
-        'launch/x.launch:3: $(find xacro)', 'launch/x.launch:3: runs xacro',
-        'launch/x.launch:4: <node pkg="rviz">'], problems
-
-    make = ('lint:\n\t$(VENV)/bin/xacro a -o b\n\t$(PY) -c "import yaml, json"\n'
-            'build:\n\tcd $(WS) && catkin_make -DNOSETESTS="$(PY) -m nose" \\\n\t  -DX=1\n'
-            '\tcheck_urdf x | grep -v rosdep\n')
-    problems = list(map(str, shell_problems('Makefile', make, declared, 'test', makefile=True)))
-    assert sorted(p.split(': needs')[0] for p in problems) == [
-        'Makefile:2: runs xacro', 'Makefile:3: import yaml', 'Makefile:5: import nose'], problems
-
-
-def test_every_key_has_debian_packages():
-    for types in (APT.TYPES, ('exec',), ('build',), ('test',)):
-        assert APT.apt_packages(types), types
-    assert 'rviz' in APT.apt_packages(groups=('view',))
-    assert 'rviz' not in APT.apt_packages()
-    # a message package is its .msg files (ros-NAME) and its Python modules (python3-NAME)
-    table = APT.read_table(APT.TABLE)
-    for key, packages in table['keys'].items():
-        if key.endswith(('_msgs', '_srvs')):
-            debian = key.replace('_', '-')
-            assert {f'ros-{debian}', f'python3-{debian}'} <= set(packages), (key, packages)
-
-
-def test_apt_packages_names_a_key_missing_from_the_table():
-    with tempfile.TemporaryDirectory() as tmp:
-        xml = os.path.join(tmp, 'package.xml')
-        with open(xml, 'w', encoding='utf-8') as f:
-            f.write('<package format="3"><name>x</name><exec_depend>rospy</exec_depend>'
-                    '<exec_depend condition="$ROS_PYTHON_VERSION == 2">python-yaml</exec_depend>'
-                    '<test_depend>no_such_key</test_depend></package>')
-        run = [sys.executable, APT_SCRIPT, '--package-xml', xml]
-        ok = subprocess.run(run + ['--types', 'exec'], capture_output=True, text=True)
-        assert (ok.returncode, ok.stdout.strip()) == (0, 'python3-rospy'), ok
-        bad = subprocess.run(run, capture_output=True, text=True)
-        assert bad.returncode == 1 and bad.stdout == '', bad
-        assert len(bad.stderr.strip().splitlines()) == 1, bad.stderr
-        assert "test key 'no_such_key'" in bad.stderr, bad.stderr
-
-
-def test_apt_packages_needs_only_the_standard_library():
-    with open(APT_SCRIPT, encoding='utf-8') as f:
-        tree = ast.parse(f.read())
-    imported = {a.name.split('.')[0] for n in ast.walk(tree) if isinstance(n, ast.Import)
-                for a in n.names}
-    imported |= {n.module.split('.')[0] for n in ast.walk(tree)
-                 if isinstance(n, ast.ImportFrom) and n.module}
-    assert imported <= set(sys.stdlib_module_names), imported - set(sys.stdlib_module_names)
+if __name__ == '__main__':
+    unittest.main()
