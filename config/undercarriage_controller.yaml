@@ -1,6 +1,9 @@
 # Parameters of the surface-aware undercarriage controller (node twist_controller, ns /base).
 # SI units. Defaults are the Rob@Work 3 values; a missing key takes the default in
-# src/assembly_line_nav/control/undercarriage_controller.py (ControllerConfig). Unknown keys are an error.
+# src/assembly_line_nav/control/undercarriage_controller.py (ControllerConfig). Read by
+# control/controller_params.py (read_config): every value is type- and bound-checked (numbers are
+# numbers, booleans true/false), and an unknown key at any depth (a mistyped group) stops the
+# node at start-up with one line naming it (exit status 2).
 
 # Algorithm 1: subtract the absolute surface velocity under each wheel. false = nominal cob
 # behaviour (the surface velocity topic is not subscribed).

@@ -23,12 +23,11 @@ import yaml
 
 from assembly_line_nav.common.line_world import SpeedProfile, World
 from assembly_line_nav.common.robot_geometry import default_urdf_path
+from assembly_line_nav.control.controller_params import CONTROLLER_PARAMS, read_config
 from assembly_line_nav.control.path_following import FollowerConfig, Path, PathFollower
-from assembly_line_nav.control.undercarriage_controller import (
-    ControllerConfig,
-    UndercarriageController,
-)
+from assembly_line_nav.control.undercarriage_controller import UndercarriageController
 from assembly_line_nav.evaluation.run_log import RunLog
+from assembly_line_nav.ros.params import ConfigError, ParamReader
 from assembly_line_nav.sim.sim_params import settings_from_params
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -36,17 +35,24 @@ ROOT = os.path.dirname(HERE)
 
 
 def controller_config(overrides):
+    """The controller's ControllerConfig as its node reads it (control.controller_params):
+    config/undercarriage_controller.yaml with ``controller.<group>.<key>`` overrides (or
+    ``controller.<key>`` for a ControllerConfig field, its group implied)."""
     with open(os.path.join(ROOT, 'config', 'undercarriage_controller.yaml'),
               encoding='utf-8') as f:
-        cfg = yaml.safe_load(f) or {}
-    flat = {}
-    for section in ('steer_ctrl', 'limits', 'safety'):
-        flat.update(cfg.get(section, {}) or {})
-    flat.pop('joint_state_timeout', None)
+        values = yaml.safe_load(f) or {}
     for key, value in overrides.items():
-        flat[key.split('.')[-1]] = value
-    return ControllerConfig(**{k: float(v) for k, v in flat.items()
-                               if k in ControllerConfig.__dataclass_fields__})
+        path = key.split('.')[1:]
+        if len(path) == 1 and path[0] in CONTROLLER_PARAMS:
+            path = [CONTROLLER_PARAMS[path[0]][0], path[0]]
+        node = values
+        for part in path[:-1]:
+            node = node.setdefault(part, {})
+        node[path[-1]] = value
+    try:
+        return read_config(ParamReader(values)).controller
+    except ConfigError as exc:
+        raise SystemExit(f'--vary: {exc}') from None
 
 
 def run(scenario, compensate, overrides, seed=0):
@@ -146,7 +152,7 @@ def main(argv=None):
     keys = [k for k, _ in axes]
     wanted = [m for m in args.metrics.split(',') if m]
     for combo in itertools.product(*[v for _, v in axes]) if axes else [()]:
-        overrides = dict(zip(keys, combo, strict=True))
+        overrides = {key: combo[i] for i, key in enumerate(keys)}
         for controller in args.controllers.split(','):
             log = run(scenario, controller == 'compensated', overrides)
             metrics = evaluation.evaluate(log, scenario)

@@ -13,6 +13,7 @@ from assembly_line_nav.control.undercarriage_controller import (
     ControllerConfigError,
     UndercarriageController,
 )
+from assembly_line_nav.ros.params import ConfigError
 
 GEOMETRY = load_urdf(default_urdf_path())
 DT = 0.02
@@ -290,14 +291,10 @@ class TestConfig(unittest.TestCase):
     def test_bad_values_are_named(self):
         with self.assertRaisesRegex(ControllerConfigError, 'spring'):
             ControllerConfig(spring=-1.0).validate()
-        with self.assertRaisesRegex(ControllerConfigError, 'unknown.*sprin'):
-            ControllerConfig.from_dict({'sprin': 3.0})
-        with self.assertRaisesRegex(ControllerConfigError, 'numbers'):
-            ControllerConfig.from_dict({'spring': 'stiff'})
-
-    def test_from_dict(self):
-        cfg = ControllerConfig.from_dict({'spring': 9.5, 'damp': 2.25})
-        self.assertEqual(cfg.spring, 9.5)
+        with self.assertRaisesRegex(ControllerConfigError, 'align'):
+            ControllerConfig(align_full_speed_error=1.4).validate()
+        # the reader's error (control.controller_params) and the core's are both ConfigErrors
+        self.assertTrue(issubclass(ControllerConfigError, ConfigError))
 
 
 if __name__ == '__main__':

@@ -22,24 +22,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from assembly_line_nav.common.config_fields import numeric_dataclass_from_dict
-from assembly_line_nav.control.swerve_kinematics import (
-    choose_steering,
-    contact_velocities,
-    wrap_angle,
-)
+from assembly_line_nav.common.se2 import wrap_angle
+from assembly_line_nav.control.swerve_kinematics import choose_steering, contact_velocities
+from assembly_line_nav.ros.params import ConfigError
 
 # Status levels, in the order of diagnostic_msgs/DiagnosticStatus.
 OK, WARN, ERROR = 0, 1, 2
 
 
-class ControllerConfigError(ValueError):
+class ControllerConfigError(ConfigError):
     """A controller parameter is out of range; the message names it and its valid range."""
 
 
 @dataclass
 class ControllerConfig:
     """Controller parameters (SI units). Defaults are the Rob@Work 3 values.
+
+    The node reads them (group, unit, bounds) in control.controller_params.read_config.
 
     Steering loop (cob "virtual" spring-damper; Rob@Work 3 gains from raw3_base_controller.yaml):
     """
@@ -87,12 +86,6 @@ class ControllerConfig:
         if not (self.flip_weight_measured >= 0 and self.flip_weight_previous >= 0):
             raise ControllerConfigError('flip weights must be >= 0')
         return self
-
-    @classmethod
-    def from_dict(cls, values):
-        """Build from a parameter dict; unknown keys are an error (catches typos)."""
-        return numeric_dataclass_from_dict(cls, values, ControllerConfigError,
-                                           'controller').validate()
 
 
 @dataclass

@@ -11,11 +11,15 @@ own, so without the wait a cycle uses this period's input or the last one as the
 to run, and two runs of one scenario differ.
 
 :ROS Parameters:
+  All read by control.controller_params.read_config (types, units and bounds there and in
+  config/undercarriage_controller.yaml); a wrong type, a value out of bounds or an unknown name
+  at any depth stops the node with one line naming it (exit status 2).
   ``~compensate`` (bool, true): Algorithm 1; false = nominal controller, surface not subscribed.
-  ``~steer_ctrl/{spring,damp,virt_mass,d_phi_max,dd_phi_max}``: steering loop (see
-  config/undercarriage_controller.yaml for units and defaults).
+  ``~steer_ctrl/{spring,damp,virt_mass,d_phi_max,dd_phi_max,steer_feedforward_max,
+  flip_weight_measured,flip_weight_previous}``: steering loop.
   ``~limits/*``: twist and wheel limits; ``~safety/cmd_timeout`` (s, 0.5),
-  ``~safety/surface_timeout`` (s, 0.25), ``~safety/joint_state_timeout`` (s, 0.2).
+  ``~safety/surface_timeout`` (s, 0.25), ``~safety/joint_state_timeout`` (s, 0.2),
+  ``~safety/max_dt`` (s, 0.1).
   ``robot_description`` (str, required, searched upwards): the URDF, source of the geometry
   and of the motor limits.
   ``~lockstep/command`` (bool, false): take the twist from ``~command_stamped`` instead of
@@ -38,7 +42,6 @@ to run, and two runs of one scenario differ.
   ``~wheel_commands`` (assembly_line_nav/WheelCommands): steering and drive set-points.
   ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): state, refused inputs, timeouts.
 """
-import sys
 import threading
 import time
 
@@ -49,63 +52,32 @@ from geometry_msgs.msg import Twist, TwistStamped
 from sensor_msgs.msg import JointState
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
-from assembly_line_nav.control.undercarriage_controller import (
-    ControllerConfig,
-    ControllerConfigError,
-    UndercarriageController,
-)
+from assembly_line_nav.control.controller_params import read_config
+from assembly_line_nav.control.undercarriage_controller import UndercarriageController
 from assembly_line_nav.msg import SurfaceVelocityArray, WheelCommands
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 
 STATUS_LEVEL = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
 
 
-def read_config():
-    values = {}
-    for group in ('steer_ctrl', 'limits', 'safety'):
-        params = rospy.get_param('~' + group, {})
-        if not isinstance(params, dict):
-            raise ControllerConfigError(f'~{group} must be a dictionary')
-        values.update(params)
-    joint_state_timeout = float(values.pop('joint_state_timeout', 0.2))
-    if not joint_state_timeout > 0:
-        raise ControllerConfigError('~safety/joint_state_timeout must be > 0')
-    return ControllerConfig.from_dict(values), joint_state_timeout
-
-
-LOCKSTEP_DEFAULTS = {'command': False, 'surface': False, 'timeout': 0.3}
-
-
-def read_lockstep():
-    """(wait for the command, wait for the surface velocity, timeout s) from ~lockstep."""
-    params = rospy.get_param('~lockstep', {})
-    if not isinstance(params, dict):
-        raise ControllerConfigError('~lockstep must be a dictionary')
-    unknown = sorted(set(params) - set(LOCKSTEP_DEFAULTS))
-    if unknown:
-        raise ControllerConfigError(f'unknown ~lockstep parameters {unknown}; known: '
-                                    f'{sorted(LOCKSTEP_DEFAULTS)}')
-    values = dict(LOCKSTEP_DEFAULTS, **params)
-    for key in ('command', 'surface'):
-        if not isinstance(values[key], bool):
-            raise ControllerConfigError(f'~lockstep/{key} must be true or false')
-    timeout = values['timeout']
-    if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not timeout > 0:
-        raise ControllerConfigError(f'~lockstep/timeout must be a number > 0, got {timeout!r}')
-    return values['command'], values['surface'], float(timeout)
+def load_geometry():
+    """The robot's geometry from ``robot_description`` (searched upwards from the node)."""
+    key = rospy.search_param('robot_description')
+    if key is None:
+        raise GeometryError('parameter robot_description is not set: load the URDF '
+                            '(launch/description.launch)')
+    return parse_urdf(rospy.get_param(key))
 
 
 class UndercarriageControllerNode:
-    def __init__(self):
-        key = rospy.search_param('robot_description')
-        if key is None:
-            raise GeometryError('parameter robot_description is not set: load the URDF '
-                                '(launch/description.launch)')
-        geometry = parse_urdf(rospy.get_param(key))
-        config, self.joint_state_timeout = read_config()
-        self.compensate = bool(rospy.get_param('~compensate', True))
-        self.sync_command, sync_surface, self.sync_timeout = read_lockstep()
-        self.sync_surface = sync_surface and self.compensate
+    def __init__(self, node_config, geometry):
+        config = node_config.controller
+        self.joint_state_timeout = node_config.joint_state_timeout
+        self.compensate = node_config.compensate
+        self.sync_command = node_config.lockstep.command
+        self.sync_surface = node_config.lockstep.surface and self.compensate
+        self.sync_timeout = node_config.lockstep.timeout
         # the newest stamps (ns) of the inputs a lock-stepped cycle waits for
         self.command_stamp_ns = -1
         self.surface_stamp_ns = -1
@@ -295,8 +267,9 @@ class UndercarriageControllerNode:
 def main():
     rospy.init_node('twist_controller')
     try:
-        UndercarriageControllerNode()
-    except (GeometryError, ControllerConfigError) as exc:
-        rospy.logfatal(f'undercarriage controller: bad configuration: {exc}')
-        sys.exit(2)
+        node_config = read_config(ParamReader.from_ros())
+        geometry = load_geometry()
+        UndercarriageControllerNode(node_config, geometry)
+    except (ConfigError, GeometryError) as exc:
+        exit_on_config_error(exc)
     rospy.spin()
