@@ -263,6 +263,27 @@ class FramingTest(unittest.TestCase):
         self.assertEqual(parser.stats.seq_gaps, 5)
         self.assertEqual(parser.stats.gap_events, 3)
 
+    def test_a_gap_is_counted_per_message_id(self):
+        # issue 10 item 1: flow seq 2 is lost, then a HEARTBEAT (seq 3): the heartbeat must not
+        # absorb the gap, the next OPTICAL_FLOW (seq 4) reports it
+        data = (mf.pack_optical_flow(flow_msg(0), 0) + mf.pack_optical_flow(flow_msg(1), 1)
+                + mf.pack_heartbeat(3) + mf.pack_optical_flow(flow_msg(3), 4)
+                + mf.pack_heartbeat(5) + mf.pack_optical_flow(flow_msg(4), 6))
+        out, parser = parse_all([data])
+        self.assertEqual([(f.msgid, f.lost_before) for f in out],
+                         [(100, 0), (100, 0), (0, 0), (100, 1), (0, 0), (100, 0)])
+        self.assertEqual(parser.stats.seq_gaps, 1)  # the link lost one message
+        self.assertEqual(parser.stats.gap_events, 1)
+
+    def test_a_repeated_sequence_number_is_no_loss(self):
+        # issue 10 item 3: a duplicated frame is not "255 lost"; a stuck counter loses nothing
+        for seqs in ([1, 2, 2, 3], [7, 7, 7, 7, 7]):
+            data = b"".join(mf.pack_optical_flow(flow_msg(i), s) for i, s in enumerate(seqs))
+            out, parser = parse_all([data])
+            self.assertEqual([f.lost_before for f in out], [0] * len(seqs))
+            self.assertEqual(parser.stats.seq_gaps, 0)
+            self.assertEqual(parser.stats.seq_repeats, seqs.count(seqs[1]) - 1)
+
     def test_buffer_stays_bounded_under_garbage(self):
         parser = mf.MavlinkFlowParser()
         rng = random.Random(1)
@@ -276,6 +297,26 @@ class FramingTest(unittest.TestCase):
         parser = mf.MavlinkFlowParser()
         self.assertEqual(parser.feed(frame[:10], rx_time=1.0), [])
         self.assertEqual(parser.feed(frame[10:], rx_time=2.0)[0].rx_time, 2.0)
+
+    def test_rx_time_of_frames_behind_a_false_start_is_when_they_completed(self):
+        # issue 10 item 2: a false OPTICAL_FLOW_RAD header (claims 52 bytes) holds back the
+        # frame behind it; the frame completed with the first read, not the one releasing it
+        frames = stream(3)
+        parser = mf.MavlinkFlowParser()
+        false_start = bytes((0xFE, 44, 0, 81, 50, 106))
+        self.assertEqual(parser.feed(false_start + frames[0], rx_time=1.0), [])
+        out = parser.feed(frames[1][:10], rx_time=2.0)
+        out += parser.feed(frames[1][10:] + frames[2], rx_time=3.0)
+        self.assertEqual([f.seq for f in out], [0, 1, 2])
+        self.assertEqual([f.rx_time for f in out], [1.0, 3.0, 3.0])
+
+    def test_rx_time_of_frames_released_by_flush(self):
+        frames = stream(1)
+        parser = mf.MavlinkFlowParser()
+        parser.feed(bytes((0xFE, 44, 0, 81, 50, 106)) + frames[0], rx_time=1.0)
+        self.assertEqual(parser.feed(b"\x00", rx_time=2.0), [])  # 41 of the claimed 52 bytes
+        out = parser.flush()
+        self.assertEqual([(f.seq, f.rx_time) for f in out], [(0, 1.0)])
 
     def test_encode_rejects_bad_input(self):
         with self.assertRaises(ValueError):

@@ -82,6 +82,30 @@ class ConverterTest(unittest.TestCase):
         self.assertAlmostEqual(r.period_s, 0.01)
         self.assertAlmostEqual(r.vx, velocity_from_flow(50, 0, 0.01, F, H)[0])
 
+    def test_a_gap_in_time_usec_is_a_loss_even_without_lost_before(self):
+        t = 0
+        for _ in range(20):
+            t += 10_000
+            self.conv.convert_optical_flow(flow(t, 50, 0))
+        t += 20_000
+        r = self.conv.convert_optical_flow(flow(t, 50, 0))   # sequence said nothing
+        self.assertAlmostEqual(r.period_s, 0.01)
+        self.assertAlmostEqual(self.conv.period_estimate_s, 0.01)
+        self.assertEqual(self.conv.bridged, 1)
+
+    def test_a_lasting_rate_change_is_learnt(self):
+        t = 0
+        for _ in range(20):
+            t += 10_000
+            self.conv.convert_optical_flow(flow(t, 50, 0))
+        periods = []
+        for _ in range(5):
+            t += 25_000
+            periods.append(self.conv.convert_optical_flow(flow(t, 50, 0)).period_s)
+        self.assertAlmostEqual(periods[0], 0.01)      # first taken for a loss
+        self.assertAlmostEqual(periods[-1], 0.025)    # then the new rate
+        self.assertAlmostEqual(self.conv.period_estimate_s, 0.025)
+
     def test_lost_message_before_any_estimate_is_not_valid(self):
         self.conv.convert_optical_flow(flow(0, 50, 0))
         r = self.conv.convert_optical_flow(flow(20_000, 50, 0), lost_before=1)

@@ -16,7 +16,13 @@ How a frame is accepted (the rules the PX4Flow's own driver and pymavlink get wr
 4. check CRC-16/MCRF4XX over the bytes after the start byte plus the id's CRC_EXTRA;
 5. on any failure drop *only the start byte* and search again from the next byte, so a false
    start never swallows the good frames behind it;
-6. count sequence gaps per (system id, component id) over all messages of the link.
+6. count sequence gaps per (system id, component id): the sequence number counts every message
+   of the link, so a frame's ``lost_before`` is the number of messages lost since the previous
+   frame *of the same message id* from that source (a HEARTBEAT right after a lost
+   OPTICAL_FLOW does not absorb the gap); a repeated sequence number (a duplicated frame, or a
+   sender whose counter never advances) is counted in ``seq_repeats`` and loses nothing;
+7. stamp every frame with the ``rx_time`` of the read that delivered its last byte, also when a
+   false start in front of it held it back until a later read.
 
 v2 signatures are skipped but not verified (there is no key on this link). Frames of ids not
 in :data:`MESSAGE_SPECS` cannot be checked (their CRC_EXTRA is unknown), so their start byte
@@ -29,6 +35,7 @@ simulated sensor sends and the tests feed in.
 from __future__ import annotations
 
 import binascii
+import bisect
 import math
 import struct
 from dataclasses import dataclass, field
@@ -184,9 +191,10 @@ class MavlinkFrame:
     :ivar version: 1 or 2.
     :ivar payload: the payload, zero-padded to the id's full length for v2 frames.
     :ivar rx_time: the receive time passed to :meth:`MavlinkFlowParser.feed` with the chunk
-        that completed the frame (the host time its last byte arrived), or None.
-    :ivar lost_before: messages missing from this (sysid, compid) just before this frame,
-        from the sequence number (0 = none lost, or the first frame seen from that source).
+        that held the frame's last byte (the host time its last byte arrived), or None.
+    :ivar lost_before: messages missing from this (sysid, compid) since its previous frame of
+        the same message id, from the sequence numbers (0 = none lost, a repeated sequence
+        number, or the first frame of this id from that source).
     :ivar message: the decoded message for ids 0, 100, 106; None for other known ids.
     """
 
@@ -237,6 +245,8 @@ class ParserStats:
     :ivar truncated: candidates cut off by :meth:`MavlinkFlowParser.flush`.
     :ivar seq_gaps: messages lost according to the sequence numbers.
     :ivar gap_events: frames preceded by at least one lost message.
+    :ivar seq_repeats: frames whose sequence number repeats the previous one of their source
+        (duplicates, or a sender whose counter does not advance).
     """
 
     bytes_in: int = 0
@@ -250,6 +260,7 @@ class ParserStats:
     truncated: int = 0
     seq_gaps: int = 0
     gap_events: int = 0
+    seq_repeats: int = 0
     frames_by_id: dict[int, int] = field(default_factory=dict)
 
 
@@ -266,12 +277,23 @@ class MavlinkFlowParser:
         self.stats = ParserStats()
         self._buf = bytearray()
         self._last_seq: dict[tuple[int, int], int] = {}
+        # messages lost per source so far, and that total at the last frame of each id
+        self._lost_total: dict[tuple[int, int], int] = {}
+        self._lost_mark: dict[tuple[int, int, int], int] = {}
+        # arrival of the buffered bytes: stream offset just past each chunk, and its rx_time
+        self._buf_offset = 0
+        self._chunk_ends: list[int] = []
+        self._chunk_times: list[float | None] = []
         self._last_rx_time: float | None = None
 
     def reset(self) -> None:
         """Forget buffered bytes and sequence history (after a reconnect); keeps the counters."""
         self._buf.clear()
+        self._chunk_ends.clear()
+        self._chunk_times.clear()
         self._last_seq.clear()
+        self._lost_total.clear()
+        self._lost_mark.clear()
 
     @property
     def buffered(self) -> int:
@@ -287,29 +309,43 @@ class MavlinkFlowParser:
         """
         self.stats.bytes_in += len(data)
         self._last_rx_time = rx_time
-        self._buf += data
-        return self._parse(rx_time, final=False)
+        if data:
+            self._buf += data
+            self._chunk_ends.append(self._buf_offset + len(self._buf))
+            self._chunk_times.append(rx_time)
+        return self._parse(final=False)
 
-    def flush(self, rx_time: float | None = None) -> list[MavlinkFrame]:
+    def flush(self) -> list[MavlinkFrame]:
         """Resolve the buffered tail as if no more bytes will come (end of stream, link idle).
 
         A candidate still waiting for its bytes is counted as truncated and dropped, and the
         bytes behind it are searched again, so a false start near the end of a stream cannot
-        hold back a good frame. Incomplete headers left at the end count as garbage.
-
-        :param rx_time: stamp for the frames released; default the ``rx_time`` of the last
-            :meth:`feed`, when their last byte arrived.
+        hold back a good frame. Incomplete headers left at the end count as garbage. The frames
+        released carry the ``rx_time`` of the :meth:`feed` that delivered their last byte.
         """
-        frames = self._parse(self._last_rx_time if rx_time is None else rx_time, final=True)
+        frames = self._parse(final=True)
         self.stats.garbage_bytes += len(self._buf)
-        self._buf.clear()
+        self._consume(len(self._buf))
         return frames
+
+    def _rx_time_of(self, end: int) -> float | None:
+        """rx_time of the chunk that delivered buffer byte ``end - 1``."""
+        i = bisect.bisect_left(self._chunk_ends, self._buf_offset + end)
+        return self._chunk_times[i] if i < len(self._chunk_times) else self._last_rx_time
+
+    def _consume(self, count: int) -> None:
+        """Drop ``count`` bytes from the front of the buffer, and the chunks they end."""
+        del self._buf[:count]
+        self._buf_offset += count
+        done = bisect.bisect_right(self._chunk_ends, self._buf_offset)
+        del self._chunk_ends[:done]
+        del self._chunk_times[:done]
 
     def _reject(self, pos: int) -> int:
         self.stats.garbage_bytes += 1
         return pos + 1
 
-    def _parse(self, rx_time: float | None, final: bool) -> list[MavlinkFrame]:
+    def _parse(self, final: bool) -> list[MavlinkFrame]:
         buf = self._buf
         stats = self.stats
         n = len(buf)
@@ -375,28 +411,36 @@ class MavlinkFlowParser:
                     payload += bytes(spec.max_len - len(payload))
             else:
                 seq, sysid, compid = buf[pos + 2], buf[pos + 3], buf[pos + 4]
-            lost = self._count_gap(sysid, compid, seq)
+            lost = self._count_gap(sysid, compid, msgid, seq)
             version = 2 if v2 else 1
-            out.append(MavlinkFrame(version, seq, sysid, compid, msgid, payload, rx_time, lost,
-                                    signed, decode_payload(msgid, payload, version)))
+            out.append(MavlinkFrame(version, seq, sysid, compid, msgid, payload,
+                                    self._rx_time_of(pos + total), lost, signed,
+                                    decode_payload(msgid, payload, version)))
             stats.frames_ok += 1
             stats.frame_bytes += total
             stats.frames_by_id[msgid] = stats.frames_by_id.get(msgid, 0) + 1
             pos += total
-        del buf[:pos]
+        self._consume(pos)
         return out
 
-    def _count_gap(self, sysid: int, compid: int, seq: int) -> int:
+    def _count_gap(self, sysid: int, compid: int, msgid: int, seq: int) -> int:
+        """Messages of the source lost since its previous frame of ``msgid``."""
         key = (sysid, compid)
         last = self._last_seq.get(key)
         self._last_seq[key] = seq
-        if last is None:
-            return 0
-        lost = (seq - last - 1) & 0xFF
-        if lost:
-            self.stats.seq_gaps += lost
-            self.stats.gap_events += 1
-        return lost
+        total = self._lost_total.get(key, 0)
+        if last is not None and seq == last:
+            self.stats.seq_repeats += 1
+        elif last is not None:
+            lost = (seq - last - 1) & 0xFF
+            if lost:
+                self.stats.seq_gaps += lost
+                self.stats.gap_events += 1
+                total += lost
+                self._lost_total[key] = total
+        mark = self._lost_mark.get((sysid, compid, msgid), total)
+        self._lost_mark[(sysid, compid, msgid)] = total
+        return total - mark
 
 
 # ---------------------------------------------------------------------------------------------

@@ -16,6 +16,11 @@ reproduces):
   with ``h`` the fixed mounting height (not the sonar, which cannot read 0.18 m), ``f_px`` the
   focal length in pixels and ``T`` the time covered by the message: the difference of
   consecutive ``time_usec`` (the flow is summed since the previous message the sensor sent).
+  When a message was lost, the one after it covers only the time since the lost one, so ``T``
+  is the running period estimate instead; a loss is known from the sequence numbers
+  (``lost_before``) or, for a sender whose sequence number does not advance, from the sensor's
+  own ``time_usec`` (a gap of more than :data:`GAP_RATIO` periods). Periods across a loss never
+  enter the estimate.
 * OPTICAL_FLOW_RAD swaps axes on the sensor (``integrated_x = sum px_y / f``,
   ``integrated_y = -sum px_x / f``), so ``v_x = -integrated_y * h / T_int`` and
   ``v_y = +integrated_x * h / T_int`` with ``T_int = integration_time_us``. The gyro terms are
@@ -40,6 +45,12 @@ from assembly_line_nav.sensing.mavlink_flow import OpticalFlow, OpticalFlowRad
 DEFAULT_FOCAL_LENGTH_PX = 16.0 / 0.024
 DEFAULT_MOUNT_HEIGHT_M = 0.184
 FULL_QUALITY = 255
+#: A gap between consecutive ``time_usec`` longer than this many estimated periods means a
+#: message was lost, even when the sequence numbers say nothing.
+GAP_RATIO = 1.5
+#: After this many gaps in a row without a sequence loss the sensor's rate changed: the
+#: estimate restarts from the measured period.
+RATE_CHANGE_COUNT = 3
 
 
 def focal_length_px_from_mm(focal_length_mm: float, pixel_size_um: float) -> float:
@@ -147,6 +158,9 @@ class FlowVelocityConverter:
         self.config = config
         self._last_time_usec: int | None = None
         self._period_estimate_s: float | None = None
+        self._time_gaps_in_row = 0
+        #: messages converted with the period estimate because one before them was lost
+        self.bridged = 0
 
     @property
     def period_estimate_s(self) -> float | None:
@@ -156,6 +170,7 @@ class FlowVelocityConverter:
     def reset(self) -> None:
         """Forget the previous message (after a reconnect or sensor reboot)."""
         self._last_time_usec = None
+        self._time_gaps_in_row = 0
 
     def _invalid(self, reason: str, period_s: float, quality: int) -> FlowVelocity:
         return FlowVelocity(False, reason, math.nan, math.nan, math.nan, period_s, quality)
@@ -169,16 +184,23 @@ class FlowVelocityConverter:
         dt = (time_usec - last) * 1e-6
         if not 0 < dt <= self.config.max_period_s:
             return None, "bad_period"
-        if lost_before:
+        estimate = self._period_estimate_s
+        time_gap = estimate is not None and dt > GAP_RATIO * estimate
+        self._time_gaps_in_row = self._time_gaps_in_row + 1 if time_gap and not lost_before else 0
+        if self._time_gaps_in_row >= RATE_CHANGE_COUNT:
+            self._time_gaps_in_row = 0
+            self._period_estimate_s = estimate = None   # the rate changed: measure it again
+        elif lost_before or time_gap:
             # A lost message may have been a flow message: this one covers only the time since
             # that one, so the gap between the messages we saw overstates T.
-            if self._period_estimate_s is None:
+            if estimate is None:
                 return None, "no_period"
-            return self._period_estimate_s, "ok"
-        if self._period_estimate_s is None:
+            self.bridged += 1
+            return estimate, "ok"
+        if estimate is None:
             self._period_estimate_s = dt
         else:
-            self._period_estimate_s += self.config.period_smoothing * (dt - self._period_estimate_s)
+            self._period_estimate_s += self.config.period_smoothing * (dt - estimate)
         if self.config.period_mode == "smoothed":
             return self._period_estimate_s, "ok"
         return dt, "ok"
