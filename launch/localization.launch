@@ -44,6 +44,7 @@
         clear_params="true" if="$(arg fusion)">
     <param name="world_file" value="$(arg world_file)"/>
     <remap from="odom" to="/odom"/>
+    <remap from="odom_rectified_twist" to="/odom_rectified_twist"/>
     <remap from="odom_nominal" to="/odom_nominal"/>
     <remap from="scan_pose" to="/scan_matcher/pose"/>
     <remap from="scan_velocity" to="/scan_matcher/velocity"/>

@@ -12,6 +12,7 @@ from assembly_line_nav.localization.pose_fusion import (
     SOURCE_RECTIFIED,
     SOURCE_SCAN_VELOCITY,
     PoseFusion,
+    RectifiedPairing,
 )
 from assembly_line_nav.localization.wheel_odometry import TwistEstimate
 
@@ -68,6 +69,47 @@ class TestSources(unittest.TestCase):
         f.add_scan_velocity(1.0, (0.0, 0.0, 0.0), np.eye(3) * 1e-4)
         f.add_odometry(1.0)
         self.assertEqual(f.source, SOURCE_SCAN_VELOCITY)
+
+
+class TestRectifiedPairing(unittest.TestCase):
+    """Issue 9: whether an odometry tick is rectified is an explicit signal (a rectified twist
+    with the tick's stamp), not a covariance threshold."""
+
+    def carried(self):
+        # the right wheels on the belt (nominal refused), carried at 0.2 m/s, wheels still
+        f = PoseFusion(GEO.steer_axes_xy, zones=(LINE,))
+        f.add_scan_pose(0.0, (0.0, 0.9, 0.0), SMALL)
+        return f, RectifiedPairing()
+
+    def test_unrectified_tick_not_trusted_whatever_its_covariance(self):
+        f, pairing = self.carried()
+        for k in range(1, 51):
+            t = 0.02 * k
+            f.add_scan_velocity(t, (0.2, 0.0, 0.0), np.eye(3) * 1e-4)
+            # an unrectified tick (no surface velocity) with a tiny covariance: the old
+            # node took cov[0, 0] <= 0.01 as "rectified" and integrated 0 m/s here
+            tick = pairing.odometry_at(t, (0.0, 0.0, 0.0), np.eye(3) * 1e-8)
+            self.assertFalse(tick.rectified)
+            f.add_odometry(t, rectified=tick, nominal=twist_estimate((0.0, 0.0, 0.0), False))
+            self.assertNotEqual(f.source, SOURCE_RECTIFIED)
+        np.testing.assert_allclose(f.estimate()[0][:2], [0.2, 0.9], atol=1e-9)
+
+    def test_rectified_twist_used_only_at_its_own_stamp(self):
+        f, pairing = self.carried()
+        pairing.add_rectified(0.02, (0.2, 0.0, 0.0), np.eye(3) * 1.0)   # large covariance
+        tick = pairing.odometry_at(0.02, (0.0, 0.0, 0.0), np.eye(3) * 1e-8)
+        self.assertTrue(tick.rectified)
+        np.testing.assert_allclose(tick.twist, [0.2, 0.0, 0.0])
+        f.add_odometry(0.02, rectified=tick)
+        self.assertEqual(f.source, SOURCE_RECTIFIED)
+        # the next tick has no rectified twist of its own: the previous one does not count
+        self.assertFalse(pairing.odometry_at(0.04, (0.0, 0.0, 0.0), np.eye(3)).rectified)
+
+    def test_pairing_history_bounded(self):
+        pairing = RectifiedPairing()
+        for k in range(10000):
+            pairing.add_rectified(0.001 * k, (0.0, 0.0, 0.0), np.eye(3))
+        self.assertLessEqual(len(pairing.history), 200)
 
 
 class TestMeasurements(unittest.TestCase):

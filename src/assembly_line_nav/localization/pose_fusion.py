@@ -3,8 +3,9 @@
 An extended Kalman filter (filterpy ``ExtendedKalmanFilter``) on the pose ``(x, y, yaw)`` of
 base_footprint in map. Prediction integrates a body twist; which one, in order of preference:
 
-1. the rectified wheel odometry (eq. 3), while it is fresh and every wheel on the line has a
-   trustworthy surface velocity;
+1. the rectified wheel odometry (eq. 3), while it is fresh and flagged rectified (the odometry
+   had a surface velocity for it; :class:`RectifiedPairing` sets the flag from the odometry
+   node's explicit ``odom_rectified_twist``, never from covariance values);
 2. the nominal encoder odometry, but only while all four wheels stand on static floor (the
    paper's fallback; checked against the line polygon at the current estimate);
 3. the scan matcher's absolute velocity (a constant-velocity prediction);
@@ -23,6 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+
+from assembly_line_nav.localization.stamped_history import StampedHistory
+from assembly_line_nav.localization.wheel_odometry import TwistEstimate
 
 SOURCE_RECTIFIED = 'rectified_odometry'
 SOURCE_NOMINAL = 'nominal_odometry'
@@ -60,6 +64,36 @@ class FusionConfig:
                      'no_source_std_mps', 'gate_chi2'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'{name} must be > 0, got {getattr(self, name)}')
+
+
+class RectifiedPairing:
+    """Which odometry ticks are rectified: exactly those for which the odometry published a
+    rectified twist with the same stamp (it does so only when eq. 3 could be applied).
+
+    The two arrive on separate topics; a tick whose rectified twist has not arrived (or never
+    will) is unrectified, whatever its covariance says. The rectified twists are kept in a
+    bounded history (``history_s`` back, at most ``max_items``).
+    """
+
+    #: Stamps closer than this are the same tick (both messages carry the same ROS time).
+    SAME_STAMP_S = 1e-6
+
+    def __init__(self, history_s=1.0, max_items=200):
+        self.history = StampedHistory(history_s, max_items)
+
+    def add_rectified(self, stamp, twist, covariance):
+        """A rectified body twist (eq. 3) at ``stamp`` (s)."""
+        self.history.add(stamp, TwistEstimate(np.asarray(twist, dtype=float),
+                                              np.asarray(covariance, dtype=float), 0.0, True))
+
+    def odometry_at(self, stamp, twist, covariance):
+        """The tick at ``stamp`` as a TwistEstimate: the rectified twist of the same stamp if
+        one arrived, else ``twist``/``covariance`` flagged unrectified."""
+        rectified = self.history.nearest(stamp, self.SAME_STAMP_S)
+        if rectified is not None:
+            return rectified
+        return TwistEstimate(np.asarray(twist, dtype=float), np.asarray(covariance, dtype=float),
+                             0.0, False)
 
 
 class _PoseEKF(ExtendedKalmanFilter):

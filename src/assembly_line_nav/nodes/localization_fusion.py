@@ -7,25 +7,30 @@ only while all four wheels stand on static floor (checked against the line map a
 estimate), else the scan matcher's velocity. Output at the odometry rate (or at the scan rate
 when no odometry runs).
 
+An odometry tick counts as rectified only if the odometry node published a rectified twist
+(``odom_rectified_twist``) with the same stamp (pose_fusion.RectifiedPairing); the covariance
+of ``odom`` is never read as a flag.
+
+Threads: every subscriber callback and the diagnostics timer share the core, the pairing and
+the counters under ``self.lock``; messages are converted and checked outside it.
+
 :ROS Parameters:
   ``robot_description`` (str, required, searched upwards): the wheel positions.
   ``~world_file`` (str, required): hall description; its line decides "static floor".
   ``~map_frame`` (map), ``~base_frame`` (base_footprint).
-  ``~unrectified_twist_var`` (m^2/s^2, 0.01): rectified odometry whose twist variance exceeds
-  this is taken as unrectified (the odometry node inflates it when surface data is missing).
   ``~fusion/*``: pose_fusion.FusionConfig (max_odom_age_s 0.2, max_scan_velocity_age_s 0.5,
   history_s 2, wheel_margin_m 0.05, no_source_std_mps 0.5, min_twist_std_mps 0.002,
   min_twist_std_radps 0.002, gate_chi2 50, max_rejections 10).
+  Unknown parameters (at any depth), wrong types and out-of-range values stop the node (exit 2).
 :ROS Subscribers:
-  ``odom`` (nav_msgs/Odometry, rectified), ``odom_nominal`` (nav_msgs/Odometry),
-  ``scan_pose`` (geometry_msgs/PoseWithCovarianceStamped), ``scan_velocity``
-  (geometry_msgs/TwistWithCovarianceStamped).
+  ``odom`` (nav_msgs/Odometry, rectified when possible: the tick), ``odom_rectified_twist``
+  (geometry_msgs/TwistWithCovarianceStamped: present only for rectified ticks),
+  ``odom_nominal`` (nav_msgs/Odometry), ``scan_pose`` (geometry_msgs/PoseWithCovarianceStamped),
+  ``scan_velocity`` (geometry_msgs/TwistWithCovarianceStamped).
 :ROS Publishers:
   ``~odom`` (nav_msgs/Odometry: pose in map with covariance, twist in base_frame),
   ``/diagnostics``.
 """
-import math
-import sys
 import threading
 
 import numpy as np
@@ -34,111 +39,131 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 
-from assembly_line_nav.common.line_world import World, WorldConfigError
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
-from assembly_line_nav.localization.pose_fusion import FusionConfig, PoseFusion
+from assembly_line_nav.common.se2 import planar_covariance_3x3, planar_covariance_6x6
+from assembly_line_nav.localization.pose_fusion import FusionConfig, PoseFusion, RectifiedPairing
+from assembly_line_nav.localization.startup_files import load_world
 from assembly_line_nav.localization.wheel_odometry import TwistEstimate
+from assembly_line_nav.ros.conversions import quaternion_msg, yaw_of
 from assembly_line_nav.ros.node import node_main
-
-IDX = (0, 1, 5)
-
-
-def cov3(flat):
-    c = np.asarray(flat, dtype=float).reshape(6, 6)
-    return c[np.ix_(IDX, IDX)]
+from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
 
 
-def cov6(c3):
-    c = np.diag([0.0, 0.0, 1e-6, 1e-6, 1e-6, 0.0])
-    c[np.ix_(IDX, IDX)] = c3
-    return c.reshape(-1).tolist()
+def read_fusion_config(params):
+    """pose_fusion.FusionConfig from the ``~fusion/*`` parameters; ConfigError."""
+    defaults = FusionConfig()
+
+    def positive(name, unit):
+        return params.get(f'fusion/{name}', getattr(defaults, name), float, low=0.0,
+                          low_inclusive=False, unit=unit)
+
+    def non_negative(name, unit):
+        return params.get(f'fusion/{name}', getattr(defaults, name), float, low=0.0, unit=unit)
+    return FusionConfig(
+        max_odom_age_s=positive('max_odom_age_s', 's'),
+        max_scan_velocity_age_s=positive('max_scan_velocity_age_s', 's'),
+        history_s=positive('history_s', 's'),
+        wheel_margin_m=non_negative('wheel_margin_m', 'm'),
+        no_source_std_mps=positive('no_source_std_mps', 'm/s'),
+        min_twist_std_mps=non_negative('min_twist_std_mps', 'm/s'),
+        min_twist_std_radps=non_negative('min_twist_std_radps', 'rad/s'),
+        gate_chi2=positive('gate_chi2', ''),
+        max_rejections=params.get('fusion/max_rejections', defaults.max_rejections, int,
+                                  low=1))
 
 
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+def read_config(params):
+    """(world file, map frame, base frame, FusionConfig) from a ParamReader; ConfigError."""
+    world_file = params.get('world_file', REQUIRED, str)
+    map_frame = params.get('map_frame', 'map', str)
+    base_frame = params.get('base_frame', 'base_footprint', str)
+    cfg = read_fusion_config(params)
+    params.check_unknown()
+    return world_file, map_frame, base_frame, cfg
+
+
+def twist_of(msg):
+    """(twist (3,), covariance (3, 3)) of a TwistWithCovariance."""
+    t = msg.twist
+    return np.array([t.linear.x, t.linear.y, t.angular.z]), planar_covariance_3x3(msg.covariance)
+
+
+def finite(*arrays):
+    return all(np.all(np.isfinite(a)) for a in arrays)
 
 
 class FusionNode:
-    def __init__(self):
+    def __init__(self, world_file, map_frame, base_frame, cfg):
         key = rospy.search_param('robot_description')
         if key is None:
             raise GeometryError('robot_description is not set (launch/description.launch)')
         geometry = parse_urdf(rospy.get_param(key))
-        world_file = rospy.get_param('~world_file', '')
-        if not world_file:
-            raise ValueError('~world_file is required (the line decides "static floor")')
-        world = World.load(world_file)
-        cfg = rospy.get_param('~fusion', {})
-        if not isinstance(cfg, dict):
-            raise ValueError('~fusion must be a dictionary')
-        self.core = PoseFusion(geometry.steer_axes_xy, (world.line,), FusionConfig(**cfg))
-        self.map_frame = rospy.get_param('~map_frame', 'map')
-        self.base_frame = rospy.get_param('~base_frame', 'base_footprint')
-        self.unrect_var = float(rospy.get_param('~unrectified_twist_var', 0.01))
+        world = load_world('world_file', world_file)
+        self.core = PoseFusion(geometry.steer_axes_xy, (world.line,), cfg)
+        self.pairing = RectifiedPairing()
+        self.map_frame, self.base_frame = map_frame, base_frame
         self.lock = threading.Lock()
-        self.counters = dict(odom=0, scan_poses=0, scan_poses_refused=0, bad_inputs=0)
+        self.counters = dict(odom=0, odom_rectified=0, scan_poses=0, scan_poses_refused=0,
+                             bad_inputs=0)
         self.pending_nominal = None
-        self.pub = rospy.Publisher('~odom', Odometry, queue_size=10)
-        self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
-        rospy.Subscriber('odom_nominal', Odometry, self.on_nominal, queue_size=20,
-                         tcp_nodelay=True)
-        rospy.Subscriber('odom', Odometry, self.on_odom, queue_size=20, tcp_nodelay=True)
-        rospy.Subscriber('scan_pose', PoseWithCovarianceStamped, self.on_scan_pose,
-                         queue_size=10, tcp_nodelay=True)
-        rospy.Subscriber('scan_velocity', TwistWithCovarianceStamped, self.on_scan_velocity,
-                         queue_size=10, tcp_nodelay=True)
-        rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
         self.last_odom_stamp = None
         self.last_published = None
+        self.pub = rospy.Publisher('~odom', Odometry, queue_size=10)
+        self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
+        for topic, kind, callback in (
+                ('odom_rectified_twist', TwistWithCovarianceStamped, self.on_rectified),
+                ('odom_nominal', Odometry, self.on_nominal), ('odom', Odometry, self.on_odom),
+                ('scan_pose', PoseWithCovarianceStamped, self.on_scan_pose),
+                ('scan_velocity', TwistWithCovarianceStamped, self.on_scan_velocity)):
+            rospy.Subscriber(topic, kind, callback, queue_size=20, tcp_nodelay=True)
+        rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
 
-    @staticmethod
-    def twist_of(msg):
-        t = msg.twist.twist
-        twist = np.array([t.linear.x, t.linear.y, t.angular.z])
-        return twist, cov3(msg.twist.covariance)
+    def refuse(self, what):
+        with self.lock:
+            self.counters['bad_inputs'] += 1
+        rospy.logwarn_throttle(5.0, f'non-finite {what}: ignored')
+
+    def on_rectified(self, msg):
+        twist, cov = twist_of(msg.twist)
+        if not finite(twist, cov):
+            return self.refuse('rectified twist')
+        with self.lock:
+            self.pairing.add_rectified(msg.header.stamp.to_sec(), twist, cov)
 
     def on_nominal(self, msg):
-        twist, cov = self.twist_of(msg)
-        if not (np.all(np.isfinite(twist)) and np.all(np.isfinite(cov))):
-            self.counters['bad_inputs'] += 1
-            return
+        twist, cov = twist_of(msg.twist)
+        if not finite(twist, cov):
+            return self.refuse('nominal odometry')
         with self.lock:
             self.pending_nominal = TwistEstimate(twist, cov, 0.0, False)
 
     def on_odom(self, msg):
-        twist, cov = self.twist_of(msg)
-        if not (np.all(np.isfinite(twist)) and np.all(np.isfinite(cov))):
-            self.counters['bad_inputs'] += 1
-            rospy.logwarn_throttle(5.0, 'non-finite odometry: ignored')
-            return
-        rectified = TwistEstimate(twist, cov, 0.0, bool(cov[0, 0] <= self.unrect_var))
-        stamp = msg.header.stamp
+        twist, cov = twist_of(msg.twist)
+        if not finite(twist, cov):
+            return self.refuse('odometry')
+        stamp = msg.header.stamp.to_sec()
         with self.lock:
+            tick = self.pairing.odometry_at(stamp, twist, cov)
             self.counters['odom'] += 1
-            self.core.add_odometry(stamp.to_sec(), rectified=rectified,
-                                   nominal=self.pending_nominal)
-            self.last_odom_stamp = stamp.to_sec()
+            self.counters['odom_rectified'] += int(tick.rectified)
+            self.core.add_odometry(stamp, rectified=tick, nominal=self.pending_nominal)
+            self.last_odom_stamp = stamp
             if self.core.initialised:
                 self.publish()
 
     def on_scan_velocity(self, msg):
-        t = msg.twist.twist
-        twist = np.array([t.linear.x, t.linear.y, t.angular.z])
-        cov = cov3(msg.twist.covariance)
-        if not (np.all(np.isfinite(twist)) and np.all(np.isfinite(cov))):
-            self.counters['bad_inputs'] += 1
-            return
+        twist, cov = twist_of(msg.twist)
+        if not finite(twist, cov):
+            return self.refuse('scan velocity')
         with self.lock:
             self.core.add_scan_velocity(msg.header.stamp.to_sec(), twist, cov)
 
     def on_scan_pose(self, msg):
         p = msg.pose.pose
         pose = np.array([p.position.x, p.position.y, yaw_of(p.orientation)])
-        cov = cov3(msg.pose.covariance)
-        if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(cov))):
-            self.counters['bad_inputs'] += 1
-            rospy.logwarn_throttle(5.0, 'non-finite scan pose: ignored')
-            return
+        cov = planar_covariance_3x3(msg.pose.covariance)
+        if not finite(pose, cov):
+            return self.refuse('scan pose')
         stamp = msg.header.stamp.to_sec()
         with self.lock:
             self.counters['scan_poses'] += 1
@@ -155,29 +180,28 @@ class FusionNode:
         if self.core.stamp == self.last_published:
             return
         self.last_published = self.core.stamp
-        stamp = rospy.Time.from_sec(self.core.stamp)
         pose, pcov, twist, tcov, _ = self.core.estimate()
         msg = Odometry()
-        msg.header.stamp, msg.header.frame_id = stamp, self.map_frame
+        msg.header.stamp, msg.header.frame_id = rospy.Time.from_sec(self.core.stamp), self.map_frame
         msg.child_frame_id = self.base_frame
         msg.pose.pose.position.x, msg.pose.pose.position.y = pose[0], pose[1]
-        msg.pose.pose.orientation.z = math.sin(pose[2] / 2)
-        msg.pose.pose.orientation.w = math.cos(pose[2] / 2)
-        msg.pose.covariance = cov6(pcov)
+        msg.pose.pose.orientation = quaternion_msg(pose[2])
+        msg.pose.covariance = planar_covariance_6x6(pcov)
         msg.twist.twist.linear.x, msg.twist.twist.linear.y = twist[0], twist[1]
         msg.twist.twist.angular.z = twist[2]
-        msg.twist.covariance = cov6(tcov)
+        msg.twist.covariance = planar_covariance_6x6(tcov)
         self.pub.publish(msg)
 
     def publish_diagnostics(self, _event):
         st = DiagnosticStatus(name='localization_fusion', hardware_id='base')
-        if not self.core.initialised:
+        with self.lock:
+            initialised, source = self.core.initialised, self.core.source
+            values = dict(self.counters, **{f'source_{k}': v
+                                            for k, v in self.core.source_counts.items()})
+        if not initialised:
             st.level, st.message = DiagnosticStatus.WARN, 'waiting for a scan pose'
         else:
-            st.level = DiagnosticStatus.OK
-            st.message = f'predicting with {self.core.source}'
-        values = dict(self.counters, **{f'source_{k}': v
-                                        for k, v in self.core.source_counts.items()})
+            st.level, st.message = DiagnosticStatus.OK, f'predicting with {source}'
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = rospy.Time.now()
@@ -188,8 +212,7 @@ class FusionNode:
 def main():
     rospy.init_node('localization_fusion')
     try:
-        FusionNode()
-    except (GeometryError, WorldConfigError, TypeError, ValueError) as exc:
-        rospy.logfatal(f'localization_fusion: bad configuration: {exc}')
-        sys.exit(1)
+        FusionNode(*read_config(ParamReader.from_ros()))
+    except (ConfigError, GeometryError) as exc:
+        exit_on_config_error(exc)
     rospy.spin()

@@ -1,0 +1,80 @@
+"""Start-up configuration of the localization nodes, read from a plain dict (no master):
+defaults, refusals with one line naming the parameter, unknown names at any depth."""
+import os
+import tempfile
+import unittest
+
+from assembly_line_nav.localization.pose_fusion import FusionConfig
+from assembly_line_nav.localization.rectified_odometry import OdometryConfig
+from assembly_line_nav.localization.startup_files import load_saved_map, load_world
+from assembly_line_nav.nodes import localization_fusion, odometry
+from assembly_line_nav.ros.params import ConfigError, ParamReader
+
+
+class RefusalCase(unittest.TestCase):
+    def assert_refused(self, read, values, *words):
+        with self.assertRaises(ConfigError) as ctx:
+            read(ParamReader(values))
+        message = str(ctx.exception)
+        self.assertNotIn('\n', message)
+        for word in words:
+            self.assertIn(word, message)
+
+
+class TestOdometryConfig(RefusalCase):
+    def test_defaults(self):
+        node, cfg = odometry.read_config(ParamReader({}))
+        self.assertEqual(node, dict(odom_frame='odom', base_frame='base_footprint',
+                                    publish_tf=True))
+        self.assertEqual(cfg, OdometryConfig())
+
+    def test_refusals(self):
+        read = odometry.read_config
+        self.assert_refused(read, {'surface_timeout_s': float('nan')}, '~surface_timeout_s')
+        self.assert_refused(read, {'unrectified_std_mps': 0.0}, '~unrectified_std_mps', '> 0')
+        self.assert_refused(read, {'publish_tf': 'false'}, '~publish_tf', 'true or false')
+        self.assert_refused(read, {'encoder_velocity_std_mps': True}, '~encoder_velocity_std_mps')
+        self.assert_refused(read, {'odom_frame': ''}, '~odom_frame')
+        self.assert_refused(read, {'surface_timeout': 0.3}, 'unknown', '~surface_timeout')
+
+
+class TestFusionConfig(RefusalCase):
+    def test_defaults_and_group(self):
+        world, map_frame, base, cfg = localization_fusion.read_config(ParamReader(
+            {'world_file': 'w.yaml', 'fusion': {'gate_chi2': 30.0, 'max_rejections': 4}}))
+        self.assertEqual((world, map_frame, base), ('w.yaml', 'map', 'base_footprint'))
+        self.assertEqual(cfg.gate_chi2, 30.0)
+        self.assertEqual(cfg.max_rejections, 4)
+        self.assertEqual(cfg.history_s, FusionConfig().history_s)
+
+    def test_refusals(self):
+        read = localization_fusion.read_config
+        self.assert_refused(read, {}, '~world_file', 'required')
+        self.assert_refused(read, {'world_file': 'w', 'fusion': {'gate_chi2': -1.0}},
+                           '~fusion/gate_chi2')
+        self.assert_refused(read, {'world_file': 'w', 'fusion': {'max_rejections': 2.5}},
+                           '~fusion/max_rejections')
+        self.assert_refused(read, {'world_file': 'w', 'fusion': {'histroy_s': 1.0}},
+                           '~fusion/histroy_s')
+        self.assert_refused(read, {'world_file': 'w', 'unrectified_twist_var': 0.01},
+                           '~unrectified_twist_var')     # the old covariance flag is gone
+
+
+class TestStartupFiles(RefusalCase):
+    def test_missing_and_malformed_files_name_the_parameter(self):
+        with tempfile.TemporaryDirectory() as d:
+            bad_yaml = os.path.join(d, 'bad.yaml')
+            with open(bad_yaml, 'w', encoding='utf-8') as f:
+                f.write('a: [1, 2\n')
+            not_a_world = os.path.join(d, 'list.yaml')
+            with open(not_a_world, 'w', encoding='utf-8') as f:
+                f.write('[1, 2]\n')
+            for path in (os.path.join(d, 'missing.yaml'), bad_yaml, not_a_world):
+                self.assert_refused(lambda _p, path=path: load_world('world_file', path), {},
+                                   '~world_file', path)
+            self.assert_refused(lambda _p: load_saved_map('map_file', bad_yaml), {},
+                               '~map_file')
+
+
+if __name__ == '__main__':
+    unittest.main()
