@@ -1,6 +1,8 @@
 # Parameters of path_follower (SI units). The same gains serve both controllers (compensated
 # and nominal): they belong to the planner, not to the undercarriage.
-# Missing keys take the defaults in src/assembly_line_nav/control/path_following.py (FollowerConfig).
+# Missing keys take the defaults in src/assembly_line_nav/control/path_following.py (FollowerConfig)
+# and control/follower_params.py, which reads and checks every key (types, bounds); an unknown key
+# stops the node at start-up (exit status 2).
 pose_topic: /ground_truth/odom     # pose source (localization later)
 pose_type: odometry                # odometry | pose_with_covariance
 frame_id: map
@@ -14,3 +16,4 @@ max_angular_speed: 0.6             # rad/s
 goal_tolerance: 0.01               # m, reported "goal reached" (the goal is held regardless)
 progress_window: 1.0               # m, [ADVANCED] forward search window of the projection
 actual_path_period: 0.5            # s, sampling of the driven path published for rviz
+actual_path_max_poses: 600         # the driven path keeps the newest this many (5 min at 0.5 s)

@@ -14,7 +14,6 @@ themselves (run_experiment.py) run the real nodes.
 """
 import argparse
 import itertools
-import math
 import os
 
 import numpy as np
@@ -24,7 +23,9 @@ import yaml
 from assembly_line_nav.common.line_world import SpeedProfile, World
 from assembly_line_nav.common.robot_geometry import default_urdf_path
 from assembly_line_nav.control.controller_params import CONTROLLER_PARAMS, read_config
-from assembly_line_nav.control.path_following import FollowerConfig, Path, PathFollower
+from assembly_line_nav.control.follower_params import IGNORED as FOLLOWER_IGNORED
+from assembly_line_nav.control.follower_params import read_config as read_follower_config
+from assembly_line_nav.control.path_following import FollowingSession
 from assembly_line_nav.control.undercarriage_controller import UndercarriageController
 from assembly_line_nav.evaluation.run_log import RunLog
 from assembly_line_nav.ros.params import ConfigError, ParamReader
@@ -55,6 +56,25 @@ def controller_config(overrides):
         raise SystemExit(f'--vary: {exc}') from None
 
 
+def follower_session(scenario, overrides, now):
+    """The path follower as its node reads it (control.follower_params): its yaml file, the
+    ``follower.<key>`` overrides, then the scenario's ``path_follower:`` section on top."""
+    with open(os.path.join(ROOT, 'config', 'path_follower.yaml'), encoding='utf-8') as f:
+        values = yaml.safe_load(f) or {}
+    values.update({k.split('.', 1)[1]: v for k, v in overrides.items()
+                   if k.startswith('follower.')})
+    values.update(scenario['path_follower'])
+    try:
+        config = read_follower_config(ParamReader(values, ignore=FOLLOWER_IGNORED))
+    except ConfigError as exc:
+        raise SystemExit(f'path_follower: {exc}') from None
+    if config.path is None:
+        raise SystemExit('path_follower: the twin needs ~waypoints (no ~path_topic)')
+    session = FollowingSession(config.follower, config.start_time)
+    session.set_path(config.path, max(config.start_time, now))
+    return session
+
+
 def run(scenario, compensate, overrides, seed=0):
     """One in-process run; returns a RunLog like the recorder's."""
     sim_params = dict(scenario.get('line_sim', {}))
@@ -80,16 +100,7 @@ def run(scenario, compensate, overrides, seed=0):
         g.steer_axes_xy, g.wheel_radius, g.steer_rate_limit, g.drive_rate_limit,
         controller_config({k: v for k, v in overrides.items() if k.startswith('controller.')}),
         compensate=compensate)
-    pf = scenario['path_follower']
-    with open(os.path.join(ROOT, 'config', 'path_follower.yaml'), encoding='utf-8') as f:
-        fcfg = {k: v for k, v in (yaml.safe_load(f) or {}).items()
-                if k in FollowerConfig.__dataclass_fields__}
-    fcfg.update({k.split('.', 1)[1]: v for k, v in overrides.items()
-                 if k.startswith('follower.')})
-    fcfg.update({k: v for k, v in pf.items() if k in FollowerConfig.__dataclass_fields__})
-    path = Path([[x, y, math.radians(yaw)] for x, y, yaw in pf['waypoints']])
-    follower = PathFollower(path, FollowerConfig.from_dict(fcfg),
-                            max(float(pf.get('start_time', 0.0)), sim.time))
+    follower = follower_session(scenario, overrides, sim.time)
     n = g.num_wheels
     odom, line, effort, surface, command = [], [], [], [], []
     duration = float(scenario['experiment']['duration_s'])

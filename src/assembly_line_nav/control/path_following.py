@@ -14,24 +14,21 @@ k_yaw * wrap(yaw_ref - yaw)``. The gains are the same whichever controller runs 
 Pure numpy, no rospy.
 """
 import math
+from collections import deque
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from assembly_line_nav.common.config_fields import numeric_dataclass_from_dict
+from assembly_line_nav.common.se2 import wrap_angle
 
 
 class PathError(ValueError):
-    """A path or follower parameter is malformed; the message says what to fix."""
-
-
-def wrap(angle):
-    return (angle + math.pi) % (2 * math.pi) - math.pi
+    """A path, a pose or a follower parameter is malformed; the message says what to fix."""
 
 
 @dataclass
 class FollowerConfig:
-    """Follower gains and limits (SI units)."""
+    """Follower gains and limits (SI units); the node reads them in control.follower_params."""
 
     speed: float = 0.3               # m/s, cruise speed along the path
     max_accel: float = 0.5           # m/s^2, ramp of the path speed at the start
@@ -54,11 +51,6 @@ class FollowerConfig:
             if not getattr(self, name) > 0:
                 raise PathError(f'follower parameter {name} must be > 0')
 
-    @classmethod
-    def from_dict(cls, cfg):
-        out = numeric_dataclass_from_dict(cls, cfg, PathError, 'follower')
-        out.validate()
-        return out
 
 
 class Path:
@@ -86,7 +78,7 @@ class Path:
         # Unwrapped yaw, so interpolation takes the short way between waypoints.
         yaw = self.waypoints[:, 2].copy()
         for k in range(1, len(yaw)):
-            yaw[k] = yaw[k - 1] + wrap(yaw[k] - yaw[k - 1])
+            yaw[k] = yaw[k - 1] + wrap_angle(yaw[k] - yaw[k - 1])
         self.yaw_nodes = yaw
 
     @property
@@ -123,7 +115,7 @@ class Path:
         k = self._segment(s)
         frac = (s - self.s_nodes[k]) / self.seg_len[k]
         dyaw = self.yaw_nodes[k + 1] - self.yaw_nodes[k]
-        return wrap(float(self.yaw_nodes[k] + frac * dyaw)), float(dyaw / self.seg_len[k])
+        return wrap_angle(float(self.yaw_nodes[k] + frac * dyaw)), float(dyaw / self.seg_len[k])
 
     def project(self, xy, s_min=0.0, s_max=math.inf):
         """(s, closest point) of the path point nearest xy, searched within s_min..s_max."""
@@ -194,7 +186,7 @@ class PathFollower:
         if norm > c.max_linear_speed:
             v *= c.max_linear_speed / norm
         yaw_ref, dyaw_ds = self.path.yaw_at(s)
-        wz = dyaw_ds * v_s + c.k_yaw * wrap(yaw_ref - yaw)
+        wz = dyaw_ds * v_s + c.k_yaw * wrap_angle(yaw_ref - yaw)
         wz = float(np.clip(wz, -c.max_angular_speed, c.max_angular_speed))
         cy, sy = math.cos(yaw), math.sin(yaw)
         vx = cy * v[0] + sy * v[1]
@@ -202,3 +194,70 @@ class PathFollower:
         dist_goal = float(np.hypot(*(self.path.goal[:2] - p)))
         return FollowerOutput((float(vx), float(vy), wz), s, float(np.hypot(*error)),
                               dist_goal <= c.goal_tolerance)
+
+
+class FollowingSession:
+    """The follower node's decisions: which path is followed from when, refused poses.
+
+    A path set without a start time (``~waypoints``) starts at max(``start_time``, the first
+    pose's time); one from the path topic starts when it arrived. Time is passed in.
+    """
+
+    def __init__(self, config, start_time=0.0):
+        self.config = config
+        self.start_time = float(start_time)
+        self.path = None
+        self.follower = None
+        self.last = None          # the newest FollowerOutput
+        self.refused = 0
+        self._pending_start = None
+
+    def set_path(self, path, start_time=None):
+        """Follow ``path`` from ``start_time`` (s; None: from the next pose, see above)."""
+        self.path = path
+        self._pending_start = start_time
+        self.follower = None
+
+    def update(self, t, pose):
+        """FollowerOutput for the pose (x, y, yaw) at t, None without a path; a non-finite
+        pose or time raises PathError and is counted in ``refused``."""
+        if self.path is None:
+            return None
+        if self.follower is None:
+            start = (max(self.start_time, t) if self._pending_start is None
+                     else self._pending_start)
+            self.follower = PathFollower(self.path, self.config, start)
+        try:
+            out = self.follower.update(t, pose)
+        except PathError:
+            self.refused += 1
+            raise
+        self.last = out
+        return out
+
+
+class DrivenPath:
+    """The driven path shown in rviz: one pose every ``period`` s, the newest ``max_poses``.
+
+    Bounded: at 0.5 s and 600 poses it holds the last 5 minutes. Time running backwards (a
+    simulation restart, a bag loop) starts it afresh.
+    """
+
+    def __init__(self, period, max_poses):
+        if not (period > 0 and max_poses >= 1):
+            raise PathError(f'need period > 0 and max_poses >= 1, got {period}, {max_poses}')
+        self.period = float(period)
+        self.poses = deque(maxlen=int(max_poses))     # (t, x, y, yaw)
+        self._last_t = -math.inf
+
+    def add(self, t, pose):
+        """Keep the pose (x, y, yaw) at t if ``period`` has passed; True when kept."""
+        if t < self._last_t:
+            self.poses.clear()
+            self._last_t = -math.inf
+        if t - self._last_t < self.period:
+            return False
+        self._last_t = t
+        x, y, yaw = pose
+        self.poses.append((float(t), float(x), float(y), float(yaw)))
+        return True

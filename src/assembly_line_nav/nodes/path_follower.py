@@ -5,7 +5,10 @@ twist is computed per pose message, at the message's stamp; no pose, no twist (t
 command timeout then stops the base). Its gains do not depend on which controller runs.
 
 :ROS Parameters:
-    ``~pose_topic`` (str, ``/ground_truth/odom``): pose source.
+    Read by control.follower_params.read_config (types, units, bounds); a wrong type, a value
+    out of bounds or an unknown name stops the node with one line naming it (exit status 2).
+    ``~pose_topic`` (str, ``/localization/odom``): pose source, the on-board localization
+    (launch/localization.launch); simulation launch files set ``/ground_truth/odom``.
     ``~pose_type`` (str, ``odometry``): ``odometry`` (nav_msgs/Odometry) or
     ``pose_with_covariance`` (geometry_msgs/PoseWithCovarianceStamped, e.g. localization).
     ``~waypoints`` (list of [x_m, y_m, yaw_deg], in ``~frame_id``): the path; one waypoint = hold.
@@ -18,7 +21,9 @@ command timeout then stops the base). Its gains do not depend on which controlle
     ``~k_yaw`` (1/s, 1.5), ``~lookahead`` (m, 0.2), ``~max_linear_speed`` (m/s, 0.6),
     ``~max_angular_speed`` (rad/s, 0.6), ``~goal_tolerance`` (m, 0.01),
     ``~progress_window`` (m, 1.0).
-    ``~actual_path_period`` (s sim, 0.5): sampling of the driven path for rviz.
+    ``~actual_path_period`` (s sim, 0.5): sampling of the driven path for rviz;
+    ``~actual_path_max_poses`` (int, 600): the driven path keeps the newest this many poses
+    (5 min at 0.5 s), and is only built into a message while someone subscribes.
 
 :ROS Subscribers:
     ``~pose_topic`` (see above); ``~path_topic`` (nav_msgs/Path, optional).
@@ -30,9 +35,13 @@ command timeout then stops the base). Its gains do not depend on which controlle
     ``~path`` (nav_msgs/Path, latched): the desired path.
     ``~actual_path`` (nav_msgs/Path): the driven path, for rviz.
     ``/diagnostics``: cross-track error, progress, refused poses.
+
+Threads and locks: the pose and the path callbacks run in threads of their own and both use
+the session (control.path_following.FollowingSession) and the driven path; ``self.lock``
+guards both, and the diagnostics task takes it to read them. Messages are built from copies
+and published outside the lock.
 """
-import math
-import sys
+import threading
 
 import diagnostic_updater
 import rospy
@@ -41,15 +50,18 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, Twist, Twi
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 
-from assembly_line_nav.control.path_following import FollowerConfig, Path, PathError, PathFollower
+from assembly_line_nav.control.follower_params import IGNORED, read_config
+from assembly_line_nav.control.path_following import (
+    DrivenPath,
+    FollowingSession,
+    Path,
+    PathError,
+)
+from assembly_line_nav.ros.conversions import quaternion_msg, yaw_of
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 
-GAIN_KEYS = ('speed', 'max_accel', 'k_position', 'k_yaw', 'lookahead', 'max_linear_speed',
-             'max_angular_speed', 'goal_tolerance', 'progress_window')
-
-
-def yaw_of(q):
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+POSE_MESSAGES = {'odometry': Odometry, 'pose_with_covariance': PoseWithCovarianceStamped}
 
 
 def pose_msg(x, y, yaw, frame, stamp):
@@ -57,32 +69,27 @@ def pose_msg(x, y, yaw, frame, stamp):
     p.header.frame_id = frame
     p.header.stamp = stamp
     p.pose.position.x, p.pose.position.y = float(x), float(y)
-    p.pose.orientation.z, p.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+    p.pose.orientation = quaternion_msg(yaw)
     return p
 
 
+def path_msg(poses, frame, stamp):
+    """nav_msgs/Path of (x, y, yaw) poses, or of (t, x, y, yaw) ones stamped with their t."""
+    msg = PathMsg()
+    msg.header.frame_id = frame
+    msg.header.stamp = stamp
+    for pose in poses:
+        t = rospy.Time.from_sec(pose[0]) if len(pose) == 4 else stamp
+        msg.poses.append(pose_msg(*pose[-3:], frame, t))
+    return msg
+
+
 class PathFollowerNode:
-    def __init__(self):
-        self.frame_id = rospy.get_param('~frame_id', 'map')
-        cfg = {k: rospy.get_param(f'~{k}') for k in GAIN_KEYS if rospy.has_param(f'~{k}')}
-        self.config = FollowerConfig.from_dict(cfg)
-        waypoints = rospy.get_param('~waypoints', None)
-        path_topic = rospy.get_param('~path_topic', '')
-        if waypoints is None and not path_topic:
-            raise PathError('set ~waypoints ([[x_m, y_m, yaw_deg], ...]) or ~path_topic')
-        self.start_time = float(rospy.get_param('~start_time', 0.0))
-        self.actual_period = float(rospy.get_param('~actual_path_period', 0.5))
-        pose_type = rospy.get_param('~pose_type', 'odometry')
-        types = {'odometry': Odometry, 'pose_with_covariance': PoseWithCovarianceStamped}
-        if pose_type not in types:
-            raise PathError(f'~pose_type must be one of {sorted(types)}, got {pose_type!r}')
-        self.follower = None
-        self.path = None
-        self.refused = 0
-        self.last = None
-        self.actual = PathMsg()
-        self.actual.header.frame_id = self.frame_id
-        self.last_actual_t = -math.inf
+    def __init__(self, config):
+        self.frame_id = config.frame_id
+        self.lock = threading.Lock()
+        self.session = FollowingSession(config.follower, config.start_time)
+        self.driven = DrivenPath(config.actual_path_period, config.actual_path_max_poses)
 
         self.pub_cmd = rospy.Publisher('base/twist_controller/command', Twist, queue_size=1)
         # a queue, not the newest only: the experiment recorder logs every one
@@ -93,28 +100,17 @@ class PathFollowerNode:
         self.updater = diagnostic_updater.Updater()
         self.updater.setHardwareID('path_follower')
         self.updater.add('tracking', self.diagnose)
-        if waypoints is not None:
-            try:
-                wp = [[float(x), float(y), math.radians(float(yaw))] for x, y, yaw in waypoints]
-            except (TypeError, ValueError):
-                raise PathError(f'~waypoints must be [[x_m, y_m, yaw_deg], ...], got '
-                                f'{waypoints!r}') from None
-            self.set_path(Path(wp), None)
-        if path_topic:
-            rospy.Subscriber(path_topic, PathMsg, self.on_path, queue_size=1)
-        rospy.Subscriber(rospy.get_param('~pose_topic', '/ground_truth/odom'), types[pose_type],
-                         self.on_pose, queue_size=1)
+        if config.path is not None:
+            self.set_path(config.path, None)
+        if config.path_topic:
+            rospy.Subscriber(config.path_topic, PathMsg, self.on_path, queue_size=1)
+        rospy.Subscriber(config.pose_topic, POSE_MESSAGES[config.pose_type], self.on_pose,
+                         queue_size=1)
 
     def set_path(self, path, start_time):
-        self.path = path
-        self.pending_start = start_time
-        self.follower = None
-        msg = PathMsg()
-        msg.header.frame_id = self.frame_id
-        msg.header.stamp = rospy.Time.now()
-        msg.poses = [pose_msg(x, y, yaw, self.frame_id, msg.header.stamp)
-                     for x, y, yaw in path.waypoints]
-        self.pub_path.publish(msg)
+        with self.lock:
+            self.session.set_path(path, start_time)
+        self.pub_path.publish(path_msg(path.waypoints, self.frame_id, rospy.Time.now()))
 
     def on_path(self, msg):
         if msg.header.frame_id and msg.header.frame_id != self.frame_id:
@@ -130,19 +126,18 @@ class PathFollowerNode:
         self.set_path(path, rospy.get_time())
 
     def on_pose(self, msg):
-        pose = msg.pose.pose
+        position = msg.pose.pose.position
+        pose = (position.x, position.y, yaw_of(msg.pose.pose.orientation))
         t = msg.header.stamp.to_sec()
-        if self.path is None:
-            return
-        if self.follower is None:
-            start = max(self.start_time, t) if self.pending_start is None else self.pending_start
-            self.follower = PathFollower(self.path, self.config, start)
-        try:
-            out = self.follower.update(t, (pose.position.x, pose.position.y,
-                                           yaw_of(pose.orientation)))
-        except PathError as exc:
-            self.refused += 1
-            rospy.logwarn_throttle(5.0, f'pose refused: {exc}')
+        with self.lock:
+            try:
+                out = self.session.update(t, pose)
+            except PathError as exc:
+                rospy.logwarn_throttle(5.0, f'pose refused: {exc}')
+                return
+            kept = out is not None and self.driven.add(t, pose)
+            driven = list(self.driven.poses) if kept else None
+        if out is None:
             return
         cmd = Twist()
         cmd.linear.x, cmd.linear.y, cmd.angular.z = out.twist
@@ -152,26 +147,22 @@ class PathFollowerNode:
         # the stamped one first: line_sim (~wait_for_messages) waits for the plain one
         self.pub_cmd_stamped.publish(stamped)
         self.pub_cmd.publish(cmd)
-        self.last = out
-        if t - self.last_actual_t >= self.actual_period:
-            self.last_actual_t = t
-            self.actual.header.stamp = msg.header.stamp
-            self.actual.poses.append(pose_msg(pose.position.x, pose.position.y,
-                                              yaw_of(pose.orientation), self.frame_id,
-                                              msg.header.stamp))
-            self.pub_actual.publish(self.actual)
+        if driven is not None and self.pub_actual.get_num_connections() > 0:
+            self.pub_actual.publish(path_msg(driven, self.frame_id, msg.header.stamp))
         self.updater.update()
 
     def diagnose(self, stat):
-        if self.last is None:
+        with self.lock:
+            last, path, refused = self.session.last, self.session.path, self.session.refused
+        if last is None:
             stat.summary(DiagnosticStatus.WARN, 'no pose yet')
         else:
-            stat.summary(DiagnosticStatus.OK, 'goal reached' if self.last.goal_reached
+            stat.summary(DiagnosticStatus.OK, 'goal reached' if last.goal_reached
                          else 'following')
-            stat.add('cross-track error (m)', f'{self.last.cross_track_error:.4f}')
-            stat.add('progress (m)', f'{self.last.progress:.3f}')
-            stat.add('path length (m)', f'{self.path.length:.3f}')
-        stat.add('refused poses', str(self.refused))
+            stat.add('cross-track error (m)', f'{last.cross_track_error:.4f}')
+            stat.add('progress (m)', f'{last.progress:.3f}')
+            stat.add('path length (m)', f'{path.length:.3f}')
+        stat.add('refused poses', str(refused))
         return stat
 
 
@@ -179,8 +170,7 @@ class PathFollowerNode:
 def main():
     rospy.init_node('path_follower')
     try:
-        PathFollowerNode()
-    except PathError as exc:
-        rospy.logfatal(f'path_follower: bad configuration: {exc}')
-        sys.exit(1)
+        PathFollowerNode(read_config(ParamReader.from_ros(ignore=IGNORED)))
+    except ConfigError as exc:
+        exit_on_config_error(exc)
     rospy.spin()

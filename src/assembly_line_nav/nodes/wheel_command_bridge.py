@@ -9,37 +9,59 @@ A watchdog sends zeros when wheel commands stop; zeros are sent on shutdown.
   ``~joints`` (list of str): the group controller's joint order; or
   ``~joints_param`` (str): the name of the parameter that holds it, e.g.
   ``/base/driver/wheel_velocity_controller/joints`` (the controller's own definition).
-  ``~timeout_s`` (float, 0.2): no wheel command for this long -> zero velocities, s.
+  ``~timeout_s`` (float, 0.2): no wheel command for this long -> zero velocities, s (> 0).
+  A wrong type, an empty or repeated joint list, an unset ``~joints_param`` target or an
+  unknown name stops the node with one line naming it (exit status 2).
 :ROS Subscribers:
   ``wheel_commands`` (assembly_line_nav/WheelCommands): from the undercarriage controller.
 :ROS Publishers:
   ``command`` (std_msgs/Float64MultiArray): joint velocities, rad/s, in ``~joints`` order.
+
+Threads and locks: the command callback and the watchdog timer share the watchdog;
+``self.lock`` guards it. Publishing happens outside the lock.
 """
-import sys
+import threading
 import time
 
 import rospy
 from std_msgs.msg import Float64MultiArray
 
-from assembly_line_nav.control.drive_interface import DriveInterfaceError, group_velocity_vector
+from assembly_line_nav.control.drive_interface import (
+    CommandWatchdog,
+    DriveInterfaceError,
+    group_velocity_vector,
+    joint_order,
+)
 from assembly_line_nav.msg import WheelCommands
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+
+
+def read_config(params, lookup):
+    """(joint order, timeout s) from the node's parameters; ``lookup(name)`` reads the global
+    parameter ``~joints_param`` names (KeyError when unset)."""
+    joints = params.get('joints', None, list)
+    joints_param = params.get('joints_param', None, str)
+    timeout = params.get('timeout_s', 0.2, float, low=0.0, low_inclusive=False, unit='s')
+    params.check_unknown()
+    if joints is not None:
+        return joint_order(joints, '~joints'), timeout
+    if joints_param is None:
+        raise ConfigError('set ~joints (the joint order) or ~joints_param (the parameter '
+                          'that holds it)')
+    try:
+        value = lookup(joints_param)
+    except KeyError:
+        raise ConfigError(f'~joints_param names {joints_param!r}, which is not set') from None
+    return joint_order(value, joints_param), timeout
 
 
 class WheelCommandBridge:
-    def __init__(self):
-        if rospy.has_param('~joints'):
-            joints = rospy.get_param('~joints')
-        else:
-            joints = rospy.get_param(rospy.get_param('~joints_param'))
-        if not isinstance(joints, list):
-            raise ValueError(f'the joint order must be a list of joint names, got {joints!r}')
-        self.joints = [str(j) for j in joints]
-        self.timeout = float(rospy.get_param('~timeout_s', 0.2))
-        if len(self.joints) == 0 or self.timeout <= 0:
-            raise ValueError('~joints must list the joints and ~timeout_s must be > 0')
+    def __init__(self, joints, timeout):
+        self.joints = joints
+        self.lock = threading.Lock()
+        self.watchdog = CommandWatchdog(timeout)
         self.pub = rospy.Publisher('command', Float64MultiArray, queue_size=1)
-        self.last_wall = None
         rospy.Subscriber('wheel_commands', WheelCommands, self.on_command, queue_size=1,
                          tcp_nodelay=True)
         rospy.Timer(rospy.Duration(0.05), self.on_watchdog)
@@ -50,15 +72,18 @@ class WheelCommandBridge:
             values = group_velocity_vector(self.joints, msg.steer_joint_names,
                                            msg.steer_target_velocity, msg.drive_joint_names,
                                            msg.drive_target_velocity)
-        except (DriveInterfaceError, ValueError) as exc:
+        except DriveInterfaceError as exc:
             rospy.logerr_throttle(2.0, f'wheel command refused, sending zeros: {exc}')
             self.send_zero()
             return
-        self.last_wall = time.monotonic()
+        with self.lock:
+            self.watchdog.feed(time.monotonic())
         self.pub.publish(Float64MultiArray(data=values.tolist()))
 
     def on_watchdog(self, _event):
-        if self.last_wall is not None and time.monotonic() - self.last_wall > self.timeout:
+        with self.lock:
+            expired = self.watchdog.expired(time.monotonic())
+        if expired:
             rospy.logwarn_throttle(2.0, 'wheel commands stopped: zero joint velocities')
             self.send_zero()
 
@@ -70,11 +95,7 @@ class WheelCommandBridge:
 def main():
     rospy.init_node('wheel_command_bridge')
     try:
-        WheelCommandBridge()
-    except KeyError as exc:
-        rospy.logfatal(f'wheel_command_bridge: required parameter {exc} is not set')
-        sys.exit(2)
-    except ValueError as exc:
-        rospy.logfatal(f'wheel_command_bridge: bad configuration: {exc}')
-        sys.exit(2)
+        WheelCommandBridge(*read_config(ParamReader.from_ros(), rospy.get_param))
+    except ConfigError as exc:
+        exit_on_config_error(exc)
     rospy.spin()
