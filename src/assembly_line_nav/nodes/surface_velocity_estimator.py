@@ -1,9 +1,11 @@
 """surface_velocity_estimator: absolute surface velocity under each wheel from optic flow.
 
-Wires :class:`~assembly_line_nav.sensing.surface_estimation.SurfaceVelocityEstimator` to ROS:
-the optic
-frames' mounting poses come from tf2 (robot_state_publisher on the URDF), the wheel contact
-points from ``robot_description``, the line from ``~world_file``, the robot's absolute velocity
+Wires :class:`~assembly_line_nav.sensing.surface_estimation.SurfaceVelocityEstimator` to ROS.
+The robot's geometry has one source, ``robot_description`` (the URDF, parsed once at start-up by
+common.robot_geometry at zero joint angles): the optic frames' mounting poses and the wheel
+contact points, both in ``~base_frame``. The node does not look the mounts up through tf (they
+are fixed joints of the same URDF that robot_state_publisher publishes), so it needs no tf and
+cannot disagree with it. The line comes from ``~world_file``, the robot's absolute velocity
 and pose from ``~odom_topic``. Eq. 2b with the rotation term turns each sensor's relative ground
 velocity into the absolute one; a steady-state Kalman filter (the paper's 3 sigma = 1 cm/s
 process, 3 cm/s measurement noise) and a CUSUM on/off detector estimate the belt; wheels whose
@@ -13,7 +15,8 @@ stops).
 
 :ROS Parameters:
     ``~world_file`` (str, required): the hall's YAML (config/worlds/*.yaml), line in map.
-    ``robot_description`` (str, required): URDF, for the wheel contact points.
+    ``robot_description`` (str, required): URDF, for the optic mounts and the wheel contact
+    points; every ``~sensors`` name must be a link of it below ``~base_frame``.
     ``~sensors`` (list of str, default [optic_fl, optic_bl, optic_br, optic_fr]): sensor frames;
     each is read from ``<name>/twist`` (and, when ``~min_quality`` or ``~full_quality`` is set,
     ``<name>/opt_flow`` for its quality).
@@ -62,8 +65,6 @@ stops).
     (only with the quality gate on).
     ``~odom_topic`` (nav_msgs/Odometry): robot pose in map, twist in base_footprint.
     ``~velocity_topic`` (geometry_msgs/TwistWithCovarianceStamped, if set): robot twist.
-    ``/tf``, ``/tf_static``: the optic frames in ``~base_frame`` (fixed mounts: looked up once,
-    then the tf listener is dropped).
 
 :ROS Publishers:
     ``surface_velocity`` (assembly_line_nav/SurfaceVelocityArray, frame ``~base_frame``): per
@@ -76,14 +77,12 @@ stops).
     ``/diagnostics``: per sensor rate, age, quality, sigma, counts; the line state; staleness.
 """
 import math
-import sys
 import threading
 import time
 
 import diagnostic_updater
 import numpy as np
 import rospy
-import tf2_ros
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
@@ -91,7 +90,9 @@ from nav_msgs.msg import Odometry
 from assembly_line_nav.common.line_world import World, WorldConfigError
 from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, GeometryError, parse_urdf
 from assembly_line_nav.msg import OpticalFlowRaw, SurfaceVelocityArray, WheelSurfaceVelocity
+from assembly_line_nav.ros.conversions import yaw_of
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import ConfigError, exit_on_config_error
 from assembly_line_nav.sensing.surface_estimation import (
     REJECT_REASONS,
     EstimatorConfig,
@@ -99,8 +100,6 @@ from assembly_line_nav.sensing.surface_estimation import (
 )
 from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
 
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-             tf2_ros.ExtrapolationException)
 FLOAT_PARAMS = ('max_age_s', 'max_odom_age_s', 'max_velocity_age_s',
                 'default_measurement_sigma_mps',
                 'min_measurement_sigma_mps', 'detect_speed_mps', 'detect_threshold',
@@ -108,28 +107,6 @@ FLOAT_PARAMS = ('max_age_s', 'max_odom_age_s', 'max_velocity_age_s',
                 'cross_line_sigma_mps', 'off_line_sigma_mps')
 BOOL_PARAMS = ('bidirectional', 'reset_on_change', 'gate_output_by_line_state')
 INT_PARAMS = ('min_quality', 'full_quality')
-
-
-class ConfigError(ValueError):
-    """A parameter is missing or malformed; the message says what to fix."""
-
-
-def quaternion_to_matrix(q):
-    """3x3 rotation of a geometry_msgs Quaternion (normalised first)."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not (math.isfinite(n) and n > 1e-9):
-        raise ValueError('quaternion is zero or not finite')
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 def read_config():
@@ -179,12 +156,18 @@ def read_config():
         world = World.load(world_file)
     except OSError as exc:
         raise ConfigError(f'~world_file {world_file!r} cannot be read: {exc}') from None
+    base_frame = get('base_frame', 'base_footprint', str)
+    geometry = parse_urdf(urdf, root_frame=base_frame)
+    for name in sensors:
+        if name not in geometry.frames:
+            raise ConfigError(f'~sensors: {name!r} is not a frame of robot_description '
+                              f'(below {base_frame!r})')
     return {
-        'estimator': est_cfg, 'world': world, 'geometry': parse_urdf(urdf),
+        'estimator': est_cfg, 'world': world, 'geometry': geometry,
         'sensors': sensors, 'rate': rate,
         'odom_topic': get('odom_topic', '/ground_truth/odom', str),
         'velocity_topic': velocity_topic,
-        'base_frame': get('base_frame', 'base_footprint', str),
+        'base_frame': base_frame,
         'use_odom_covariance': get('use_odom_covariance', True, bool),
     }
 
@@ -197,22 +180,21 @@ class SurfaceVelocityEstimatorNode:
         geometry = cfg['geometry']
         self.wheel_names = geometry.wheel_names
         self._lock = threading.Lock()
-        self._make_core = lambda: SurfaceVelocityEstimator(
-            geometry.wheel_names, geometry.steer_axes_xy, self.world.line, cfg['estimator'])
-        self.core = self._make_core()
+        self.core = SurfaceVelocityEstimator(geometry.wheel_names, geometry.steer_axes_xy,
+                                             self.world.line, cfg['estimator'])
         self.sensors = cfg['sensors']
+        for name in self.sensors:
+            frame = geometry.frame(name)
+            self.core.set_sensor_pose(name, frame.rotation, frame.xyz)
         self._quality = dict.fromkeys(self.sensors)
         # the quality gate off (px4flow_node gates and weights already): opt_flow is not read,
         # which spares deserialising 100 messages a second per sensor
         est = cfg['estimator']
         self.uses_quality = est.min_quality > 0 or est.full_quality > 0
-        self._mounts = {}
         self._wrong_frame = dict.fromkeys(self.sensors, 0)
         self._odom_rejected = 0
         self._last_t = None
         self._last = None
-        self.tf_buffer = tf2_ros.Buffer()
-        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
 
         self.pub = rospy.Publisher('surface_velocity', SurfaceVelocityArray, queue_size=5)
         self.pub_line = rospy.Publisher('~line_velocity', TwistWithCovarianceStamped,
@@ -246,34 +228,6 @@ class SurfaceVelocityEstimatorNode:
                       f'{cfg["rate"]:g} Hz')
 
     # ------------------------------------------------------------------------- inputs
-    def _lookup_mounts(self):
-        for name in self.sensors:
-            if name in self._mounts:
-                continue
-            try:
-                tf = self.tf_buffer.lookup_transform(self.base_frame, name, rospy.Time(0))
-            except TF_ERRORS as exc:
-                rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: no transform '
-                                       f'{self.base_frame} <- {name} yet: {exc}')
-                continue
-            p, q = tf.transform.translation, tf.transform.rotation
-            try:
-                rot = quaternion_to_matrix(q)
-                with self._lock:
-                    self.core.set_sensor_pose(name, rot, (p.x, p.y, p.z))
-            except ValueError as exc:
-                rospy.logerr_throttle(5.0, f'surface_velocity_estimator: bad transform of '
-                                      f'{name}: {exc}')
-                continue
-            self._mounts[name] = (rot, (p.x, p.y, p.z))
-            rospy.loginfo(f'surface_velocity_estimator: {name} at ({p.x:.3f}, {p.y:.3f}, '
-                          f'{p.z:.3f}) m in {self.base_frame}')
-        if len(self._mounts) == len(self.sensors) and self.tf_listener is not None:
-            # the sensors are fixed mounts: once all are known, stop deserialising every /tf
-            # message (the robot's joints and odometry at 50 Hz each) for nothing
-            self.tf_listener.unregister()
-            self.tf_listener = None
-
     def _on_opt_flow(self, msg, name):
         self._quality[name] = int(msg.quality)
 
@@ -341,17 +295,14 @@ class SurfaceVelocityEstimatorNode:
         if now.is_zero():
             return
         t = now.to_sec()
-        if len(self._mounts) < len(self.sensors):
-            self._lookup_mounts()
         with self._lock:
-            if self._last_t is not None and t < self._last_t - 1.0:
-                rospy.logwarn('surface_velocity_estimator: time jumped backwards: reset')
-                self.core = self._make_core()
-                for name, (rot, pos) in self._mounts.items():
-                    self.core.set_sensor_pose(name, rot, pos)
+            resets = self.core.time_resets
             self._last_t = t
             est = self.core.update(t)
             self._last = est
+            reset = self.core.time_resets != resets
+        if reset:
+            rospy.logwarn('surface_velocity_estimator: time jumped backwards: reset')
         self.pub.publish(self._to_msg(est, now))
         self._publish_line(est, now)
         self.updater.update()
@@ -404,9 +355,10 @@ class SurfaceVelocityEstimatorNode:
         stat.add('newest over-line measurement age (s)', f'{est.line_age_s:.3f}')
         stat.add('odometry fresh', str(est.odom_fresh))
         stat.add('odometry dropped', str(self._odom_rejected))
-        stat.add('on line', ' '.join(n for n, o in zip(est.wheel_names, est.on_line,
-                                                       strict=True) if o) or 'none')
-        stale = [n for n, s in zip(est.wheel_names, est.stale, strict=True) if s]
+        # (no zip(strict=): Python 3.8 on the robot)
+        on_line = [n for i, n in enumerate(est.wheel_names) if est.on_line[i]]
+        stat.add('on line', ' '.join(on_line) or 'none')
+        stale = [n for i, n in enumerate(est.wheel_names) if est.stale[i]]
         stat.add('stale', ' '.join(stale) or 'none')
         if not est.odom_fresh:
             stat.summary(DiagnosticStatus.ERROR, 'no fresh robot pose/velocity: all stale')
@@ -423,9 +375,6 @@ class SurfaceVelocityEstimatorNode:
         with self._lock:
             s = self.core.sensors.get(name)
             t = self._last_t
-        if name not in self._mounts:
-            stat.summary(DiagnosticStatus.ERROR, f'no transform {self.base_frame} <- {name}')
-            return stat
         if s is None or s.last_stamp is None:
             stat.summary(DiagnosticStatus.ERROR, 'no measurement received')
             return stat
@@ -468,8 +417,7 @@ def main():
     try:
         cfg = read_config()
     except (ConfigError, GeometryError, WorldConfigError) as exc:
-        rospy.logfatal(f'surface_velocity_estimator: bad configuration: {exc}')
-        sys.exit(2)
+        exit_on_config_error(exc)
     # under /use_sim_time the clock reads 0 until /clock arrives
     while not rospy.is_shutdown() and rospy.Time.now().is_zero():
         time.sleep(0.01)

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from assembly_line_nav.common.se2 import rotation_2d, wrap_angle
 from assembly_line_nav.sensing.line_state import LineStateDetector
 from assembly_line_nav.sensing.surface_kalman import (
     SteadyStateSurfaceFilter,
@@ -64,6 +65,7 @@ from assembly_line_nav.sensing.surface_kalman import (
 ACCEPTED = 'accepted'             # over the line, used for the belt speed
 FLOOR = 'floor'                   # over the static floor: consistency check only
 EDGE = 'edge'                     # too close to the line's edge to tell: ignored
+OVER_LINE = 'over_line'           # classify_over_line: inside the line, away from its edge
 NO_TRANSFORM = 'no_transform'     # the sensor's mounting pose is not known yet
 NOT_FINITE = 'not_finite'         # NaN/inf velocity or covariance
 LOW_QUALITY = 'low_quality'       # quality below min_quality
@@ -71,6 +73,7 @@ NO_ROBOT_STATE = 'no_robot_state'  # no robot pose/velocity near the measurement
 DEFERRED = 'deferred'             # waits for the separate velocity source to reach its stamp
 INCONSISTENT = 'inconsistent'     # the belt cannot move sideways: cross component too large
 MAX_DEFERRED = 500                # measurements waiting for the velocity, at most
+TIME_JUMP_BACK_S = 1.0            # update's time this far back resets the estimator
 REJECT_REASONS = (NO_TRANSFORM, NOT_FINITE, LOW_QUALITY, NO_ROBOT_STATE, INCONSISTENT)
 
 
@@ -106,7 +109,7 @@ class EstimatorConfig:
                     'cross_gate_sigma', 'cross_line_sigma_mps', 'off_line_sigma_mps')
         for name in positive:
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
         for name in ('wheel_hysteresis_m', 'sensor_margin_m'):
             value = getattr(self, name)
@@ -170,15 +173,6 @@ class SurfaceEstimate:
     line_age_s: float           # age of the newest accepted over-line measurement (inf: never)
 
 
-def _rot2(yaw):
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
-def _wrap(a):
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def absolute_surface_velocity(v_rel_base, sensor_xy, twist):
     """Eq. 2b with the rotation term, in base_footprint axes.
 
@@ -206,6 +200,109 @@ def relative_ground_velocity(v_surface_base, sensor_xy, twist):
 def point_velocity_jacobian(point_xy):
     """(2, 3) Jacobian of the velocity of a body point with respect to (vx, vy, wz)."""
     return np.array([[1.0, 0.0, -point_xy[1]], [0.0, 1.0, point_xy[0]]])
+
+
+def point_velocity_covariance(point_xy, twist_cov):
+    """(2, 2) covariance of a body point's velocity from the (3, 3) twist covariance."""
+    jac = point_velocity_jacobian(point_xy)
+    return jac @ np.asarray(twist_cov, dtype=float) @ jac.T
+
+
+def reading_covariance(cov, default_sigma_mps):
+    """(2, 2) symmetric covariance of a sensor-frame reading, or None if not finite.
+
+    Only the (x, y) block of ``cov`` is used. None, all zeros or a negative variance mean
+    unknown: ``default_sigma_mps`` on both axes.
+    """
+    if cov is None:
+        return np.eye(2) * default_sigma_mps ** 2
+    c = np.asarray(cov, dtype=float)
+    cxx, cxy, cyy = float(c[0, 0]), 0.5 * float(c[0, 1] + c[1, 0]), float(c[1, 1])
+    if not (math.isfinite(cxx) and math.isfinite(cxy) and math.isfinite(cyy)):
+        return None
+    if cxx < 0 or cyy < 0 or (cxx == 0 and cyy == 0 and cxy == 0):
+        return np.eye(2) * default_sigma_mps ** 2
+    return np.array([[cxx, cxy], [cxy, cyy]])
+
+
+def rotate_covariance(rotation, cov):
+    """``R C R^T`` (symmetric) of a (2, 2) covariance under a (2, 2) rotation."""
+    rotated = rotation @ cov @ rotation.T
+    return 0.5 * (rotated + rotated.T)
+
+
+def _eigenvalues_2x2(cov):
+    """(smallest, largest) eigenvalue of a symmetric (2, 2) matrix (closed form)."""
+    pxx, pxy, pyy = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+    half_tr, det = 0.5 * (pxx + pyy), pxx * pyy - pxy * pxy
+    root = math.sqrt(max(0.0, half_tr * half_tr - det))
+    return half_tr - root, half_tr + root
+
+
+def floored_covariance(cov, min_sigma_mps):
+    """``cov`` raised so that its smallest standard deviation is at least ``min_sigma_mps``
+    (the deficit is added to both variances, which keeps the principal axes)."""
+    deficit = min_sigma_mps ** 2 - _eigenvalues_2x2(cov)[0]
+    return cov + deficit * np.eye(2) if deficit > 0 else cov
+
+
+def largest_sigma(cov):
+    """Square root of the largest eigenvalue of a (2, 2) covariance (m/s for a velocity)."""
+    return math.sqrt(max(0.0, _eigenvalues_2x2(cov)[1]))
+
+
+def normalised_squared_error(v, cov):
+    """``v^T cov^-1 v``, the squared Mahalanobis length of (2,) ``v`` under a (2, 2) ``cov``."""
+    vx, vy = float(v[0]), float(v[1])
+    pxx, pxy, pyy = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+    return (pyy * vx * vx - 2.0 * pxy * vx * vy + pxx * vy * vy) / (pxx * pyy - pxy * pxy)
+
+
+def sensor_position_in_map(pose, sensor_xy):
+    """(x, y) in map of a point at ``sensor_xy`` in base_footprint of a robot at ``pose``
+    (x, y, yaw)."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    sx, sy = float(sensor_xy[0]), float(sensor_xy[1])
+    return x + c * sx - s * sy, y + s * sx + c * sy
+
+
+def classify_over_line(line, point_map, margin):
+    """Where a sensor looks: OVER_LINE (inside the line shrunk by ``margin``), FLOOR (outside it
+    grown by ``margin``) or EDGE (the band between, where it cannot tell).
+
+    :param line: line_world.LineGeometry
+    :param point_map: (2,) sensor position in map (m)
+    :param margin: half width of the edge band (m), >= 0
+    """
+    c, s = math.cos(line.yaw), math.sin(line.yaw)
+    rx, ry = point_map[0] - float(line.center[0]), point_map[1] - float(line.center[1])
+    along, across = abs(rx * c + ry * s), abs(-rx * s + ry * c)
+    hl, hw = 0.5 * line.length, 0.5 * line.width
+    if along <= hl - margin and across <= hw - margin:
+        return OVER_LINE
+    if along <= hl + margin and across <= hw + margin:
+        return EDGE
+    return FLOOR
+
+
+def split_along_line(v_abs, cov, yaw, line):
+    """Components of an absolute surface velocity along and across the line.
+
+    :param v_abs: (2,) absolute surface velocity in base_footprint axes (m/s)
+    :param cov: its (2, 2) covariance
+    :param yaw: the robot's yaw in map (rad)
+    :param line: line_world.LineGeometry
+    :return: ``(along, across, var_along, var_across)``, m/s and m^2/s^2
+    """
+    # the line's direction and normal in base axes: R(yaw)^T d, R(yaw)^T n
+    c, s = math.cos(line.yaw - yaw), math.sin(line.yaw - yaw)
+    ax, ay = float(v_abs[0]), float(v_abs[1])
+    pxx, pxy, pyy = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+    along, across = c * ax + s * ay, -s * ax + c * ay
+    var_along = c * c * pxx + 2.0 * c * s * pxy + s * s * pyy
+    var_across = s * s * pxx - 2.0 * c * s * pxy + c * c * pyy
+    return along, across, var_along, var_across
 
 
 def _valid_cov(cov):
@@ -250,7 +347,9 @@ class SurfaceVelocityEstimator:
         self._on_line = np.zeros(len(self.wheel_names), dtype=bool)
         self._last_used_t = None
         self._changed = False        # the detector changed state since the last update
+        self._last_update_t = None
         self.updates = 0
+        self.time_resets = 0         # resets because update's time jumped backwards
 
     # ----------------------------------------------------------------------------- inputs
     def set_sensor_pose(self, name, rotation, position):
@@ -266,6 +365,15 @@ class SurfaceVelocityEstimator:
 
     def has_sensor_pose(self, name):
         return name in self._mounts
+
+    def reset(self):
+        """Forget every measurement, robot state, the filter and the detector; keep the config
+        and the mounting poses (for a clock that jumped backwards)."""
+        mounts, resets = self._mounts, self.time_resets
+        self.__init__(self.wheel_names, self.wheel_xy, self.line, self.config)
+        self._mounts, self.time_resets = mounts, resets
+        for name in mounts:
+            self.sensors[name] = SensorStatus(name)
 
     def add_robot_state(self, t, pose, twist, twist_cov=None):
         """Robot pose (x, y, yaw) in map and absolute twist (vx, vy, wz) in base_footprint at t.
@@ -350,8 +458,8 @@ class SurfaceVelocityEstimator:
                 return None
             x, y, yaw, vx, vy, wz, cov = self._odom[-1]
             dt = t - t0
-            dxy = _rot2(yaw) @ np.array([vx, vy]) * dt
-            return (x + dxy[0], y + dxy[1], _wrap(yaw + wz * dt), vx, vy, wz, cov)
+            dxy = rotation_2d(yaw) @ np.array([vx, vy]) * dt
+            return (x + dxy[0], y + dxy[1], wrap_angle(yaw + wz * dt), vx, vy, wz, cov)
         if i == 0 or self._odom_t[i] == t:
             if self._odom_t[i] - t > max_age:
                 return None
@@ -361,7 +469,7 @@ class SurfaceVelocityEstimator:
         s0, s1 = self._odom[i - 1], self._odom[i]
         x = s0[0] + a * (s1[0] - s0[0])
         y = s0[1] + a * (s1[1] - s0[1])
-        yaw = _wrap(s0[2] + a * _wrap(s1[2] - s0[2]))
+        yaw = wrap_angle(s0[2] + a * wrap_angle(s1[2] - s0[2]))
         vx, vy, wz = (s0[k] + a * (s1[k] - s0[k]) for k in (3, 4, 5))
         cov = s1[6] if s1[6] is not None else s0[6]
         return (x, y, yaw, vx, vy, wz, cov)
@@ -406,94 +514,68 @@ class SurfaceVelocityEstimator:
 
     def _use_measurement(self, name, t, v_rel, cov, quality):
         """The rest of :meth:`add_measurement`, once the robot state at t can be known."""
-        cfg = self.config
         status = self.sensors[name]
-
-        def reject(reason):
-            return self._reject(status, reason)
-
-        mount = self._mounts.get(name)
-        if mount is None:
-            return reject(NO_TRANSFORM)
-        ux, uy = float(v_rel[0]), float(v_rel[1])
-        if not (math.isfinite(t) and math.isfinite(ux) and math.isfinite(uy)):
-            return reject(NOT_FINITE)
-        weight = quality_weight(quality, cfg.min_quality, cfg.full_quality)
-        if weight <= 0.0:
-            return reject(LOW_QUALITY)
-        if cov is None:
-            cxx = cyy = -1.0
-            cxy = 0.0
-        else:
-            c = np.asarray(cov, dtype=float)
-            cxx, cxy, cyy = float(c[0, 0]), 0.5 * float(c[0, 1] + c[1, 0]), float(c[1, 1])
-            if not (math.isfinite(cxx) and math.isfinite(cxy) and math.isfinite(cyy)):
-                return reject(NOT_FINITE)
-        if cxx < 0 or cyy < 0 or (cxx == 0 and cyy == 0 and cxy == 0):
-            cxx = cyy = cfg.default_measurement_sigma_mps ** 2
-            cxy = 0.0
-        rot, sensor_xy = mount
-        a, b, c_, d = rot[0, 0], rot[0, 1], rot[1, 0], rot[1, 1]
-        # rotation only for vectors; the z row of the flow is zero
-        vbx, vby = a * ux + b * uy, c_ * ux + d * uy
-        # R C R^T for the 2x2 block
-        m00, m01 = a * cxx + b * cxy, a * cxy + b * cyy
-        m10, m11 = c_ * cxx + d * cxy, c_ * cxy + d * cyy
-        pxx, pxy, pyy = m00 * a + m01 * b, m00 * c_ + m01 * d, m10 * c_ + m11 * d
-        # floor: every direction at least min_measurement_sigma
-        half_tr, det = 0.5 * (pxx + pyy), pxx * pyy - pxy * pxy
-        lam_min = half_tr - math.sqrt(max(0.0, half_tr * half_tr - det))
-        deficit = cfg.min_measurement_sigma_mps ** 2 - lam_min
-        if deficit > 0:
-            pxx += deficit
-            pyy += deficit
-        pxx, pxy, pyy = pxx / weight, pxy / weight, pyy / weight
+        reading = self._reading_in_base(name, t, v_rel, cov, quality)
+        if isinstance(reading, str):
+            return self._reject(status, reading)
+        v_base, cov_base, sensor_xy = reading
         robot = self.robot_state_at(t)
         if robot is None:
-            return reject(NO_ROBOT_STATE)
+            return self._reject(status, NO_ROBOT_STATE)
         x, y, yaw, vx, vy, wz, twist_cov = robot
-        sx, sy = float(sensor_xy[0]), float(sensor_xy[1])
-        # eq. 2b with the rotation term: v_abs = R v_rel + v_robot + w x r_sensor
-        ax, ay = vbx + vx - wz * sy, vby + vy + wz * sx
+        v_abs = absolute_surface_velocity(v_base, sensor_xy, (vx, vy, wz))
         if twist_cov is not None:
-            jac = point_velocity_jacobian(sensor_xy)
-            extra = jac @ twist_cov @ jac.T
-            pxx, pxy, pyy = pxx + extra[0, 0], pxy + extra[0, 1], pyy + extra[1, 1]
-        status.last_abs_velocity = np.array([ax, ay])
-        half_tr, det = 0.5 * (pxx + pyy), pxx * pyy - pxy * pxy
-        status.last_sigma_mps = math.sqrt(half_tr + math.sqrt(max(0.0, half_tr ** 2 - det)))
-
-        cy, sy_ = math.cos(yaw), math.sin(yaw)
-        px, py = x + cy * sx - sy_ * sy, y + sy_ * sx + cy * sy
-        (dx, dy), (nx, ny) = self._line_dir, self._line_normal
-        rx, ry = px - self._line_center[0], py - self._line_center[1]
-        u_along, u_across = abs(rx * dx + ry * dy), abs(rx * nx + ry * ny)
-        hl, hw, m = 0.5 * self.line.length, 0.5 * self.line.width, cfg.sensor_margin_m
-        inner = u_along <= hl - m and u_across <= hw - m
-        outer = u_along <= hl + m and u_across <= hw + m
-        status.over_line = inner
-        if not inner and outer:
+            cov_base = cov_base + point_velocity_covariance(sensor_xy, twist_cov)
+        status.last_abs_velocity = v_abs
+        status.last_sigma_mps = largest_sigma(cov_base)
+        place = classify_over_line(self.line, sensor_position_in_map((x, y, yaw), sensor_xy),
+                                   self.config.sensor_margin_m)
+        status.over_line = place == OVER_LINE
+        if place == EDGE:
             status.edge += 1
             status.last_status = EDGE
             return EDGE
-        if not inner:
+        if place == FLOOR:
             # static floor: the absolute velocity must be zero (checks the robot's velocity)
-            nis = (pyy * ax * ax - 2 * pxy * ax * ay + pxx * ay * ay) / det / 2.0
+            # (per degree of freedom: 1 when healthy)
+            nis = normalised_squared_error(v_abs, cov_base) / 2.0
             status.consistency = 0.98 * status.consistency + 0.02 * nis
             status.floor += 1
             status.last_status = FLOOR
             return FLOOR
-        # the line's direction and normal in base axes: R(yaw)^T d
-        dbx, dby = cy * dx + sy_ * dy, -sy_ * dx + cy * dy
-        nbx, nby = cy * nx + sy_ * ny, -sy_ * nx + cy * ny
-        along = dbx * ax + dby * ay
-        cross = nbx * ax + nby * ay
-        r_along = dbx * dbx * pxx + 2 * dbx * dby * pxy + dby * dby * pyy
-        r_cross = nbx * nbx * pxx + 2 * nbx * nby * pxy + nby * nby * pyy
+        return self._use_over_line(status, t, v_abs, cov_base, yaw)
+
+    def _reading_in_base(self, name, t, v_rel, cov, quality):
+        """A sensor-frame reading as ``(v (2,), cov (2, 2), sensor_xy (2,))`` in base axes
+        (covariance defaulted, floored and down-weighted by quality), or a reject reason."""
+        cfg = self.config
+        mount = self._mounts.get(name)
+        if mount is None:
+            return NO_TRANSFORM
+        ux, uy = float(v_rel[0]), float(v_rel[1])
+        if not (math.isfinite(t) and math.isfinite(ux) and math.isfinite(uy)):
+            return NOT_FINITE
+        weight = quality_weight(quality, cfg.min_quality, cfg.full_quality)
+        if weight <= 0.0:
+            return LOW_QUALITY
+        cov_sensor = reading_covariance(cov, cfg.default_measurement_sigma_mps)
+        if cov_sensor is None:
+            return NOT_FINITE
+        rot, sensor_xy = mount
+        # rotation only for vectors; the z row of the flow is zero
+        rot2 = rot[:2, :2]
+        cov_base = floored_covariance(rotate_covariance(rot2, cov_sensor),
+                                      cfg.min_measurement_sigma_mps) / weight
+        return rot2 @ np.array([ux, uy]), cov_base, sensor_xy
+
+    def _use_over_line(self, status, t, v_abs, cov, yaw):
+        """A measurement over the line: gated on its cross component, then to the detector and
+        to the next update's fused batch."""
+        along, cross, r_along, r_cross = split_along_line(v_abs, cov, yaw, self.line)
         nis_cross = cross * cross / r_cross
         status.consistency = 0.98 * status.consistency + 0.02 * nis_cross
-        if nis_cross > cfg.cross_gate_sigma ** 2:
-            return reject(INCONSISTENT)
+        if nis_cross > self.config.cross_gate_sigma ** 2:
+            return self._reject(status, INCONSISTENT)
         self._pending.append((t, along, r_along))
         # the detector sees every measurement (the same evidence as the fused batch, but a
         # change point to the measurement, not to the update period)
@@ -508,31 +590,19 @@ class SurfaceVelocityEstimator:
 
     # ----------------------------------------------------------------------------- output
     def update(self, t):
-        """Step the filter and the detector to time t and compute the per-wheel output."""
+        """Step the filter and the detector to time t and compute the per-wheel output.
+
+        A time more than TIME_JUMP_BACK_S before the previous update's (a restarted simulation,
+        a bag played again) first resets the estimator (:meth:`reset`, counted in
+        ``time_resets``).
+        """
         cfg = self.config
-        if self._deferred:
-            oldest = t - cfg.max_velocity_age_s
-            for name, stamp, *_ in self._deferred:
-                if stamp < oldest:
-                    self._reject(self.sensors[name], NO_ROBOT_STATE)
-            self._deferred = [m for m in self._deferred if m[1] >= oldest]
-        n = len(self.wheel_names)
-        raw, raw_var = math.nan, math.nan
-        if self._pending:
-            _, values, variances = zip(*self._pending, strict=True)
-            self._pending = []
-            z, r = fuse_measurements(values, variances)
-            self.filter.step(t, z, r)
-            if self._changed and cfg.reset_on_change:
-                # a detected change restarts the low pass: at the mean since the change point
-                # when the line starts, at zero when it has stopped
-                det = self.detector
-                self.filter.reset(det.change_mean if det.moving and det.change_mean is not None
-                                  else 0.0)
-            raw, raw_var = z, r
-            self._changed = False
-        else:
-            self.filter.step(t)
+        if self._last_update_t is not None and t < self._last_update_t - TIME_JUMP_BACK_S:
+            self.reset()
+            self.time_resets += 1
+        self._last_update_t = t
+        self._expire_deferred(t)
+        raw, raw_var = self._step_filter(t)
         self.updates += 1
         speed_var = self.filter.variance(t)
         moving = self.detector.moving
@@ -542,33 +612,70 @@ class SurfaceVelocityEstimator:
         ref_t = t if cfg.velocity_from_odom or not self._vel_t else min(t, self._vel_t[-1])
         line_age = math.inf if self._last_used_t is None else ref_t - self._last_used_t
         line_fresh = line_age <= cfg.max_age_s
-
         robot = self.robot_state_at(t)
-        odom_fresh = robot is not None
-        velocity = np.zeros((n, 2))
-        covariance = np.tile(np.eye(2) * cfg.off_line_sigma_mps ** 2, (n, 1, 1))
-        direction = np.full(2, math.nan)
-        if odom_fresh:
-            x, y, yaw = robot[:3]
-            rot_map = _rot2(yaw)
-            wheels_map = np.array([x, y]) + self.wheel_xy @ rot_map.T
-            half = 0.5 * cfg.wheel_hysteresis_m
-            enter = self.line.contains(wheels_map, margin=-half)
-            stay = self.line.contains(wheels_map, margin=half)
-            self._on_line = np.where(self._on_line, stay, enter)
-            direction = rot_map.T @ self.line.direction
-            normal = rot_map.T @ self.line.normal
-            cov_on = (speed_var * np.outer(direction, direction)
-                      + cfg.cross_line_sigma_mps ** 2 * np.outer(normal, normal))
-            velocity[self._on_line] = speed * direction
-            covariance[self._on_line] = cov_on
-            stale = self._on_line & (not line_fresh)
+        velocity, covariance, direction = self._wheel_output(robot, speed, speed_var)
+        if robot is None:
+            stale = np.ones(len(self.wheel_names), dtype=bool)
         else:
-            stale = np.ones(n, dtype=bool)
+            stale = self._on_line & (not line_fresh)
         on_line = self._on_line.copy()
         return SurfaceEstimate(
             stamp=t, wheel_names=self.wheel_names, velocity=velocity, covariance=covariance,
             on_line=on_line, line_moving=on_line & moving, stale=stale,
             line_state_moving=moving, line_speed=self.filter.speed, line_speed_var=speed_var,
             raw_speed=raw, raw_speed_var=raw_var, line_direction=direction,
-            odom_fresh=odom_fresh, line_fresh=line_fresh, line_age_s=line_age)
+            odom_fresh=robot is not None, line_fresh=line_fresh, line_age_s=line_age)
+
+    def _expire_deferred(self, t):
+        """Measurements that waited longer than max_velocity_age_s are lost (NO_ROBOT_STATE)."""
+        if not self._deferred:
+            return
+        oldest = t - self.config.max_velocity_age_s
+        for name, stamp, *_ in self._deferred:
+            if stamp < oldest:
+                self._reject(self.sensors[name], NO_ROBOT_STATE)
+        self._deferred = [m for m in self._deferred if m[1] >= oldest]
+
+    def _step_filter(self, t):
+        """Fuse the measurements accepted since the last update and step the filter to t;
+        returns the fused measurement and its variance (nan, nan without one)."""
+        if not self._pending:
+            self.filter.step(t)
+            return math.nan, math.nan
+        values = [m[1] for m in self._pending]
+        variances = [m[2] for m in self._pending]
+        self._pending = []
+        z, r = fuse_measurements(values, variances)
+        self.filter.step(t, z, r)
+        if self._changed and self.config.reset_on_change:
+            # a detected change restarts the low pass: at the mean since the change point
+            # when the line starts, at zero when it has stopped
+            det = self.detector
+            self.filter.reset(det.change_mean if det.moving and det.change_mean is not None
+                              else 0.0)
+        self._changed = False
+        return z, r
+
+    def _wheel_output(self, robot, speed, speed_var):
+        """Per-wheel velocity (N, 2), covariance (N, 2, 2) and the line's direction in base
+        axes; updates the on-line flags (with hysteresis) when the robot's pose is known."""
+        cfg = self.config
+        n = len(self.wheel_names)
+        velocity = np.zeros((n, 2))
+        covariance = np.tile(np.eye(2) * cfg.off_line_sigma_mps ** 2, (n, 1, 1))
+        if robot is None:
+            return velocity, covariance, np.full(2, math.nan)
+        x, y, yaw = robot[:3]
+        rot_map = rotation_2d(yaw)
+        wheels_map = np.array([x, y]) + self.wheel_xy @ rot_map.T
+        half = 0.5 * cfg.wheel_hysteresis_m
+        enter = self.line.contains(wheels_map, margin=-half)
+        stay = self.line.contains(wheels_map, margin=half)
+        self._on_line = np.where(self._on_line, stay, enter)
+        direction = rot_map.T @ self.line.direction
+        normal = rot_map.T @ self.line.normal
+        cov_on = (speed_var * np.outer(direction, direction)
+                  + cfg.cross_line_sigma_mps ** 2 * np.outer(normal, normal))
+        velocity[self._on_line] = speed * direction
+        covariance[self._on_line] = cov_on
+        return velocity, covariance, direction
