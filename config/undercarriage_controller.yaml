@@ -33,6 +33,9 @@ limits:
   align_zero_speed_error: 1.3 # rad, ... and not at all from this one
   wheel_deadband: 0.002       # m/s, a wheel with a smaller command holds its angle and stops
   twist_deadband: 0.0001      # m/s, rad/s
+  max_surface_speed: 1.0      # m/s, a surface velocity faster than this at any wheel is refused
+                              # (5x the fastest line, 0.20 m/s): the last plausible one is kept
+                              # until surface_timeout, then the wheels brake as for stale data
 
 safety:
   cmd_timeout: 0.5            # s, no twist for this long -> zero twist (hold position)

@@ -259,6 +259,42 @@ class TestSafety(unittest.TestCase):
         np.testing.assert_allclose(out.drive_velocity, 0.0)
         np.testing.assert_allclose(out.steer_velocity, 0.0)
 
+    def test_implausible_surface_velocity_is_refused(self):
+        # issue 10 item 6: a surface velocity of 100 m/s drove the wheels at the motor limit
+        ctrl = make_controller()
+        v_s = np.tile([100.0, 0.0], (4, 1))
+        out, _, _ = run(ctrl, 1.0, twist=(0, 0, 0), surface=v_s)
+        self.assertLess(np.abs(out.drive_velocity).max(), 0.01 * GEOMETRY.drive_rate_limit)
+        self.assertEqual(out.status, ERROR)       # nothing plausible arrived: braking
+        self.assertEqual(ctrl.implausible_surface, 50)
+        self.assertEqual(ctrl.refused_surface, 50)
+        # one wheel is enough, whether it is on the line or not
+        self.assertFalse(ctrl.set_surface_velocity(1.0, [[0.1, 0], [0, 0], [0, 0], [0, -1.5]],
+                                                   [True, True, False, False]))
+
+    def test_implausible_glitch_keeps_the_last_velocity_then_brakes(self):
+        ctrl = make_controller(max_surface_speed=1.0, surface_timeout=0.25)
+        v_s = np.tile([0.2, 0.0], (4, 1))
+        out, steering, t = run(ctrl, 1.0, twist=(0, 0, 0), surface=v_s)
+        for _ in range(5):                        # 0.1 s of a broken sensor
+            self.assertFalse(ctrl.set_surface_velocity(t, v_s * 500, np.ones(4, dtype=bool)))
+            ctrl.set_command(t, 0.0, 0.0, 0.0)
+            out = ctrl.update(t, steering.angles)
+            steering.apply(out, DT)
+            t += DT
+        self.assertEqual(out.status, OK)          # still compensating with the last good one
+        np.testing.assert_allclose(out.wheel_velocity, -v_s, atol=1e-9)
+        for _ in range(10):                       # past the surface timeout: brake
+            ctrl.set_surface_velocity(t, v_s * 500, np.ones(4, dtype=bool))
+            out = ctrl.update(t, steering.angles)
+            t += DT
+        self.assertEqual(out.status, ERROR)
+        np.testing.assert_allclose(out.drive_velocity, 0.0)
+        self.assertEqual(ctrl.implausible_surface, 15)
+        # a plausible one brings compensation back
+        ctrl.set_surface_velocity(t, v_s, np.ones(4, dtype=bool))
+        self.assertEqual(ctrl.update(t, steering.angles).status, OK)
+
     def test_wheel_on_line_flagged_stale_brakes(self):
         ctrl = make_controller()
         ctrl.set_command(0.0, 0.2, 0.0, 0.0)

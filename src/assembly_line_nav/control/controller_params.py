@@ -32,6 +32,7 @@ CONTROLLER_PARAMS = {
     'max_linear_accel': ('limits', 'm/s^2', _POSITIVE),
     'max_angular_accel': ('limits', 'rad/s^2', _POSITIVE),
     'max_wheel_accel': ('limits', 'm/s^2', _POSITIVE),
+    'max_surface_speed': ('limits', 'm/s', _POSITIVE),
     'align_full_speed_error': ('limits', 'rad', {'low': 0.0, 'high': math.pi}),
     'align_zero_speed_error': ('limits', 'rad', {'low': 0.0, 'high': math.pi}),
     'wheel_deadband': ('limits', 'm/s', _NON_NEGATIVE),

@@ -14,6 +14,11 @@ sees a step that saturates its motors; all wheels scaled together when one satur
 
 Safety: non-finite commands are refused; a command timeout brings the twist to zero; stale
 surface data (or a wheel on the line flagged stale) brakes every wheel relative to its floor.
+A surface velocity message that is non-finite or implausible (faster than
+``max_surface_speed`` at any wheel) is refused as a whole and counted: the last plausible one
+stays in use until it is ``surface_timeout`` old, then the controller brakes as for stale data.
+So one glitch changes nothing, a broken sensor stops the robot relative to the floor under each
+wheel within ``surface_timeout``, and no refused value ever reaches the wheels.
 
 The class is pure: time is passed in, nothing here imports rospy.
 """
@@ -64,6 +69,9 @@ class ControllerConfig:
     cmd_timeout: float = 0.5             # s, no command for this long -> zero twist
     surface_timeout: float = 0.25        # s, surface velocity older than this is stale
     max_dt: float = 0.1                  # s, longer gaps between cycles reset the loop state
+    # A surface faster than this at any wheel is a broken sensor or estimate, not a line
+    # (the scenarios' fastest line is 0.20 m/s; the robot's maximum is 1.2 m/s).
+    max_surface_speed: float = 1.0       # m/s
     # Steering candidate hysteresis (cob getWeightedDelta).
     flip_weight_measured: float = 0.6
     flip_weight_previous: float = 0.4
@@ -71,7 +79,8 @@ class ControllerConfig:
     def validate(self):
         positive = ('spring', 'damp', 'virt_mass', 'd_phi_max', 'dd_phi_max', 'max_linear_speed',
                     'max_angular_speed', 'max_linear_accel', 'max_angular_accel',
-                    'max_wheel_accel', 'cmd_timeout', 'surface_timeout', 'max_dt')
+                    'max_wheel_accel', 'cmd_timeout', 'surface_timeout', 'max_dt',
+                    'max_surface_speed')
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -140,7 +149,8 @@ class UndercarriageController:
         self._surface_stale = np.zeros(self.n, dtype=bool)
         self._surface_time = None
         self.refused_commands = 0
-        self.refused_surface = 0
+        self.refused_surface = 0          # non-finite, wrong shape or implausible
+        self.implausible_surface = 0      # of those: faster than max_surface_speed
         self.timeouts = 0
         self._timed_out = False
         self.reset()
@@ -160,10 +170,15 @@ class UndercarriageController:
 
     def set_surface_velocity(self, now, velocity_xy, on_line, stale=None):
         """Store the absolute surface velocity (N, 2) at each contact point, in base_footprint,
-        valid at ``now``. ``on_line``/``stale`` are (N,) flags. Returns False when refused."""
+        valid at ``now``. ``on_line``/``stale`` are (N,) flags. Returns False when refused
+        (non-finite, or faster than ``max_surface_speed`` at a wheel: see the module's Safety)."""
         v = np.asarray(velocity_xy, dtype=float)
         if v.shape != (self.n, 2) or not np.all(np.isfinite(v)):
             self.refused_surface += 1
+            return False
+        if np.max(np.hypot(v[:, 0], v[:, 1])) > self.config.max_surface_speed:
+            self.refused_surface += 1
+            self.implausible_surface += 1
             return False
         self._surface = v
         self._surface_on_line = np.asarray(on_line, dtype=bool).reshape(self.n)

@@ -161,7 +161,10 @@ class UndercarriageControllerNode:
             self.surface_stamp_ns = max(self.surface_stamp_ns, msg.header.stamp.to_nsec())
             self.lock.notify_all()
         if not ok:
-            rospy.logerr_throttle(1.0, 'refused a non-finite surface velocity')
+            rospy.logerr_throttle(
+                1.0, 'refused a surface velocity message: non-finite, or faster than '
+                f'~limits/max_surface_speed ({self.core.config.max_surface_speed} m/s) at a '
+                f'wheel: {np.round(velocity, 3).tolist()}')
 
     def on_joint_states(self, msg):
         if self.steer_index is None or len(msg.name) != self._names_len:
@@ -250,6 +253,7 @@ class UndercarriageControllerNode:
                   'mean cycle time ms': f'{mean_ms:.3f}',
                   'refused commands': self.core.refused_commands,
                   'refused surface messages': self.core.refused_surface,
+                  'implausible surface messages': self.core.implausible_surface,
                   'command timeouts': self.core.timeouts,
                   'lock-stepped input misses': self.sync_misses}
         status.values = [KeyValue(k, str(v)) for k, v in values.items()]
