@@ -10,6 +10,7 @@ import unittest
 
 import numpy as np
 
+from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, default_urdf_path, load_urdf
 from assembly_line_nav.sensing.encoder_protocol import EncoderLineParser, SurfaceSpeedEstimator
 from assembly_line_nav.sensing.mavlink_flow import (
     MSG_ID_OPTICAL_FLOW,
@@ -20,7 +21,11 @@ from assembly_line_nav.sensing.optical_flow_velocity import (
     FlowVelocityConfig,
     FlowVelocityConverter,
 )
-from assembly_line_nav.sim.serial_devices import SimulatedEncoderDevice, SimulatedPX4Flow
+from assembly_line_nav.sim.serial_devices import (
+    SimulatedEncoderDevice,
+    SimulatedPX4Flow,
+    description_optic_height,
+)
 
 
 class Host:
@@ -81,6 +86,7 @@ class PtyCase(unittest.TestCase):
 
 class SimulatedPX4FlowTest(PtyCase):
     def velocities(self, frames, **cfg):
+        cfg.setdefault("mount_height_m", description_optic_height())   # the device's default
         conv = FlowVelocityConverter(FlowVelocityConfig(**cfg))
         out = []
         for f in frames:
@@ -100,6 +106,23 @@ class SimulatedPX4FlowTest(PtyCase):
         self.assertTrue(os.readlink(self.path).startswith("/dev/pts/"))
         dev.close()
         self.assertFalse(os.path.lexists(self.path))
+
+    def test_mount_height_defaults_to_the_robot_description_and_scales_the_flow(self):
+        geometry = load_urdf(default_urdf_path())
+        self.assertEqual(description_optic_height(), geometry.frame(OPTIC_NAMES[0]).xyz[2])
+        dev = self.px4flow()
+        self.assertEqual(dev.mount_height_m, description_optic_height())
+        dev.close()
+        flows = {}
+        for height in (0.1, 0.2):     # same ground motion, same noise draws: flow ~ 1 / height
+            dev = self.px4flow(seed=3, mount_height_m=height, noise_sigma_mps=0.0)
+            frames, _ = self.drive(dev, self.host(), 0.2, [0.2, 0.1])
+            flows[height] = [(f.message.flow_x, f.message.flow_y) for f in frames
+                             if f.msgid == MSG_ID_OPTICAL_FLOW]
+            dev.close()
+        np.testing.assert_allclose(np.array(flows[0.1]), 2 * np.array(flows[0.2]), atol=1)
+        v = self.velocities(frames, mount_height_m=0.2)   # read back at the height it has
+        np.testing.assert_allclose(v.mean(axis=0), [0.2, 0.1], atol=0.002)
 
     def test_refuses_to_replace_a_regular_file(self):
         with open(self.path, "w") as f:

@@ -14,18 +14,18 @@ world frame, its angular velocity in the body frame; the belt coordinate is wrap
 uniform, so contacts do not notice) while the cars are moved by the belt's unwrapped travel;
 every ``mj_*`` call must come from one thread.
 """
-import math
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from assembly_line_nav.common.robot_geometry import parse_urdf
+from assembly_line_nav.common.se2 import rotation_2d, wrap_angle, yaw_from_quaternion
 
 from .encoder_model import EncoderModel, EncoderSpec
 from .lidar import LaserScanner, ScanSpec
 from .mjcf_builder import BELT_ACTUATOR, BELT_JOINT, ROBOT_ROOT, ModelOptions, build_mjcf
-from .motor_models import VelocityServoBank, wrap_to_pi
+from .motor_models import VelocityServoBank
 
 # Encoder resolutions of the Rob@Work 3 drives (reference driver config): drive 4096 counts x
 # gear 21, steering 8000 counts x belt 4, per joint revolution.
@@ -61,17 +61,6 @@ class SimConfig:
         self.drive_encoder.validate('drive')
         self.scan.validate()
         self.model.validate()
-
-
-def yaw_of_quat(q):
-    """Yaw (rad) of a (w, x, y, z) quaternion."""
-    w, x, y, z = q
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
-def rotation_2d(yaw):
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
 
 
 def wrap_along(x, length):
@@ -211,7 +200,8 @@ class LineSimulation:
     def base_pose(self):
         """(x, y, yaw) of base_footprint in map."""
         q = self.data.qpos[self._base_q:self._base_q + 7]
-        return float(q[0]), float(q[1]), yaw_of_quat(q[3:7])
+        w, x, y, z = q[3:7]         # MuJoCo's order
+        return float(q[0]), float(q[1]), yaw_from_quaternion(x, y, z, w)
 
     def base_pose_3d(self):
         """(position (3,), quaternion (w, x, y, z)) of base_footprint in map."""
@@ -252,7 +242,7 @@ class LineSimulation:
         p = self.data.qpos[self._jq].copy()
         v = self.data.qvel[self._jv].copy()
         n = self.geometry.num_wheels
-        p[:n] = wrap_to_pi(p[:n])
+        p[:n] = wrap_angle(p[:n])
         return p, v
 
     def measured_joint_state(self):

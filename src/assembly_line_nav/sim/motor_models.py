@@ -6,8 +6,6 @@ MuJoCo ``<velocity>`` actuator whose gain and torque limit (``forcerange``) are 
 builder. Before the first command, and whenever a command is refused, the target is zero, so the
 wheels are held by their servos. Pure numpy; time steps are passed in.
 """
-import math
-
 import numpy as np
 
 
@@ -61,7 +59,3 @@ class VelocityServoBank:
         out = self.outputs + np.clip(self.targets - self.outputs, -k, k)
         self.outputs = out[-1].copy()
         return out
-
-
-def wrap_to_pi(angle):
-    return (np.asarray(angle, dtype=float) + math.pi) % (2 * math.pi) - math.pi

@@ -30,11 +30,24 @@ import numpy as np
 from assembly_line_nav.sensing import mavlink_flow as mav
 from assembly_line_nav.sensing.encoder_protocol import format_boot_line, format_sample_line
 from assembly_line_nav.sensing.optical_flow_velocity import DEFAULT_FOCAL_LENGTH_PX
+from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 
 #: Tiles the PX4Flow firmware matches per frame (5x5) and how many must match for a flow.
 PX4FLOW_TILES = 25
 PX4FLOW_MIN_TILES = 11
 INT16_MAX = 32767
+
+
+def description_optic_height() -> float:
+    """Height (m) of the optic-flow frames above the floor in the package's robot description
+    (all four sensors sit at one height; a ValueError if they do not)."""
+    from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, default_urdf_path, load_urdf
+    geometry = load_urdf(default_urdf_path())
+    heights = {float(geometry.frame(name).xyz[2]) for name in OPTIC_NAMES}
+    if len(heights) != 1:
+        raise ValueError(f"the optic frames sit at different heights {sorted(heights)}: "
+                         "give mount_height_m")
+    return heights.pop()
 
 
 class PtyDevice:
@@ -177,8 +190,11 @@ class SimulatedPX4Flow(_PtyBackedDevice):
     :param rate_hz: OPTICAL_FLOW messages per second of sim time (the 2013 firmware sent about
         125 Hz).
     :param focal_length_px: focal length in binned pixels.
-    :param mount_height_m: height above the floor.
-    :param noise_sigma_mps: velocity noise per axis (1 sigma) at full texture.
+    :param mount_height_m: height of the lens above the floor, m; None: the height of the
+        optic frames in the package's robot description (line_sim passes the height of each
+        sensor's own frame).
+    :param noise_sigma_mps: velocity noise per axis (1 sigma) at full texture, m/s (default:
+        the paper's measurement sigma; line_sim passes its ``~px4flow_noise_sigma_mps``).
     :param mavlink_version: 1 (as the firmware) or 2 (with the flow_rate extension fields,
         trailing zeros truncated).
     :param send_rad: send OPTICAL_FLOW_RAD instead of OPTICAL_FLOW.
@@ -187,9 +203,12 @@ class SimulatedPX4Flow(_PtyBackedDevice):
     """
 
     def __init__(self, link_path: str, seed: int = 0, rate_hz: float = 100.0,
-                 focal_length_px: float = DEFAULT_FOCAL_LENGTH_PX, mount_height_m: float = 0.184,
-                 noise_sigma_mps: float = 0.03, mavlink_version: int = 1, send_rad: bool = False,
-                 sensor_id: int = 77, heartbeat_hz: float = 1.0):
+                 focal_length_px: float = DEFAULT_FOCAL_LENGTH_PX,
+                 mount_height_m: float | None = None,
+                 noise_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS, mavlink_version: int = 1,
+                 send_rad: bool = False, sensor_id: int = 77, heartbeat_hz: float = 1.0):
+        if mount_height_m is None:
+            mount_height_m = description_optic_height()
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
         if mavlink_version not in (1, 2):
