@@ -1,6 +1,8 @@
 # Parameters of line_sim, the MuJoCo moving-line simulator (SI units; angles in degrees where
-# the name says _deg). A missing key takes the default given here (see scripts/line_sim and
-# src/assembly_line_nav/sim/sim_params.py); an unknown key is an error at start-up.
+# the name says _deg). A missing key takes the default given here (see
+# src/assembly_line_nav/nodes/line_sim.py and sim/sim_params.py); a mistyped name at any depth,
+# a wrong type (true for a number, "false" for a bool), NaN or infinity stops the node at
+# start-up with one line naming the parameter (exit status 2).
 # Scenario files (config/scenarios/*.yaml) override any of these under their `line_sim:` key.
 
 # The hall: a world file (absolute, or relative to the package) or an inline dictionary.
@@ -76,5 +78,7 @@ marker_rate: 10.0                  # Hz sim
 px4flow_devices: false             # one pty per optic frame: <device_dir>/optic_fl, ...
 encoder_device: false              # <device_dir>/surface_encoder (the treadmill's ground truth)
 device_dir: /tmp/assembly_line_nav_devices
+# Each simulated PX4Flow sits at the height of its optic frame in the robot description.
+px4flow_noise_sigma_mps: 0.03      # m/s, velocity noise per axis (1 sigma) at full texture
 texture_quality: 1.0               # 0..1, floor texture seen by the optic-flow sensors
 texture_patches: []                # [[x_min, y_min, x_max, y_max, quality], ...] in map

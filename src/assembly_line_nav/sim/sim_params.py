@@ -1,21 +1,25 @@
 """line_sim's parameters: plain dicts (as rospy returns ~params) to checked settings.
 
-Every value is validated here, once, at start-up; a bad one raises :class:`SimParamError` with a
-message naming the parameter and what it should be, and unknown keys are refused (they are
-usually typos). No rospy: the node passes ``rospy.get_param('~', {})`` in.
+Every value is read once, at start-up, through one ParamReader (strict types: no bool for a
+number or a number for a bool, no NaN or infinity, bounds), and
+:func:`settings_from_params` ends with its ``check_unknown()``, so that a mistyped name at any
+depth (``motors/drive_kw``, ``line_speed/ramp``) stops the node. A bad value raises
+:class:`~assembly_line_nav.ros.params.ConfigError` with one line naming the parameter, the value
+and what is allowed. No rospy: the node passes ``rospy.get_param('~', {})`` in.
 """
 import math
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
+
+from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, coerce
+from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 
 from .encoder_model import EncoderSpec
-from .lidar import ScanSpec
-from .line_simulation import DRIVE_COUNTS_PER_REV, STEER_COUNTS_PER_REV, SimConfig
+from .line_simulation import SimConfig
 from .mjcf_builder import ModelOptions
 
-
-class SimParamError(ValueError):
-    """A line_sim parameter is missing or malformed; the message says which and what to fix."""
+#: ~world when it is not set (relative to the package).
+DEFAULT_WORLD = 'config/worlds/assembly_hall.yaml'
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,8 @@ class NodeSettings:
     texture_quality: float = 1.0
     texture_patches: tuple = ()
     device_faults: tuple = ()                   # DeviceFault, in the order given
+    px4flow_noise_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS   # m/s, at full texture
+    robot_description_param: str = 'robot_description'
 
     def texture_quality_at(self, x, y):
         for p in self.texture_patches:
@@ -91,53 +97,11 @@ class NodeSettings:
         return self.texture_quality
 
 
-_TOP_KEYS = {
-    'world', 'line_speed', 'cars', 'start_pose', 'seed', 'control_period', 'timestep',
-    'settle_time', 'real_time_factor', 'lockstep', 'command_timeout', 'startup_timeout',
-    'wait_for_controller', 'wait_for_subscribers', 'wait_for_messages', 'message_timeout',
-    'command_hold_time', 'max_waiting_misses',
-    'motors', 'encoders', 'scan', 'belt', 'surface_velocity_covariance',
-    'publish_ground_truth_tf', 'publish_markers', 'marker_rate', 'px4flow_devices',
-    'encoder_device', 'device_dir', 'texture_quality', 'texture_patches', 'device_faults',
-    'robot_description_param'}
-_MOTOR_KEYS = {'steer_kv', 'drive_kv', 'steer_accel_limit', 'drive_accel_limit',
-               'steer_armature', 'drive_armature', 'steer_damping', 'drive_damping',
-               'friction', 'wheel_solref'}
-_ENCODER_KEYS = {'steer_counts_per_rev', 'drive_counts_per_rev', 'steer_position_noise',
-                 'drive_position_noise', 'steer_velocity_noise', 'drive_velocity_noise',
-                 'steer_velocity_resolution', 'drive_velocity_resolution'}
-_SCAN_KEYS = {'rate', 'beams', 'fov_deg', 'range_min', 'range_max', 'range_noise'}
-_BELT_KEYS = {'mass', 'kv', 'wrap', 'floor_gap', 'wall_height', 'floor_margin'}
 
-
-def _check_keys(section, cfg, allowed):
-    if not isinstance(cfg, dict):
-        raise SimParamError(f'~{section} must be a dictionary, got {cfg!r}')
-    unknown = set(cfg) - allowed
-    if unknown:
-        raise SimParamError(f'~{section}: unknown keys {sorted(unknown)}; known: {sorted(allowed)}')
-
-
-def _num(cfg, key, default, what, minimum=None, positive=False):
-    value = cfg.get(key, default)
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise SimParamError(f'~{what}{key} must be a number, got {value!r}') from None
-    if not math.isfinite(value):
-        raise SimParamError(f'~{what}{key} must be finite, got {value}')
-    if positive and not value > 0:
-        raise SimParamError(f'~{what}{key} must be > 0, got {value}')
-    if minimum is not None and value < minimum:
-        raise SimParamError(f'~{what}{key} must be >= {minimum}, got {value}')
-    return value
-
-
-def _bool(cfg, key, default):
-    value = cfg.get(key, default)
-    if not isinstance(value, bool):
-        raise SimParamError(f'~{key} must be true or false, got {value!r}')
-    return value
+#: Bounds for ParamReader.get / coerce.
+POSITIVE = {'low': 0.0, 'low_inclusive': False}
+NON_NEGATIVE = {'low': 0.0}
+UNIT_INTERVAL = {'low': 0.0, 'high': 1.0}
 
 
 def resolve_path(path, package_dir):
@@ -147,183 +111,230 @@ def resolve_path(path, package_dir):
     return os.path.join(package_dir, path)
 
 
+def _numbers(name, value, count, what):
+    """``count`` finite numbers (a list of them); ConfigError naming ``~name``."""
+    if not isinstance(value, (list, tuple)) or len(value) != count:
+        raise ConfigError(f'~{name} must be {what}, got {value!r}')
+    return tuple(coerce(f'{name}[{k}]', v, float) for k, v in enumerate(value))
+
+
+def _entries(reader, name):
+    """The list ``~name`` (empty when unset)."""
+    value = reader.get(name, None, list)
+    return [] if value is None else value
+
+
 def settings_from_params(params, package_dir=''):
-    """:class:`NodeSettings` from the node's private parameter dictionary."""
-    _check_keys('', params, _TOP_KEYS)
-    world = params.get('world', 'config/worlds/assembly_hall.yaml')
-    world_path, world_inline = '', None
-    if isinstance(world, str):
-        world_path = resolve_path(world, package_dir)
-        if not os.path.isfile(world_path):
-            raise SimParamError(f'~world: file {world_path} does not exist')
-    elif isinstance(world, dict):
-        world_inline = world
-    else:
-        raise SimParamError(f'~world must be a file path or a world dictionary, got {world!r}')
+    """:class:`NodeSettings` from the node's private parameter dictionary; ConfigError on a bad
+    value or a name that is not a parameter (at any depth)."""
+    reader = ParamReader(params)
+    d = NodeSettings()
+    world_path, world_inline = _read_world(reader, params, package_dir)
+    sim = _read_sim_config(reader)
+    faults = _read_device_faults(reader)
+    values = dict(
+        world_path=world_path, world=world_inline, line_speed=_read_line_speed(reader, params),
+        cars=_read_cars(reader), start_pose=_read_start_pose(reader),
+        seed=reader.get('seed', d.seed, int, **NON_NEGATIVE), sim=sim,
+        wait_for_subscribers=_read_subscribers(reader),
+        wait_for_messages=tuple(_read_topics(reader)),
+        texture_patches=tuple(_read_texture_patches(reader)), device_faults=faults)
+    values.update(_read_scalars(reader, d))
+    for fault in faults:
+        needs = 'encoder_device' if fault.device == 'surface_encoder' else 'px4flow_devices'
+        if not values[needs]:
+            raise ConfigError(f'~device_faults on {fault.device} needs ~{needs}: true')
+    reader.check_unknown()
+    return NodeSettings(**values)
 
-    line_speed = params.get('line_speed', {'on_speed': 0.0})
-    if not isinstance(line_speed, dict) or 'on_speed' not in line_speed:
-        raise SimParamError('~line_speed must be a dictionary with at least on_speed (m/s), '
-                            'e.g. {on_speed: 0.1, ramp_time: 1.0, schedule: [[0.0, on]]}')
 
-    cars = params.get('cars')
-    if cars is not None:
-        try:
-            cars = tuple(tuple(float(v) for v in c) for c in cars)
-        except (TypeError, ValueError):
-            raise SimParamError(f'~cars must be a list of [x_along, length, width, height], '
-                                f'got {cars!r}') from None
-        if any(len(c) != 4 for c in cars):
-            raise SimParamError(f'~cars entries are [x_along, length, width, height]: {cars}')
+#: The scalar parameters: name -> (kind, bounds), defaults from NodeSettings.
+_SCALARS = {
+    'real_time_factor': (float, NON_NEGATIVE), 'lockstep': (bool, {}),
+    'command_timeout': (float, POSITIVE), 'startup_timeout': (float, NON_NEGATIVE),
+    'wait_for_controller': (bool, {}), 'message_timeout': (float, POSITIVE),
+    'command_hold_time': (float, NON_NEGATIVE), 'max_waiting_misses': (int, {'low': 1}),
+    'surface_velocity_covariance': (float, NON_NEGATIVE),
+    'publish_ground_truth_tf': (bool, {}), 'publish_markers': (bool, {}),
+    'marker_rate': (float, POSITIVE), 'px4flow_devices': (bool, {}),
+    'encoder_device': (bool, {}), 'device_dir': (str, {}),
+    'texture_quality': (float, UNIT_INTERVAL),
+    'px4flow_noise_sigma_mps': (float, dict(NON_NEGATIVE, unit='m/s')),
+    'robot_description_param': (str, {}),
+}
 
-    pose = params.get('start_pose', [0.0, 0.0, 0.0])
-    try:
-        x, y, yaw_deg = (float(v) for v in pose)
-    except (TypeError, ValueError):
-        raise SimParamError(f'~start_pose must be [x_m, y_m, yaw_deg], got {pose!r}') from None
-    if not all(math.isfinite(v) for v in (x, y, yaw_deg)):
-        raise SimParamError(f'~start_pose must be finite, got {pose!r}')
 
-    motors = params.get('motors', {})
-    _check_keys('motors', motors, _MOTOR_KEYS)
-    encoders = params.get('encoders', {})
-    _check_keys('encoders', encoders, _ENCODER_KEYS)
-    scan = params.get('scan', {})
-    _check_keys('scan', scan, _SCAN_KEYS)
-    belt = params.get('belt', {})
-    _check_keys('belt', belt, _BELT_KEYS)
+def _read_scalars(reader, defaults):
+    return {name: reader.get(name, getattr(defaults, name), kind, **checks)
+            for name, (kind, checks) in _SCALARS.items()}
 
+
+def _read_world(reader, params, package_dir):
+    """(world_path, None) for a world file, ('', dict) for an inline world."""
+    world = params.get('world', DEFAULT_WORLD)
+    if isinstance(world, dict):
+        # read leaf by leaf, so that a mistyped key is refused; World.from_dict checks values
+        for name in ('frame_id', 'line/center', 'line/length', 'line/width', 'line/yaw_deg',
+                     'walls', 'obstacles', 'cars'):
+            reader.get(f'world/{name}', None, object)
+        return '', world
+    path = resolve_path(reader.get('world', DEFAULT_WORLD, str), package_dir)
+    if not os.path.isfile(path):
+        raise ConfigError(f'~world: file {path} does not exist (a world file, absolute or '
+                          'relative to the package, or an inline world dictionary)')
+    return path, None
+
+
+def _read_line_speed(reader, params):
+    """~line_speed checked key by key (SpeedProfile.from_dict builds it); unset: line off."""
+    if 'line_speed' not in params:
+        return dict(NodeSettings().line_speed)
+    if not isinstance(params['line_speed'], dict):
+        raise ConfigError('~line_speed must be a dictionary with at least on_speed (m/s), e.g. '
+                          f'{{on_speed: 0.1, ramp_time: 1.0}}, got {params["line_speed"]!r}')
+    out = {'on_speed': reader.get('line_speed/on_speed', REQUIRED, float, unit='m/s')}
+    for key, checks in (('ramp_time', NON_NEGATIVE), ('variation', {'low': 0.0, 'high': 0.1}),
+                        ('variation_period', POSITIVE)):
+        value = reader.get(f'line_speed/{key}', None, float, **checks)
+        if value is not None:
+            out[key] = value
+    schedule = reader.get('line_speed/schedule', None, list)
+    if schedule is not None:
+        out['schedule'] = [_switch(k, entry) for k, entry in enumerate(schedule)]
+    return out
+
+
+def _switch(k, entry):
+    """One ``~line_speed/schedule`` entry [t_s, on|off]."""
+    name = f'line_speed/schedule[{k}]'
+    if not isinstance(entry, (list, tuple)) or len(entry) != 2:
+        raise ConfigError(f'~{name} must be [t_s, on|off], got {entry!r}')
+    t = coerce(name + '[0]', entry[0], float, low=0.0, unit='s')
+    state = entry[1]
+    if isinstance(state, str) and state.lower() in ('on', 'off'):
+        return [t, state.lower()]
+    return [t, coerce(name + '[1]', state, bool)]
+
+
+def _read_cars(reader):
+    cars = reader.get('cars', None, list)
+    if cars is None:
+        return None
+    return tuple(_numbers(f'cars[{k}]', c, 4, '[x_along_m, length_m, width_m, height_m]')
+                 for k, c in enumerate(cars))
+
+
+def _read_start_pose(reader):
+    pose = reader.get('start_pose', [0.0, 0.0, 0.0], list)
+    x, y, yaw_deg = _numbers('start_pose', pose, 3, '[x_m, y_m, yaw_deg]')
+    return x, y, math.radians(yaw_deg)
+
+
+#: ~motors and ~belt keys of ModelOptions fields: key -> (field, bounds).
+_MODEL_KEYS = {
+    'motors/steer_kv': ('steer_kv', POSITIVE), 'motors/drive_kv': ('drive_kv', POSITIVE),
+    'motors/steer_armature': ('steer_armature', NON_NEGATIVE),
+    'motors/drive_armature': ('drive_armature', NON_NEGATIVE),
+    'motors/steer_damping': ('steer_damping', NON_NEGATIVE),
+    'motors/drive_damping': ('drive_damping', NON_NEGATIVE),
+    'motors/friction': ('friction', POSITIVE),
+    'belt/mass': ('belt_mass', POSITIVE), 'belt/kv': ('belt_kv', POSITIVE),
+    'belt/wrap': ('belt_wrap', POSITIVE), 'belt/floor_gap': ('floor_gap', NON_NEGATIVE),
+    'belt/floor_margin': ('floor_margin', POSITIVE),
+    'belt/wall_height': ('wall_height', POSITIVE),
+}
+
+
+def _read_model(reader):
     base = ModelOptions()
-    solref = motors.get('wheel_solref', list(base.wheel_solref))
-    try:
-        solref = tuple(float(v) for v in solref)
-    except (TypeError, ValueError):
-        raise SimParamError(f'~motors/wheel_solref must be [time_constant, damping], '
-                            f'got {solref!r}') from None
-    model = replace(
-        base,
-        timestep=_num(params, 'timestep', base.timestep, '', positive=True),
-        steer_kv=_num(motors, 'steer_kv', base.steer_kv, 'motors/', positive=True),
-        drive_kv=_num(motors, 'drive_kv', base.drive_kv, 'motors/', positive=True),
-        steer_armature=_num(motors, 'steer_armature', base.steer_armature, 'motors/', 0.0),
-        drive_armature=_num(motors, 'drive_armature', base.drive_armature, 'motors/', 0.0),
-        steer_damping=_num(motors, 'steer_damping', base.steer_damping, 'motors/', 0.0),
-        drive_damping=_num(motors, 'drive_damping', base.drive_damping, 'motors/', 0.0),
-        friction=_num(motors, 'friction', base.friction, 'motors/', positive=True),
-        wheel_solref=solref,
-        belt_mass=_num(belt, 'mass', base.belt_mass, 'belt/', positive=True),
-        belt_kv=_num(belt, 'kv', base.belt_kv, 'belt/', positive=True),
-        belt_wrap=_num(belt, 'wrap', base.belt_wrap, 'belt/', positive=True),
-        floor_gap=_num(belt, 'floor_gap', base.floor_gap, 'belt/', 0.0),
-        floor_margin=_num(belt, 'floor_margin', base.floor_margin, 'belt/', positive=True),
-        wall_height=_num(belt, 'wall_height', base.wall_height, 'belt/', positive=True))
+    values = {fld: reader.get(key, getattr(base, fld), float, **checks)
+              for key, (fld, checks) in _MODEL_KEYS.items()}
+    solref = reader.get('motors/wheel_solref', None, list)
+    if solref is not None:
+        values['wheel_solref'] = _numbers('motors/wheel_solref', solref, 2,
+                                          '[time_constant_s, damping_ratio]')
+    values['timestep'] = reader.get('timestep', base.timestep, float, **POSITIVE)
+    return replace(base, **values)
 
-    def enc(prefix, counts):
-        return EncoderSpec(
-            counts_per_rev=_num(encoders, f'{prefix}_counts_per_rev', counts, 'encoders/', 0.0),
-            position_noise=_num(encoders, f'{prefix}_position_noise', 0.0, 'encoders/', 0.0),
-            velocity_noise=_num(encoders, f'{prefix}_velocity_noise',
-                                0.002 if prefix == 'steer' else 0.005, 'encoders/', 0.0),
-            velocity_resolution=_num(encoders, f'{prefix}_velocity_resolution', 0.0,
-                                     'encoders/', 0.0))
 
-    scan_spec = ScanSpec(
-        beams=int(_num(scan, 'beams', 541, 'scan/', 2)),
-        fov=math.radians(_num(scan, 'fov_deg', 270.0, 'scan/', positive=True)),
-        range_min=_num(scan, 'range_min', 0.05, 'scan/', 0.0),
-        range_max=_num(scan, 'range_max', 29.0, 'scan/', positive=True),
-        range_noise=_num(scan, 'range_noise', 0.01, 'scan/', 0.0),
-        rate=_num(scan, 'rate', 25.0, 'scan/', positive=True))
-    base_sim = SimConfig()
+def _read_encoder(reader, prefix, base):
+    """EncoderSpec of ~encoders/<prefix>_* (defaults: SimConfig's)."""
+    values = {f.name: reader.get(f'encoders/{prefix}_{f.name}', getattr(base, f.name), float,
+                                 **NON_NEGATIVE)
+              for f in fields(EncoderSpec)}
+    return EncoderSpec(**values)
+
+
+def _read_scan(reader, base):
+    fov_deg = reader.get('scan/fov_deg', None, float, low=0.0, high=360.0, low_inclusive=False)
+    return replace(
+        base, beams=reader.get('scan/beams', base.beams, int, low=2),
+        fov=base.fov if fov_deg is None else math.radians(fov_deg),
+        range_min=reader.get('scan/range_min', base.range_min, float, **NON_NEGATIVE),
+        range_max=reader.get('scan/range_max', base.range_max, float, **POSITIVE),
+        range_noise=reader.get('scan/range_noise', base.range_noise, float, **NON_NEGATIVE),
+        rate=reader.get('scan/rate', base.rate, float, **POSITIVE))
+
+
+def _read_sim_config(reader):
+    base = SimConfig()
     sim = SimConfig(
-        control_period=_num(params, 'control_period', base_sim.control_period, '',
-                            positive=True),
-        settle_time=_num(params, 'settle_time', base_sim.settle_time, '', 0.0),
-        steer_accel_limit=_num(motors, 'steer_accel_limit', base_sim.steer_accel_limit,
-                               'motors/', positive=True),
-        drive_accel_limit=_num(motors, 'drive_accel_limit', base_sim.drive_accel_limit,
-                               'motors/', positive=True),
-        steer_encoder=enc('steer', STEER_COUNTS_PER_REV),
-        drive_encoder=enc('drive', DRIVE_COUNTS_PER_REV),
-        scan=scan_spec, model=model)
+        control_period=reader.get('control_period', base.control_period, float, **POSITIVE),
+        settle_time=reader.get('settle_time', base.settle_time, float, **NON_NEGATIVE),
+        steer_accel_limit=reader.get('motors/steer_accel_limit', base.steer_accel_limit,
+                                     float, **POSITIVE),
+        drive_accel_limit=reader.get('motors/drive_accel_limit', base.drive_accel_limit,
+                                     float, **POSITIVE),
+        steer_encoder=_read_encoder(reader, 'steer', base.steer_encoder),
+        drive_encoder=_read_encoder(reader, 'drive', base.drive_encoder),
+        scan=_read_scan(reader, base.scan), model=_read_model(reader))
     try:
         sim.validate()
     except ValueError as exc:
-        raise SimParamError(str(exc)) from None
+        raise ConfigError(str(exc)) from None
+    return sim
 
+
+def _read_subscribers(reader):
     subs = {}
-    for entry in params.get('wait_for_subscribers', []) or []:
-        ok = (isinstance(entry, (list, tuple)) and len(entry) == 2
-              and isinstance(entry[0], str) and isinstance(entry[1], int) and entry[1] >= 0)
-        if not ok:
-            raise SimParamError('~wait_for_subscribers must be a list of [topic, count] pairs, '
-                                f'got entry {entry!r}')
-        subs[entry[0]] = entry[1]
-    sync = params.get('wait_for_messages', []) or []
-    if not isinstance(sync, list) or not all(isinstance(t, str) and t for t in sync):
-        raise SimParamError(f'~wait_for_messages must be a list of topic names, got {sync!r}')
+    for k, entry in enumerate(_entries(reader, 'wait_for_subscribers')):
+        name = f'wait_for_subscribers[{k}]'
+        if not isinstance(entry, (list, tuple)) or len(entry) != 2:
+            raise ConfigError(f'~{name} must be a [topic, count] pair, got {entry!r}')
+        subs[coerce(name + '[0]', entry[0], str)] = coerce(name + '[1]', entry[1], int, low=0)
+    return subs
+
+
+def _read_topics(reader):
+    return [coerce(f'wait_for_messages[{k}]', topic, str)
+            for k, topic in enumerate(_entries(reader, 'wait_for_messages'))]
+
+
+def _read_texture_patches(reader):
     patches = []
-    for p in params.get('texture_patches', []) or []:
-        try:
-            patch = TexturePatch(*(float(v) for v in p))
-        except (TypeError, ValueError):
-            raise SimParamError(f'~texture_patches entries are [x_min, y_min, x_max, y_max, '
-                                f'quality], got {p!r}') from None
-        if not 0 <= patch.quality <= 1:
-            raise SimParamError(f'~texture_patches quality must be within 0..1, got {p!r}')
+    for k, entry in enumerate(_entries(reader, 'texture_patches')):
+        name = f'texture_patches[{k}]'
+        patch = TexturePatch(*_numbers(name, entry, 5, '[x_min, y_min, x_max, y_max, quality]'))
+        coerce(name + '[4] (quality)', patch.quality, float, **UNIT_INTERVAL)
         patches.append(patch)
-    faults = tuple(_device_fault(f) for f in params.get('device_faults', []) or [])
-    for fault in faults:
-        needs = 'encoder_device' if fault.device == 'surface_encoder' else 'px4flow_devices'
-        if not params.get(needs, False):
-            raise SimParamError(f'~device_faults on {fault.device} needs ~{needs}: true')
-    quality = _num(params, 'texture_quality', 1.0, '', 0.0)
-    if quality > 1:
-        raise SimParamError(f'~texture_quality must be within 0..1, got {quality}')
-    seed = params.get('seed', 0)
-    if not isinstance(seed, int) or seed < 0:
-        raise SimParamError(f'~seed must be an integer >= 0, got {seed!r}')
-    misses = params.get('max_waiting_misses', 10)
-    if not isinstance(misses, int) or misses < 1:
-        raise SimParamError(f'~max_waiting_misses must be an integer >= 1, got {misses!r}')
-    return NodeSettings(
-        world_path=world_path, world=world_inline, line_speed=line_speed, cars=cars,
-        start_pose=(x, y, math.radians(yaw_deg)), seed=seed, sim=sim,
-        real_time_factor=_num(params, 'real_time_factor', 1.0, '', 0.0),
-        lockstep=_bool(params, 'lockstep', True),
-        command_timeout=_num(params, 'command_timeout', 0.5, '', positive=True),
-        startup_timeout=_num(params, 'startup_timeout', 30.0, '', 0.0),
-        wait_for_controller=_bool(params, 'wait_for_controller', True),
-        wait_for_subscribers=dict(subs),
-        wait_for_messages=tuple(sync),
-        message_timeout=_num(params, 'message_timeout', 0.2, '', positive=True),
-        command_hold_time=_num(params, 'command_hold_time', 0.1, '', 0.0),
-        max_waiting_misses=misses,
-        surface_velocity_covariance=_num(params, 'surface_velocity_covariance', 1e-6, '', 0.0),
-        publish_ground_truth_tf=_bool(params, 'publish_ground_truth_tf', True),
-        publish_markers=_bool(params, 'publish_markers', True),
-        marker_rate=_num(params, 'marker_rate', 10.0, '', positive=True),
-        px4flow_devices=_bool(params, 'px4flow_devices', False),
-        encoder_device=_bool(params, 'encoder_device', False),
-        device_dir=str(params.get('device_dir', '/tmp/assembly_line_nav_devices')),
-        texture_quality=quality, texture_patches=tuple(patches), device_faults=faults)
+    return patches
 
 
-def _device_fault(entry):
+def _read_device_faults(reader):
+    return tuple(_device_fault(k, entry)
+                 for k, entry in enumerate(_entries(reader, 'device_faults')))
+
+
+def _device_fault(k, entry):
     """One ``~device_faults`` entry, [device, start_s, end_s, kind], checked."""
-    usage = (f'~device_faults entries are [device, start_s, end_s, kind] with device one of '
-             f'{list(FAULT_DEVICES)} and kind one of {list(FAULT_KINDS)}, got {entry!r}')
+    name = f'device_faults[{k}]'
     if not isinstance(entry, (list, tuple)) or len(entry) != 4:
-        raise SimParamError(usage)
-    device, start, end, kind = entry
-    if device not in FAULT_DEVICES or kind not in FAULT_KINDS:
-        raise SimParamError(usage)
+        raise ConfigError(f'~{name} must be [device, start_s, end_s, kind], got {entry!r}')
+    device = coerce(name + '[0] (device)', entry[0], str, choices=FAULT_DEVICES)
+    kind = coerce(name + '[3] (kind)', entry[3], str, choices=FAULT_KINDS)
     if kind == FAULT_CORRUPT and not device.startswith('optic_'):
-        raise SimParamError(f'~device_faults: {kind!r} is for the optic_* sensors, got {entry!r}')
-    try:
-        start, end = float(start), float(end)
-    except (TypeError, ValueError):
-        raise SimParamError(usage) from None
-    if not (math.isfinite(start) and math.isfinite(end) and 0 <= start < end):
-        raise SimParamError(f'~device_faults: need 0 <= start_s < end_s, got {entry!r}')
+        raise ConfigError(f'~{name}: {kind!r} is for the optic_* sensors, got {entry!r}')
+    start = coerce(name + '[1] (start_s)', entry[1], float, low=0.0, unit='s')
+    end = coerce(name + '[2] (end_s)', entry[2], float, low=start, low_inclusive=False,
+                 unit='s')
     return DeviceFault(device, start, end, kind)
