@@ -87,109 +87,36 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 
-from assembly_line_nav.common.line_world import World, WorldConfigError
-from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, GeometryError, parse_urdf
+from assembly_line_nav.common.se2 import planar_covariance_3x3
 from assembly_line_nav.msg import OpticalFlowRaw, SurfaceVelocityArray, WheelSurfaceVelocity
 from assembly_line_nav.ros.conversions import yaw_of
 from assembly_line_nav.ros.node import node_main
-from assembly_line_nav.ros.params import ConfigError, exit_on_config_error
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.sensing.estimator_params import read_config
 from assembly_line_nav.sensing.surface_estimation import (
     REJECT_REASONS,
-    EstimatorConfig,
     SurfaceVelocityEstimator,
 )
-from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
-
-FLOAT_PARAMS = ('max_age_s', 'max_odom_age_s', 'max_velocity_age_s',
-                'default_measurement_sigma_mps',
-                'min_measurement_sigma_mps', 'detect_speed_mps', 'detect_threshold',
-                'wheel_hysteresis_m', 'sensor_margin_m', 'cross_gate_sigma',
-                'cross_line_sigma_mps', 'off_line_sigma_mps')
-BOOL_PARAMS = ('bidirectional', 'reset_on_change', 'gate_output_by_line_state')
-INT_PARAMS = ('min_quality', 'full_quality')
-
-
-def read_config():
-    """All parameters, validated; raises ConfigError saying what to fix."""
-    def get(name, default, kind):
-        value = rospy.get_param('~' + name, default)
-        try:
-            if kind is bool:
-                if not isinstance(value, bool):
-                    raise TypeError
-                return value
-            return kind(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f'~{name} must be a {kind.__name__}, got {value!r}') from None
-
-    world_file = rospy.get_param('~world_file', None)
-    if not world_file:
-        raise ConfigError('~world_file is required (e.g. config/worlds/assembly_hall.yaml)')
-    urdf = rospy.get_param('robot_description', None)
-    if not urdf:
-        raise ConfigError('robot_description is not set: include launch/description.launch')
-    sensors = rospy.get_param('~sensors', list(OPTIC_NAMES))
-    if (not isinstance(sensors, list) or not sensors
-            or not all(isinstance(s, str) and s and not s.startswith('/') for s in sensors)):
-        raise ConfigError(f'~sensors must be a non-empty list of frame names without a '
-                          f'leading slash, got {sensors!r}')
-    kwargs = {name: get(name, getattr(EstimatorConfig, name), float) for name in FLOAT_PARAMS}
-    kwargs.update({name: get(name, getattr(EstimatorConfig, name), bool) for name in BOOL_PARAMS})
-    kwargs.update({name: get(name, getattr(EstimatorConfig, name), int) for name in INT_PARAMS})
-    velocity_topic = get('velocity_topic', '', str)
-    kwargs['velocity_from_odom'] = not velocity_topic
-    try:
-        filt = SurfaceFilterConfig(
-            process_sigma_mps=get('process_sigma_mps', SurfaceFilterConfig.process_sigma_mps,
-                                  float),
-            process_period_s=get('process_period_s', SurfaceFilterConfig.process_period_s,
-                                 float),
-            measurement_sigma_mps=get('measurement_sigma_mps',
-                                      SurfaceFilterConfig.measurement_sigma_mps, float))
-        est_cfg = EstimatorConfig(filter=filt, **kwargs)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
-    rate = get('publish_rate_hz', 50.0, float)
-    if not (math.isfinite(rate) and 0 < rate <= 1000):
-        raise ConfigError(f'~publish_rate_hz must be in (0, 1000], got {rate}')
-    try:
-        world = World.load(world_file)
-    except OSError as exc:
-        raise ConfigError(f'~world_file {world_file!r} cannot be read: {exc}') from None
-    base_frame = get('base_frame', 'base_footprint', str)
-    geometry = parse_urdf(urdf, root_frame=base_frame)
-    for name in sensors:
-        if name not in geometry.frames:
-            raise ConfigError(f'~sensors: {name!r} is not a frame of robot_description '
-                              f'(below {base_frame!r})')
-    return {
-        'estimator': est_cfg, 'world': world, 'geometry': geometry,
-        'sensors': sensors, 'rate': rate,
-        'odom_topic': get('odom_topic', '/ground_truth/odom', str),
-        'velocity_topic': velocity_topic,
-        'base_frame': base_frame,
-        'use_odom_covariance': get('use_odom_covariance', True, bool),
-    }
 
 
 class SurfaceVelocityEstimatorNode:
     def __init__(self, cfg):
         self.cfg = cfg
-        self.base_frame = cfg['base_frame']
-        self.world = cfg['world']
-        geometry = cfg['geometry']
+        self.base_frame = cfg.base_frame
+        self.world = cfg.world
+        geometry = cfg.geometry
         self.wheel_names = geometry.wheel_names
         self._lock = threading.Lock()
         self.core = SurfaceVelocityEstimator(geometry.wheel_names, geometry.steer_axes_xy,
-                                             self.world.line, cfg['estimator'])
-        self.sensors = cfg['sensors']
+                                             self.world.line, cfg.estimator)
+        self.sensors = cfg.sensors
         for name in self.sensors:
             frame = geometry.frame(name)
             self.core.set_sensor_pose(name, frame.rotation, frame.xyz)
         self._quality = dict.fromkeys(self.sensors)
         # the quality gate off (px4flow_node gates and weights already): opt_flow is not read,
         # which spares deserialising 100 messages a second per sensor
-        est = cfg['estimator']
+        est = cfg.estimator
         self.uses_quality = est.min_quality > 0 or est.full_quality > 0
         self._wrong_frame = dict.fromkeys(self.sensors, 0)
         self._odom_rejected = 0
@@ -206,10 +133,10 @@ class SurfaceVelocityEstimatorNode:
         self.updater.add('line state', self._diag_line)
         for name in self.sensors:
             self.updater.add(f'sensor {name}', lambda stat, n=name: self._diag_sensor(stat, n))
-        self.subs = [rospy.Subscriber(cfg['odom_topic'], Odometry, self._on_odom,
+        self.subs = [rospy.Subscriber(cfg.odom_topic, Odometry, self._on_odom,
                                       queue_size=20)]
-        if cfg['velocity_topic']:
-            self.subs.append(rospy.Subscriber(cfg['velocity_topic'], TwistWithCovarianceStamped,
+        if cfg.velocity_topic:
+            self.subs.append(rospy.Subscriber(cfg.velocity_topic, TwistWithCovarianceStamped,
                                               self._on_velocity, queue_size=20))
         for name in self.sensors:
             self.subs.append(rospy.Subscriber(f'{name}/twist', TwistWithCovarianceStamped,
@@ -219,13 +146,13 @@ class SurfaceVelocityEstimatorNode:
                 self.subs.append(rospy.Subscriber(f'{name}/opt_flow', OpticalFlowRaw,
                                                   self._on_opt_flow, callback_args=name,
                                                   queue_size=20))
-        self.timer = rospy.Timer(rospy.Duration(1.0 / cfg['rate']), self._on_timer)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / cfg.rate_hz), self._on_timer)
         rospy.on_shutdown(self._on_shutdown)
         rospy.loginfo(f'surface_velocity_estimator: {len(self.sensors)} sensors, line '
                       f'{self.world.line.length:g} x {self.world.line.width:g} m, pose from '
-                      f'{cfg["odom_topic"]}, velocity from '
-                      f'{cfg["velocity_topic"] or cfg["odom_topic"]}, output at '
-                      f'{cfg["rate"]:g} Hz')
+                      f'{cfg.odom_topic}, velocity from '
+                      f'{cfg.velocity_topic or cfg.odom_topic}, output at '
+                      f'{cfg.rate_hz:g} Hz')
 
     # ------------------------------------------------------------------------- inputs
     def _on_opt_flow(self, msg, name):
@@ -266,10 +193,9 @@ class SurfaceVelocityEstimatorNode:
 
     def _planar_twist_cov(self, twist_with_cov):
         """(3, 3) covariance of (vx, vy, wz), or None (unused, or all zeros: unknown)."""
-        if not self.cfg['use_odom_covariance']:
+        if not self.cfg.use_odom_covariance:
             return None
-        c = np.asarray(twist_with_cov.covariance, dtype=float).reshape(6, 6)
-        c = c[np.ix_((0, 1, 5), (0, 1, 5))]
+        c = planar_covariance_3x3(twist_with_cov.covariance)
         return c if np.any(c) else None
 
     def _on_velocity(self, msg):
@@ -371,7 +297,7 @@ class SurfaceVelocityEstimatorNode:
         return stat
 
     def _diag_sensor(self, stat, name):
-        cfg = self.cfg['estimator']
+        cfg = self.cfg.estimator
         with self._lock:
             s = self.core.sensors.get(name)
             t = self._last_t
@@ -415,8 +341,8 @@ class SurfaceVelocityEstimatorNode:
 def main():
     rospy.init_node('surface_velocity_estimator')
     try:
-        cfg = read_config()
-    except (ConfigError, GeometryError, WorldConfigError) as exc:
+        cfg = read_config(ParamReader.from_ros(), rospy.get_param('robot_description', None))
+    except ConfigError as exc:
         exit_on_config_error(exc)
     # under /use_sim_time the clock reads 0 until /clock arrives
     while not rospy.is_shutdown() and rospy.Time.now().is_zero():

@@ -1,0 +1,121 @@
+"""surface_velocity_estimator start-up configuration: strict, one line per problem, no master."""
+import math
+import os
+import tempfile
+import unittest
+
+from assembly_line_nav.common.package_paths import SOURCE_DIR
+from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, default_urdf_path
+from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.sensing.estimator_params import (
+    DEFAULT_ODOM_TOPIC,
+    DEFAULT_VELOCITY_TOPIC,
+    read_config,
+)
+from assembly_line_nav.sensing.surface_estimation import EstimatorConfig
+from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
+
+HALL = os.path.join(SOURCE_DIR, 'config', 'worlds', 'assembly_hall.yaml')
+with open(default_urdf_path(), encoding='utf-8') as _f:
+    URDF = _f.read()
+
+
+def read(urdf=URDF, **values):
+    return read_config(ParamReader(dict({'world_file': HALL}, **values)), urdf)
+
+
+class Defaults(unittest.TestCase):
+    def test_defaults_are_the_core_defaults(self):
+        cfg = read()
+        self.assertEqual(cfg.estimator, EstimatorConfig(
+            filter=SurfaceFilterConfig(), velocity_from_odom=not DEFAULT_VELOCITY_TOPIC))
+        self.assertEqual(cfg.sensors, OPTIC_NAMES)
+        self.assertEqual((cfg.odom_topic, cfg.velocity_topic, cfg.base_frame, cfg.rate_hz),
+                         (DEFAULT_ODOM_TOPIC, DEFAULT_VELOCITY_TOPIC, 'base_footprint', 50.0))
+        self.assertEqual(cfg.world.line.width, 1.5)
+        self.assertEqual(cfg.geometry.wheel_names, ('fl', 'bl', 'br', 'fr'))
+
+    def test_the_shipped_config_file_is_accepted(self):
+        import yaml
+        with open(os.path.join(SOURCE_DIR, 'config', 'surface_velocity_estimator.yaml'),
+                  encoding='utf-8') as f:
+            values = yaml.safe_load(f)
+        cfg = read(**values)
+        self.assertEqual(cfg.estimator.max_age_s, 0.3)
+
+    def test_a_separate_velocity_topic_switches_eq_2b_to_it(self):
+        self.assertFalse(read(velocity_topic='/scan_matcher/velocity')
+                         .estimator.velocity_from_odom)
+        self.assertTrue(read(velocity_topic='').estimator.velocity_from_odom)
+
+
+class Refusals(unittest.TestCase):
+    def assert_refused(self, name, urdf=URDF, **values):
+        with self.assertRaises(ConfigError) as ctx:
+            read(urdf=urdf, **values)
+        message = str(ctx.exception)
+        self.assertIn(name, message)
+        self.assertNotIn('\n', message)
+        return message
+
+    def test_unknown_top_level_keys(self):
+        message = self.assert_refused('~max_agee_s', max_agee_s=0.3)
+        self.assertIn('unknown', message)
+        self.assert_refused('~filter/process_sigma_mps', filter={'process_sigma_mps': 0.01})
+
+    def test_wrong_types_nan_and_bounds(self):
+        for name, value in (('max_age_s', True), ('max_age_s', 'abc'), ('max_age_s', math.nan),
+                            ('max_age_s', 0.0), ('max_odom_age_s', -1.0),
+                            ('sensor_margin_m', -0.01), ('detect_threshold', math.inf),
+                            ('min_quality', 300), ('full_quality', 1.5), ('min_quality', True),
+                            ('bidirectional', 'false'), ('bidirectional', 1),
+                            ('process_sigma_mps', 0.0), ('measurement_sigma_mps', 'x'),
+                            ('publish_rate_hz', 0.0), ('publish_rate_hz', 5000.0),
+                            ('use_odom_covariance', 'true'), ('odom_topic', ''),
+                            ('base_frame', 5), ('velocity_topic', None)):
+            with self.subTest(name=name, value=value):
+                message = self.assert_refused(f'~{name}', **{name: value})
+                self.assertIn(repr(value), message)
+
+    def test_sensors(self):
+        for bad in ('optic_fl', [], ['/optic_fl'], [''], ['optic_fl', 'optic_fl'], [3]):
+            with self.subTest(sensors=bad):
+                self.assert_refused('~sensors', sensors=bad)
+        self.assertIn("'optic_xx'", self.assert_refused('~sensors', sensors=['optic_xx']))
+
+    def test_world_file_missing_unreadable_not_yaml_or_not_a_world(self):
+        with self.assertRaises(ConfigError) as ctx:
+            read_config(ParamReader({}), URDF)
+        self.assertIn('~world_file', str(ctx.exception))
+        tmp = tempfile.mkdtemp()
+        contents = {'broken.yaml': b'line: {center: [0, 0]\n  length: [40\n',
+                    'binary.yaml': bytes(range(256)),
+                    'text.yaml': b'just a sentence\n',
+                    'empty.yaml': b'',
+                    'noline.yaml': b'walls: []\n'}
+        for name, data in contents.items():
+            path = os.path.join(tmp, name)
+            with open(path, 'wb') as f:
+                f.write(data)
+            with self.subTest(world_file=name):
+                self.assertIn(repr(path), self.assert_refused('~world_file', world_file=path))
+        for path in (os.path.join(tmp, 'missing.yaml'), tmp):
+            with self.subTest(world_file=path):
+                self.assert_refused('~world_file', world_file=path)
+        self.assert_refused('~world_file', world_file='')
+        self.assert_refused('~world_file', world_file=3)
+
+    def test_robot_description_and_base_frame(self):
+        self.assert_refused('robot_description', urdf=None)
+        self.assert_refused('robot_description', urdf='<robot')
+        self.assertIn("'base_foot'", self.assert_refused('~base_frame', base_frame='base_foot'))
+
+    def test_the_check_comes_before_anything_is_built(self):
+        # a mistyped name is reported even when the world file is also wrong
+        message = self.assert_refused('~sensor_margin', sensor_margin=0.02,
+                                     world_file='/nonexistent.yaml')
+        self.assertIn('unknown', message)
+
+
+if __name__ == '__main__':
+    unittest.main()
