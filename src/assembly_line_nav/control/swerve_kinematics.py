@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 
+from assembly_line_nav.common.se2 import wrap_angle
 
-def wrap_angle(angle):
-    """Wrap angles (rad) to [-pi, pi)."""
-    return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
+__all__ = ['body_twist_from_wheel_velocities', 'choose_steering', 'contact_velocities',
+           'twist_jacobian', 'wheel_velocities_from_joints', 'wrap_angle']
 
 
 def contact_velocities(axes_xy, twist):

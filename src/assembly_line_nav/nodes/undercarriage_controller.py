@@ -41,6 +41,14 @@ to run, and two runs of one scenario differ.
 :ROS Publishers:
   ``~wheel_commands`` (assembly_line_nav/WheelCommands): steering and drive set-points.
   ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): state, refused inputs, timeouts.
+
+Threads and locks: the command, surface velocity and joint_states callbacks and the watchdog
+and diagnostics timers each run in a thread of their own. ``self.lock`` (a condition variable)
+guards everything they share: the core, the lock-step gate, the joint-state watchdog, the
+last status and the cycle statistics; the inputs' callbacks notify a cycle waiting for them
+(``wait_for_inputs`` waits with the lock held and releases it while it waits). Messages are
+converted before the lock is taken and published after it is released; the diagnostics timer
+copies what it reports under the lock.
 """
 import threading
 import time
@@ -52,7 +60,14 @@ from geometry_msgs.msg import Twist, TwistStamped
 from sensor_msgs.msg import JointState
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.control.controller_inputs import (
+    InputError,
+    JointStateWatchdog,
+    SteeringAngles,
+    surface_arrays,
+)
 from assembly_line_nav.control.controller_params import read_config
+from assembly_line_nav.control.lockstep import LockstepGate
 from assembly_line_nav.control.undercarriage_controller import UndercarriageController
 from assembly_line_nav.msg import SurfaceVelocityArray, WheelCommands
 from assembly_line_nav.ros.node import node_main
@@ -72,38 +87,24 @@ def load_geometry():
 
 class UndercarriageControllerNode:
     def __init__(self, node_config, geometry):
-        config = node_config.controller
-        self.joint_state_timeout = node_config.joint_state_timeout
-        self.compensate = node_config.compensate
-        self.sync_command = node_config.lockstep.command
-        self.sync_surface = node_config.lockstep.surface and self.compensate
-        self.sync_timeout = node_config.lockstep.timeout
-        # the newest stamps (ns) of the inputs a lock-stepped cycle waits for
-        self.command_stamp_ns = -1
-        self.surface_stamp_ns = -1
-        self.sync_misses = 0
-        self.first_stamp_ns = None
-        # no joint states for a while: wall time, or sim time when lock-stepped
-        self.watchdog_clock = (rospy.get_time if self.sync_command or self.sync_surface
-                               else time.monotonic)
         self.geometry = geometry
+        self.compensate = node_config.compensate
         self.core = UndercarriageController(
             geometry.steer_axes_xy, geometry.wheel_radius, geometry.steer_rate_limit,
-            geometry.drive_rate_limit, config, compensate=self.compensate)
-        # guards the core; the inputs' callbacks notify the cycle waiting for them
+            geometry.drive_rate_limit, node_config.controller, compensate=self.compensate)
+        self.gate = LockstepGate(node_config.lockstep, self.compensate)
+        self.watchdog = JointStateWatchdog(node_config.joint_state_timeout)
+        # no joint states for a while: wall time, or sim time when lock-stepped
+        self.watchdog_clock = rospy.get_time if self.gate.active else time.monotonic
+        self.steering_angles = SteeringAngles(geometry.steer_joints)
         self.lock = threading.Condition()
-        self.steer_index = None
-        self._names_len = 0
-        self.last_joint_wall = None
         self.last_status = (DiagnosticStatus.WARN, 'waiting for joint states')
         self.cycles = 0
         self.cycle_time_sum = 0.0
-        self.stopped_by_watchdog = False
-        self.wheel_names = {name: i for i, name in enumerate(geometry.wheel_names)}
 
         self.pub = rospy.Publisher('~wheel_commands', WheelCommands, queue_size=1)
         self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
-        if self.sync_command:
+        if self.gate.wait_command:
             rospy.Subscriber('~command_stamped', TwistStamped, self.on_command_stamped,
                              queue_size=1, tcp_nodelay=True)
         else:
@@ -118,7 +119,7 @@ class UndercarriageControllerNode:
         rospy.on_shutdown(self.on_shutdown)
         rospy.loginfo('undercarriage controller up: %d wheels, compensate=%s, lock-stepped '
                       'command=%s surface=%s', geometry.num_wheels, self.compensate,
-                      self.sync_command, self.sync_surface)
+                      self.gate.wait_command, self.gate.wait_surface)
 
     # ----- inputs -------------------------------------------------------------------------
     def on_command(self, msg):
@@ -133,32 +134,25 @@ class UndercarriageControllerNode:
         v, w = msg.twist.linear, msg.twist.angular
         with self.lock:
             ok = self.core.set_command(msg.header.stamp.to_sec(), v.x, v.y, w.z)
-            self.command_stamp_ns = max(self.command_stamp_ns, msg.header.stamp.to_nsec())
+            self.gate.command_in(msg.header.stamp.to_nsec())
             self.lock.notify_all()
         if not ok:
             rospy.logerr_throttle(1.0, f'refused a non-finite twist command ({v.x}, {v.y}, {w.z})')
 
     def on_surface(self, msg):
-        n = self.geometry.num_wheels
-        velocity = np.zeros((n, 2))
-        on_line = np.zeros(n, dtype=bool)
-        stale = np.ones(n, dtype=bool)
-        seen = np.zeros(n, dtype=bool)
-        for wheel in msg.wheels:
-            i = self.wheel_names.get(wheel.wheel)
-            if i is None:
-                rospy.logerr_throttle(5.0, f'surface velocity for unknown wheel {wheel.wheel!r}')
-                continue
-            velocity[i] = (wheel.velocity.x, wheel.velocity.y)
-            on_line[i], stale[i], seen[i] = wheel.on_line, wheel.stale, True
-        if not seen.all():
-            rospy.logerr_throttle(5.0, 'surface velocity message lacks wheels '
-                                  f'{[w for w, i in self.wheel_names.items() if not seen[i]]}')
+        try:
+            velocity, on_line, stale, unknown = surface_arrays(
+                self.geometry.wheel_names,
+                [(w.wheel, w.velocity.x, w.velocity.y, w.on_line, w.stale) for w in msg.wheels])
+        except InputError as exc:
+            rospy.logerr_throttle(5.0, str(exc))
             return
+        if unknown:
+            rospy.logerr_throttle(5.0, f'surface velocity for unknown wheels {unknown}')
         stamp = msg.header.stamp.to_sec() or rospy.get_time()
         with self.lock:
             ok = self.core.set_surface_velocity(stamp, velocity, on_line, stale)
-            self.surface_stamp_ns = max(self.surface_stamp_ns, msg.header.stamp.to_nsec())
+            self.gate.surface_in(msg.header.stamp.to_nsec())
             self.lock.notify_all()
         if not ok:
             rospy.logerr_throttle(
@@ -167,30 +161,20 @@ class UndercarriageControllerNode:
                 f'wheel: {np.round(velocity, 3).tolist()}')
 
     def on_joint_states(self, msg):
-        if self.steer_index is None or len(msg.name) != self._names_len:
-            try:
-                self.steer_index = [msg.name.index(j) for j in self.geometry.steer_joints]
-                self._names_len = len(msg.name)
-            except ValueError:
-                self.steer_index = None
-                rospy.logerr_throttle(5.0, 'joint_states lacks steering joints '
-                                      f'{list(self.geometry.steer_joints)}')
-                return
         try:
-            angles = np.array([msg.position[i] for i in self.steer_index])
-        except IndexError:
-            rospy.logerr_throttle(5.0, 'joint_states has fewer positions than names')
+            angles = self.steering_angles(msg.name, msg.position)
+        except InputError as exc:
+            rospy.logerr_throttle(5.0, str(exc))
             return
         stamp = msg.header.stamp if not msg.header.stamp.is_zero() else rospy.Time.now()
         with self.lock:
             self.wait_for_inputs(stamp.to_nsec())
             start = time.perf_counter()
             out = self.core.update(stamp.to_sec(), angles)
-            self.last_joint_wall = self.watchdog_clock()
-            self.stopped_by_watchdog = False
-        self.cycle_time_sum += time.perf_counter() - start
-        self.cycles += 1
-        self.last_status = (STATUS_LEVEL[out.status], out.message)
+            self.watchdog.feed(self.watchdog_clock())
+            self.cycle_time_sum += time.perf_counter() - start
+            self.cycles += 1
+            self.last_status = (STATUS_LEVEL[out.status], out.message)
         if out.status == 2:
             rospy.logwarn_throttle(2.0, out.message)
         self.publish(stamp, out.steer_position, out.steer_velocity, out.steer_error,
@@ -198,20 +182,14 @@ class UndercarriageControllerNode:
 
     def wait_for_inputs(self, stamp_ns):
         """Lock-stepped: wait (self.lock held) until the inputs stamped stamp_ns are in."""
-        if not (self.sync_command or self.sync_surface):
+        gate = self.gate
+        if not gate.active:
             return
-
-        def arrived():
-            return ((not self.sync_command or self.command_stamp_ns >= stamp_ns)
-                    and (not self.sync_surface or self.surface_stamp_ns >= stamp_ns))
-        if self.first_stamp_ns is None:
-            self.first_stamp_ns = stamp_ns
-        if not self.lock.wait_for(arrived, timeout=self.sync_timeout):
-            if stamp_ns == self.first_stamp_ns:
-                return      # the simulator repeats t0 while the other nodes come up: no miss
-            self.sync_misses += 1
-            rospy.logwarn_throttle(5.0, f'lock-stepped inputs for {stamp_ns * 1e-9:.3f} s not in '
-                                   f'within {self.sync_timeout:.2f} s ({self.sync_misses} '
+        gate.begin(stamp_ns)
+        arrived = self.lock.wait_for(lambda: gate.arrived(stamp_ns), timeout=gate.timeout)
+        if not arrived and gate.timed_out(stamp_ns):
+            rospy.logwarn_throttle(5.0, f'lock-stepped inputs for {stamp_ns * 1e-9:.3f} s '
+                                   f'not in within {gate.timeout:.2f} s ({gate.misses} '
                                    'misses): cycle run on the newest inputs')
 
     # ----- outputs ------------------------------------------------------------------------
@@ -232,22 +210,22 @@ class UndercarriageControllerNode:
         self.publish(rospy.Time.now(), zeros, zeros, zeros, zeros)
 
     def on_watchdog(self, _event):
+        if rospy.is_shutdown():
+            return          # on_shutdown sends the last zeros
         with self.lock:
-            silent = (self.last_joint_wall is not None
-                      and self.watchdog_clock() - self.last_joint_wall > self.joint_state_timeout)
-            if silent and not self.stopped_by_watchdog:
+            silent, newly = self.watchdog.check(self.watchdog_clock())
+            if newly:
                 self.core.reset()
-                self.stopped_by_watchdog = True
+            if silent:
+                self.last_status = (DiagnosticStatus.ERROR, 'joint states stopped: wheels stopped')
         if silent:
-            self.last_status = (DiagnosticStatus.ERROR, 'joint states stopped: wheels stopped')
-            rospy.logerr_throttle(2.0, f'no joint states for {self.joint_state_timeout:.2f} s: '
+            rospy.logerr_throttle(2.0, f'no joint states for {self.watchdog.timeout:.2f} s: '
                                   'sending zero commands')
             self.publish_zero()
 
-    def publish_diagnostics(self, _event=None):
+    def diagnostic_values(self):
+        """(level, message, values) of the controller; call with self.lock held."""
         level, message = self.last_status
-        status = DiagnosticStatus(level=level, name='base: undercarriage controller',
-                                  message=message, hardware_id='rob_work3')
         mean_ms = 1e3 * self.cycle_time_sum / self.cycles if self.cycles else 0.0
         values = {'compensate': self.compensate, 'cycles': self.cycles,
                   'mean cycle time ms': f'{mean_ms:.3f}',
@@ -255,7 +233,14 @@ class UndercarriageControllerNode:
                   'refused surface messages': self.core.refused_surface,
                   'implausible surface messages': self.core.implausible_surface,
                   'command timeouts': self.core.timeouts,
-                  'lock-stepped input misses': self.sync_misses}
+                  'lock-stepped input misses': self.gate.misses}
+        return level, message, values
+
+    def publish_diagnostics(self, _event=None):
+        with self.lock:
+            level, message, values = self.diagnostic_values()
+        status = DiagnosticStatus(level=level, name='base: undercarriage controller',
+                                  message=message, hardware_id='rob_work3')
         status.values = [KeyValue(k, str(v)) for k, v in values.items()]
         array = DiagnosticArray()
         array.header.stamp = rospy.Time.now()
