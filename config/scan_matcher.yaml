@@ -1,6 +1,7 @@
 # Parameters of scan_matcher (SI units: m, rad, s). Missing keys take the defaults in
 # src/assembly_line_nav/localization/scan_matching.py (MatcherConfig), occupancy_grid.py (GridUpdateModel)
-# and velocity_filter.py (VelocityFilter).
+# and velocity_filter.py (VelocityFilter). An unknown key at any depth, a wrong type, NaN or an
+# out-of-range value stops the node at start-up with one line naming it (exit status 2).
 mode: localization               # mapping (SLAM from an empty map) | localization (saved map)
 base_frame: base_footprint
 odom_frame: odom

@@ -4,8 +4,13 @@ import os
 import tempfile
 import unittest
 
+import yaml
+
+from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.localization.pose_fusion import FusionConfig
 from assembly_line_nav.localization.rectified_odometry import OdometryConfig
+from assembly_line_nav.localization.scan_matcher_config import read_config as read_matcher
+from assembly_line_nav.localization.scan_matching import MatcherConfig
 from assembly_line_nav.localization.startup_files import load_saved_map, load_world
 from assembly_line_nav.nodes import localization_fusion, odometry
 from assembly_line_nav.ros.params import ConfigError, ParamReader
@@ -58,6 +63,58 @@ class TestFusionConfig(RefusalCase):
                            '~fusion/histroy_s')
         self.assert_refused(read, {'world_file': 'w', 'unrectified_twist_var': 0.01},
                            '~unrectified_twist_var')     # the old covariance flag is gone
+
+
+def matcher_yaml():
+    """config/scan_matcher.yaml as the launch file loads it (plus a map file)."""
+    with open(os.path.join(SOURCE_DIR, 'config', 'scan_matcher.yaml'), encoding='utf-8') as f:
+        values = yaml.safe_load(f)
+    values['map_file'] = 'maps/assembly_hall.yaml'
+    return values
+
+
+class TestScanMatcherConfig(RefusalCase):
+    def test_shipped_config_reads_with_its_documented_values(self):
+        cfg = read_matcher(ParamReader(matcher_yaml()))
+        self.assertEqual(cfg.mode, 'localization')
+        self.assertEqual(cfg.scan_topics, ('scan_front', 'scan_rear'))
+        self.assertEqual(cfg.scan_wait_s, 0.06)
+        self.assertEqual(cfg.matcher, MatcherConfig())
+        self.assertEqual(cfg.grid_shape.levels, 3)
+        self.assertEqual(cfg.velocity_filter['max_rejections'], 5)
+        self.assertEqual(cfg.initial_pose.tolist(), [0.0, 0.0, 0.0])
+
+    def test_mapping_needs_no_map_file(self):
+        cfg = read_matcher(ParamReader({'mode': 'mapping', 'initial_pose': [1, 2.5, 0.1],
+                                        'matcher': {'iterations': [3, 5]}}))
+        self.assertEqual(cfg.initial_pose.tolist(), [1.0, 2.5, 0.1])
+        self.assertEqual(cfg.matcher.iterations, (3, 5))
+
+    def test_refusals_name_the_parameter(self):
+        def bad(**values):
+            return dict(matcher_yaml(), **values)
+        self.assert_refused(read_matcher, bad(initial_pose=5), '~initial_pose', '5')
+        self.assert_refused(read_matcher, bad(initial_pose=[0, 0]), '~initial_pose')
+        self.assert_refused(read_matcher, bad(initial_pose=[0, float('nan'), 0]),
+                            '~initial_pose')
+        self.assert_refused(read_matcher, bad(scan_wait_s='x'), '~scan_wait_s', "'x'")
+        self.assert_refused(read_matcher, bad(scan_wait_s=0.0), '~scan_wait_s')
+        self.assert_refused(read_matcher, bad(mode='slam'), '~mode', 'mapping')
+        self.assert_refused(read_matcher, bad(map_file=''), '~map_file')
+        self.assert_refused(read_matcher, bad(scan_topics=[]), '~scan_topics')
+        self.assert_refused(read_matcher, bad(publish_map_odom_tf=1), '~publish_map_odom_tf')
+        self.assert_refused(read_matcher, bad(scan_wiat_s=0.1), 'unknown', '~scan_wiat_s')
+        self.assert_refused(read_matcher, bad(matcher={'max_stp_m': 0.1}), '~matcher/max_stp_m')
+        self.assert_refused(read_matcher, bad(matcher={'robust_loss': 'l2'}), '~matcher')
+        self.assert_refused(read_matcher, bad(matcher={'iterations': [4, 0.5]}),
+                            '~matcher/iterations[1]')
+        self.assert_refused(read_matcher, bad(grid={'p_free': 0.7}), '~grid', 'p_free')
+        self.assert_refused(read_matcher, bad(map={'size_xy': [32.0]}), '~map/size_xy')
+        self.assert_refused(read_matcher, bad(map={'levels': 9}), '~map', 'levels')
+        self.assert_refused(read_matcher, bad(velocity_filter={'gate_chi2': float('inf')}),
+                            '~velocity_filter/gate_chi2')
+        self.assert_refused(read_matcher, bad(velocity_filter={'smoothing_lag_s': 5.0}),
+                            '~velocity_filter', 'smoothing_lag_s')
 
 
 class TestStartupFiles(RefusalCase):

@@ -33,8 +33,22 @@ written. Points over the moving line and points in known free space never reach 
   ``~velocity_filter/{maneuver_accel_std (m/s^2), angular_maneuver_accel_std (rad/s^2),
   maneuver_time_s (s), smoothing_lag_s (s), gate_chi2, robust_chi2, max_rejections, max_gap_s
   (s), initial_velocity_std (m/s)}`` (0.5, 0.5, 0.6, 0.16, 25, 7.81, 5, 1.0, 0.3):
-  velocity_filter.VelocityFilter; an unknown key or a bad value stops the node at start-up.
+  velocity_filter.VelocityFilter.
   ``~map_publish_period_s`` (s, 2.0). ``~save_map_path`` (str, ``~/.ros/scan_matcher_map.yaml``).
+  All read by localization.scan_matcher_config.read_config: an unknown name at any depth, a
+  wrong type, NaN or an out-of-range value stops the node at start-up with one line naming the
+  parameter (exit status 2).
+Threads and locks: the scan callbacks (one thread per scanner), ``initialpose``, the tf timer
+and the diagnostics timer share the matcher state under ``self.lock`` (the core, the pending
+scans, the counters and timings, the last result, the pending map -> odom transforms). The map
+worker thread, the map timer and the ``~save_map`` service share the grid's log-odds and the
+map bookkeeping (``map_dirty``, update count and timings) under ``self.map_lock``; the map timer
+and the service copy the map under it and convert and write the copy outside. Lock order:
+``lock`` then ``map_lock``, never the reverse. The matcher reads the grid's snapshots, which the
+worker replaces whole (occupancy_grid.LevelSnapshot), so matching never waits for a map update.
+Every buffer is bounded: one pending scan per scanner, one queued map job, 500 match and 200
+update timings, pending transforms for 1 s, at most 8 scanner mounts.
+
 :ROS Subscribers:
   ``~scan_topics`` (sensor_msgs/LaserScan), ``initialpose``
   (geometry_msgs/PoseWithCovarianceStamped, in map).
@@ -46,10 +60,8 @@ written. Points over the moving line and points in known free space never reach 
 :ROS Services:
   ``~save_map`` (std_srvs/Trigger): write the current map to ``~save_map_path`` (pgm + yaml).
 """
-import math
 import os
 import queue
-import sys
 import threading
 import time
 
@@ -67,142 +79,109 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger, TriggerResponse
 
-from assembly_line_nav.common.line_world import World, WorldConfigError
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
-from assembly_line_nav.localization.map_io import MapFormatError, load_map, save_map
-from assembly_line_nav.localization.occupancy_grid import (
-    GridConfigError,
-    GridUpdateModel,
-    MultiResolutionGrid,
-)
+from assembly_line_nav.common.se2 import planar_covariance_6x6
+from assembly_line_nav.localization.map_io import save_map
+from assembly_line_nav.localization.occupancy_grid import GridConfigError, MultiResolutionGrid
 from assembly_line_nav.localization.scan_geometry import project_scan
+from assembly_line_nav.localization.scan_matcher_config import read_config
 from assembly_line_nav.localization.scan_matching import (
     MODE_LOCALIZATION,
-    MODE_MAPPING,
-    MapUpdateGate,
-    MatcherConfig,
-    MatcherConfigError,
     ScanLocalizer,
     se2_compose,
     se2_inverse,
 )
+from assembly_line_nav.localization.startup_files import load_saved_map, load_world
 from assembly_line_nav.localization.velocity_filter import VelocityFilter
+from assembly_line_nav.ros.conversions import TF_ERRORS, quaternion_msg, rotation_of, yaw_of
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 
-
-class ConfigError(ValueError):
-    pass
-
-
-def yaw_of(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+#: Scanner mounts looked up and cached at most (a stream of new frame ids is refused).
+MAX_LASER_FRAMES = 8
 
 
 def transform_to_matrix(tf):
-    q, t = tf.transform.rotation, tf.transform.translation
-    x, y, z, w = q.x, q.y, q.z, q.w
+    """4x4 homogeneous matrix of a geometry_msgs/TransformStamped."""
     m = np.eye(4)
-    m[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    m[:3, :3] = rotation_of(tf.transform.rotation)
+    t = tf.transform.translation
     m[:3, 3] = (t.x, t.y, t.z)
     return m
 
 
-def planar_cov6(cov3):
-    c = np.diag([0.0, 0.0, 1e-6, 1e-6, 1e-6, 0.0])
-    idx = (0, 1, 5)
-    for i, a in enumerate(idx):
-        for j, b in enumerate(idx):
-            c[a, b] = cov3[i, j]
-    return c.reshape(-1).tolist()
+def build_grid(cfg):
+    """The MultiResolutionGrid of the configuration: the saved map in localization mode, an
+    empty grid in mapping mode; ConfigError naming the parameter."""
+    shape = cfg.grid_shape
+    try:
+        if cfg.mode == MODE_LOCALIZATION:
+            loaded = load_saved_map('map_file', cfg.map_file)
+            rows, cols = loaded.prob.shape
+            grid = MultiResolutionGrid(loaded.origin[:2],
+                                       (cols * loaded.resolution, rows * loaded.resolution),
+                                       loaded.resolution, shape.levels, cfg.grid_model,
+                                       shape.smoothing_sigma_cells, shape.analysis_sigma_cells)
+            grid.set_finest_probabilities(loaded.prob, loaded.unknown)
+            return grid
+        return MultiResolutionGrid(shape.origin_xy, shape.size_xy, shape.resolution_m,
+                                   shape.levels, cfg.grid_model, shape.smoothing_sigma_cells,
+                                   shape.analysis_sigma_cells)
+    except GridConfigError as exc:
+        raise ConfigError(f'~map: {exc}') from None
 
 
-def dict_param(name):
-    value = rospy.get_param(name, {})
-    if not isinstance(value, dict):
-        raise ConfigError(f'{name} must be a dictionary, got {value!r}')
-    return value
+def saved_map_of(log_odds):
+    """(probabilities, unknown mask) of a copy of the finest level's log-odds."""
+    lo = log_odds.astype(float)
+    return 1.0 / (1.0 + np.exp(-lo)), np.abs(lo) < 1e-3
 
 
 class ScanMatcherNode:
-    def __init__(self):
-        self.mode = rospy.get_param('~mode', MODE_LOCALIZATION)
-        self.base_frame = rospy.get_param('~base_frame', 'base_footprint')
-        self.odom_frame = rospy.get_param('~odom_frame', 'odom')
-        self.map_frame = rospy.get_param('~map_frame', 'map')
-        self.publish_tf = bool(rospy.get_param('~publish_map_odom_tf', True))
-        self.scan_wait = float(rospy.get_param('~scan_wait_s', 0.06))
-        self.tf_timeout = rospy.Duration(float(rospy.get_param('~tf_timeout_s', 0.1)))
-        self.range_min = float(rospy.get_param('~range_min_m', 0.05))
-        self.map_period = float(rospy.get_param('~map_publish_period_s', 2.0))
-        self.save_path = os.path.expanduser(
-            rospy.get_param('~save_map_path', '~/.ros/scan_matcher_map.yaml'))
-        initial = rospy.get_param('~initial_pose', [0.0, 0.0, 0.0])
-        if len(initial) != 3 or not all(math.isfinite(float(v)) for v in initial):
-            raise ConfigError(f'~initial_pose must be [x, y, yaw] finite, got {initial}')
-
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.mode = cfg.mode
         key = rospy.search_param('robot_description')
         if key is None:
             raise GeometryError('robot_description is not set (launch/description.launch)')
         geometry = parse_urdf(rospy.get_param(key))
-        self.footprint = geometry.footprint_polygon(
-            float(rospy.get_param('~footprint_margin_m', 0.05)))
+        self.footprint = geometry.footprint_polygon(cfg.footprint_margin_m)
+        zones = (load_world('world_file', cfg.world_file).line,) if cfg.world_file else ()
+        self.grid = build_grid(cfg)
+        self.core = ScanLocalizer(self.grid, VelocityFilter(**cfg.velocity_filter), self.mode,
+                                  cfg.matcher, zones, cfg.map_update)
+        self.tf_timeout = rospy.Duration(cfg.tf_timeout_s)
+        self.init_state(len(cfg.scan_topics))
+        self.init_ros(cfg.scan_topics)
+        rospy.loginfo('scan_matcher up: mode %s, %d scanners, map %dx%d cells of %.3f m, '
+                      '%d levels', self.mode, len(cfg.scan_topics), self.grid.finest.shape[1],
+                      self.grid.finest.shape[0], self.grid.resolution, len(self.grid.levels))
 
-        world_file = rospy.get_param('~world_file', '')
-        zones = (World.load(world_file).line,) if world_file else ()
-        model = GridUpdateModel(**dict_param('~grid'))
-        map_cfg = dict_param('~map')
-        levels = int(map_cfg.get('levels', 3))
-        smoothing = float(map_cfg.get('smoothing_sigma_cells', 0.0))
-        analysis = float(map_cfg.get('analysis_sigma_cells', 1.5))
-        if self.mode == MODE_LOCALIZATION:
-            map_file = rospy.get_param('~map_file', '')
-            if not map_file:
-                raise ConfigError('~map_file is required in localization mode')
-            loaded = load_map(map_file)
-            rows, cols = loaded.prob.shape
-            self.grid = MultiResolutionGrid(loaded.origin[:2],
-                                            (cols * loaded.resolution, rows * loaded.resolution),
-                                            loaded.resolution, levels, model, smoothing, analysis)
-            self.grid.set_finest_probabilities(loaded.prob, loaded.unknown)
-        elif self.mode == MODE_MAPPING:
-            self.grid = MultiResolutionGrid(map_cfg.get('origin_xy', [-16.0, -9.0]),
-                                            map_cfg.get('size_xy', [32.0, 18.0]),
-                                            float(map_cfg.get('resolution_m', 0.025)), levels,
-                                            model, smoothing, analysis)
-        else:
-            raise ConfigError(f"~mode must be 'mapping' or 'localization', got {self.mode!r}")
-        matcher = MatcherConfig.from_dict(dict_param('~matcher'))
-        gate = MapUpdateGate(**dict_param('~map_update'))
-        vf = VelocityFilter(**dict_param('~velocity_filter'))
-        self.core = ScanLocalizer(self.grid, vf, self.mode, matcher, zones, gate)
-        self.initial_pose = np.array([float(v) for v in initial])
-
-        self.lock = threading.Lock()
-        self.tf_buffer = tf2_ros.Buffer(rospy.Duration(10.0))
-        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
-        self.tf_broadcaster = tf2_ros.TransformBroadcaster()
+    def init_state(self, n_scanners):
+        self.lock = threading.Lock()           # matcher state (see the module docstring)
+        self.map_lock = threading.Lock()       # the grid's log-odds and map bookkeeping
         self.laser_tf = {}
-        topics = rospy.get_param('~scan_topics', ['scan_front', 'scan_rear'])
-        if not topics:
-            raise ConfigError('~scan_topics must list at least one LaserScan topic')
-        self.pending = [None] * len(topics)
+        self.pending = [None] * n_scanners
         self.first_pending_wall = None
         self.counters = dict(scans=0, invalid_scans=0, tf_failures=0, matches=0, failed=0,
-                             degenerate=0, map_updates=0, map_updates_dropped=0,
-                             self_filtered=0, rejected_line=0, rejected_free=0,
-                             map_odom_failures=0)
+                             degenerate=0, map_updates_dropped=0, self_filtered=0,
+                             rejected_line=0, rejected_free=0, map_odom_failures=0)
         self.match_times = []
-        self.update_times = []
         self.last_result = None
-        self.map_jobs = queue.Queue(maxsize=1)
-        self.map_dirty = self.mode == MODE_LOCALIZATION
-        self.last_map_pub = -1e9
         self.last_tf_stamp = None
         self.last_map_odom = None
         self.pending_tf = []
+        self.map_jobs = queue.Queue(maxsize=1)
+        self.first_map_done = False            # under lock
+        self.map_updates = 0                   # under map_lock, like the two below
+        self.update_times = []
+        self.map_dirty = self.mode == MODE_LOCALIZATION
+        self.last_map_pub = -1e9
 
+    def init_ros(self, topics):
+        self.tf_buffer = tf2_ros.Buffer(rospy.Duration(10.0))
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.tf_broadcaster = tf2_ros.TransformBroadcaster()
         self.pose_pub = rospy.Publisher('~pose', PoseWithCovarianceStamped, queue_size=10)
         self.vel_pub = rospy.Publisher('~velocity', TwistWithCovarianceStamped, queue_size=10)
         self.degenerate_pub = rospy.Publisher('~degenerate', Bool, queue_size=10)
@@ -220,58 +199,69 @@ class ScanMatcherNode:
         rospy.Timer(rospy.Duration(0.1), self.on_map_timer)
         rospy.Timer(rospy.Duration(0.02), self.on_tf_timer)
         rospy.on_shutdown(self.on_shutdown)
-        rospy.loginfo('scan_matcher up: mode %s, %d scanners, map %dx%d cells of %.3f m, '
-                      '%d levels', self.mode, len(topics), self.grid.finest.shape[1],
-                      self.grid.finest.shape[0], self.grid.resolution, len(self.grid.levels))
 
     # -- inputs ------------------------------------------------------------------------------
+    def count(self, key, n=1):
+        with self.lock:
+            self.counters[key] += n
+
     def laser_transform(self, frame, stamp):
+        """base_frame <- frame as a 4x4 matrix; a fixed mount, looked up once per frame (the
+        scan callbacks only; a race between them looks one mount up twice)."""
         if frame not in self.laser_tf:
-            tf = self.tf_buffer.lookup_transform(self.base_frame, frame, stamp, self.tf_timeout)
-            self.laser_tf[frame] = transform_to_matrix(tf)     # a fixed mount: look up once
+            if len(self.laser_tf) >= MAX_LASER_FRAMES:
+                raise tf2_ros.LookupException(f'more than {MAX_LASER_FRAMES} scanner frames')
+            tf = self.tf_buffer.lookup_transform(self.cfg.base_frame, frame, stamp,
+                                                 self.tf_timeout)
+            self.laser_tf[frame] = transform_to_matrix(tf)
         return self.laser_tf[frame]
 
-    def on_scan(self, msg, index):
-        self.counters['scans'] += 1
-        if (len(msg.ranges) < 2 or not math.isfinite(msg.angle_increment)
+    def project(self, msg, index):
+        """The scan in base_frame (scan_geometry.ProjectedScan), or None if it is refused."""
+        if (len(msg.ranges) < 2 or not np.isfinite(msg.angle_increment)
                 or msg.angle_increment == 0 or not msg.range_max > 0):
-            self.counters['invalid_scans'] += 1
+            self.count('invalid_scans')
             rospy.logwarn_throttle(5.0, f'scan {index} from {msg.header.frame_id!r} is '
                                    'malformed (beams, increment or range_max): skipped')
-            return
+            return None
         try:
             t = self.laser_transform(msg.header.frame_id, msg.header.stamp)
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-                tf2_ros.ExtrapolationException) as exc:
-            self.counters['tf_failures'] += 1
-            rospy.logwarn_throttle(5.0, f'no tf {self.base_frame} <- {msg.header.frame_id}: '
-                                   f'{exc}')
-            return
-        scan = project_scan(msg.ranges, msg.angle_min, msg.angle_increment,
-                            max(self.range_min, msg.range_min), msg.range_max, t,
+        except TF_ERRORS as exc:
+            self.count('tf_failures')
+            rospy.logwarn_throttle(5.0, f'no tf {self.cfg.base_frame} <- '
+                                   f'{msg.header.frame_id}: {exc}')
+            return None
+        return project_scan(msg.ranges, msg.angle_min, msg.angle_increment,
+                            max(self.cfg.range_min_m, msg.range_min), msg.range_max, t,
                             msg.header.stamp.to_sec(), self.footprint)
-        self.counters['self_filtered'] += scan.rejected_self
+
+    def on_scan(self, msg, index):
+        self.count('scans')
+        scan = self.project(msg, index)
+        if scan is None:
+            return
         with self.lock:
+            self.counters['self_filtered'] += scan.rejected_self
             if self.pending[index] is not None:
                 # a second scan from this scanner before the others: match what is pending
-                self.match([p for p in self.pending if p is not None])
-                self.pending = [None] * len(self.pending)
-                self.first_pending_wall = None
+                self.match(self.take_pending())
             self.pending[index] = scan
             if self.first_pending_wall is None:
                 self.first_pending_wall = time.monotonic()
             ready = all(p is not None for p in self.pending)
-            waited = time.monotonic() - self.first_pending_wall > self.scan_wait
-            if not (ready or waited):
-                return
-            scans = [p for p in self.pending if p is not None]
-            self.pending = [None] * len(self.pending)
-            self.first_pending_wall = None
-            self.match(scans)
+            waited = time.monotonic() - self.first_pending_wall > self.cfg.scan_wait_s
+            if ready or waited:
+                self.match(self.take_pending())
+
+    def take_pending(self):
+        scans = [p for p in self.pending if p is not None]
+        self.pending = [None] * len(self.pending)
+        self.first_pending_wall = None
+        return scans
 
     def on_initial_pose(self, msg):
-        if msg.header.frame_id and msg.header.frame_id.lstrip('/') != self.map_frame:
-            rospy.logerr(f'initialpose must be in {self.map_frame}, got '
+        if msg.header.frame_id and msg.header.frame_id.lstrip('/') != self.cfg.map_frame:
+            rospy.logerr(f'initialpose must be in {self.cfg.map_frame}, got '
                          f'{msg.header.frame_id!r}: ignored')
             return
         p = msg.pose.pose
@@ -284,11 +274,11 @@ class ScanMatcherNode:
             self.core.set_pose(pose, stamp)
         rospy.loginfo('scan_matcher: pose set to (%.3f, %.3f, %.3f)', *pose)
 
-    # -- matching ------------------------------------------------------------------------------
+    # -- matching (under self.lock) ---------------------------------------------------------------
     def match(self, scans):
         stamp = max(s.stamp for s in scans)
         if not self.core.initialised:
-            self.core.set_pose(self.initial_pose, stamp)
+            self.core.set_pose(self.cfg.initial_pose, stamp)
         if self.core.stamp is not None and stamp < self.core.stamp:
             return            # older than the last match (time jumped back or a late scan)
         start = time.process_time()
@@ -303,37 +293,43 @@ class ScanMatcherNode:
         self.counters['rejected_free'] += r.n_rejected_free
         if not r.ok:
             rospy.logwarn_throttle(2.0, f'scan match failed: {r.message}; keeping the prior')
-        if out.map_job is not None and self.counters['map_updates'] == 0:
-            self.grid.update(out.map_job.origins, out.map_job.endpoints,
-                             out.map_job.origin_index)     # the first map before the next match
-            self.counters['map_updates'] += 1
-            self.map_dirty = True
-        elif out.map_job is not None:
-            try:
-                self.map_jobs.put_nowait(out.map_job)
-            except queue.Full:
-                self.counters['map_updates_dropped'] += 1
+        if out.map_job is not None:
+            self.hand_over_map_job(out.map_job)
         self.publish(out, rospy.Time.from_sec(stamp))
+
+    def hand_over_map_job(self, job):
+        """The first map update here, before the next match; later ones to the worker (never
+        waits for it: a job that finds the queue full is dropped and counted)."""
+        if not self.first_map_done:
+            with self.map_lock:
+                self.grid.update(job.origins, job.endpoints, job.origin_index)
+                self.map_updates += 1
+                self.map_dirty = True
+            self.first_map_done = True
+            return
+        try:
+            self.map_jobs.put_nowait(job)
+        except queue.Full:
+            self.counters['map_updates_dropped'] += 1
 
     def publish(self, out, stamp):
         r = out.result
         pose = PoseWithCovarianceStamped()
-        pose.header.stamp, pose.header.frame_id = stamp, self.map_frame
+        pose.header.stamp, pose.header.frame_id = stamp, self.cfg.map_frame
         pose.pose.pose.position.x, pose.pose.pose.position.y = r.pose[0], r.pose[1]
-        pose.pose.pose.orientation.z = math.sin(r.pose[2] / 2)
-        pose.pose.pose.orientation.w = math.cos(r.pose[2] / 2)
-        pose.pose.covariance = planar_cov6(r.covariance)
+        pose.pose.pose.orientation = quaternion_msg(r.pose[2])
+        pose.pose.covariance = planar_covariance_6x6(r.covariance)
         self.pose_pub.publish(pose)
         vel = TwistWithCovarianceStamped()
-        vel.header.frame_id = self.base_frame
+        vel.header.frame_id = self.cfg.base_frame
         vel.header.stamp = (stamp if out.velocity_stamp is None
                             else rospy.Time.from_sec(out.velocity_stamp))
         vel.twist.twist.linear.x, vel.twist.twist.linear.y = out.velocity[0], out.velocity[1]
         vel.twist.twist.angular.z = out.velocity[2]
-        vel.twist.covariance = planar_cov6(out.velocity_covariance)
+        vel.twist.covariance = planar_covariance_6x6(out.velocity_covariance)
         self.vel_pub.publish(vel)
         self.degenerate_pub.publish(Bool(data=r.degenerate))
-        if self.publish_tf and r.ok:
+        if self.cfg.publish_tf and r.ok:
             self.pending_tf.append((stamp, r.pose.copy()))
             self.flush_map_odom()
 
@@ -341,9 +337,8 @@ class ScanMatcherNode:
         """odom -> base_frame at ``stamp`` as (x, y, yaw), or None if tf does not have it yet
         (never blocks: the odometry may lag behind the scans)."""
         try:
-            tf = self.tf_buffer.lookup_transform(self.odom_frame, self.base_frame, stamp)
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-                tf2_ros.ExtrapolationException):
+            tf = self.tf_buffer.lookup_transform(self.cfg.odom_frame, self.cfg.base_frame, stamp)
+        except TF_ERRORS:
             return None
         t = tf.transform
         return np.array([t.translation.x, t.translation.y, yaw_of(t.rotation)])
@@ -374,8 +369,9 @@ class ScanMatcherNode:
                 keep.append((stamp, pose))
             else:
                 self.counters['map_odom_failures'] += 1
-                rospy.logwarn_throttle(5.0, f'no {self.odom_frame} -> {self.base_frame} within '
-                                       '1 s of a scan stamp: map -> odom not published for it')
+                rospy.logwarn_throttle(5.0, f'no {self.cfg.odom_frame} -> {self.cfg.base_frame} '
+                                       'within 1 s of a scan stamp: map -> odom not published '
+                                       'for it')
         self.pending_tf = keep
 
     def publish_map_odom(self, pose, stamp, odom_base):
@@ -385,62 +381,86 @@ class ScanMatcherNode:
         map_odom = se2_compose(pose, se2_inverse(odom_base))      # REP 105
         self.last_map_odom = map_odom
         msg = TransformStamped()
-        msg.header.stamp, msg.header.frame_id = stamp, self.map_frame
-        msg.child_frame_id = self.odom_frame
+        msg.header.stamp, msg.header.frame_id = stamp, self.cfg.map_frame
+        msg.child_frame_id = self.cfg.odom_frame
         msg.transform.translation.x, msg.transform.translation.y = map_odom[0], map_odom[1]
-        msg.transform.rotation.z = math.sin(map_odom[2] / 2)
-        msg.transform.rotation.w = math.cos(map_odom[2] / 2)
+        msg.transform.rotation = quaternion_msg(map_odom[2])
         self.tf_broadcaster.sendTransform(msg)
 
-    # -- map -------------------------------------------------------------------------------------
+    # -- map (under self.map_lock) -----------------------------------------------------------------
     def map_worker(self):
         while not rospy.is_shutdown():
             try:
                 job = self.map_jobs.get(timeout=0.5)
             except queue.Empty:
                 continue
-            start = time.process_time()
-            self.grid.update(job.origins, job.endpoints, job.origin_index)
-            self.update_times.append(time.process_time() - start)
-            del self.update_times[:-200]
-            self.counters['map_updates'] += 1
-            self.map_dirty = True
+            with self.map_lock:
+                start = time.process_time()
+                self.grid.update(job.origins, job.endpoints, job.origin_index)
+                self.update_times.append(time.process_time() - start)
+                del self.update_times[:-200]
+                self.map_updates += 1
+                self.map_dirty = True
 
     def on_map_timer(self, _event):
         now = time.monotonic()
-        if self.map_dirty and now - self.last_map_pub >= self.map_period:
+        with self.map_lock:
+            if not (self.map_dirty and now - self.last_map_pub >= self.cfg.map_publish_period_s):
+                return
             self.map_dirty = False
             self.last_map_pub = now
-            self.map_pub.publish(self.occupancy_msg())
+            data = self.grid.occupancy_values(0)
+        self.map_pub.publish(self.occupancy_msg(data))
 
-    def occupancy_msg(self):
-        level = self.grid.finest
+    def occupancy_msg(self, data):
+        level = self.grid.finest          # geometry only: fixed at start-up
         msg = OccupancyGrid()
         msg.header.stamp = rospy.Time.now()
-        msg.header.frame_id = self.map_frame
+        msg.header.frame_id = self.cfg.map_frame
         msg.info.resolution = level.resolution
         msg.info.height, msg.info.width = level.shape
         msg.info.origin.position.x, msg.info.origin.position.y = level.origin
         msg.info.origin.orientation.w = 1.0
-        msg.data = self.grid.occupancy_values(0).reshape(-1).tolist()
+        msg.data = data.reshape(-1).tolist()
         return msg
 
     def on_save_map(self, _req):
         level = self.grid.finest
-        lo = level.log_odds.astype(float)
-        prob = 1.0 / (1.0 + np.exp(-lo))
+        with self.map_lock:
+            log_odds = level.log_odds.copy()     # the worker writes it in place
+        prob, unknown = saved_map_of(log_odds)
+        path = self.cfg.save_map_path
         try:
-            os.makedirs(os.path.dirname(self.save_path) or '.', exist_ok=True)
-            save_map(self.save_path, prob, np.abs(lo) < 1e-3, level.resolution, level.origin)
+            os.makedirs(os.path.dirname(path) or '.', exist_ok=True)
+            save_map(path, prob, unknown, level.resolution, level.origin)
         except OSError as exc:
-            return TriggerResponse(success=False, message=f'cannot write {self.save_path}: {exc}')
-        rospy.loginfo('map saved to %s', self.save_path)
-        return TriggerResponse(success=True, message=self.save_path)
+            return TriggerResponse(success=False, message=f'cannot write {path}: {exc}')
+        rospy.loginfo('map saved to %s', path)
+        return TriggerResponse(success=True, message=path)
 
-    # -- health ----------------------------------------------------------------------------------
+    # -- health ------------------------------------------------------------------------------------
+    def health_values(self):
+        """(last result, diagnostic values) copied under each lock in turn (never holding
+        ``lock`` while waiting for a map update)."""
+        with self.lock:
+            r = self.last_result
+            values = dict(self.counters)
+            match_times = list(self.match_times)
+        with self.map_lock:
+            values['map_updates'] = self.map_updates
+            update_times = list(self.update_times)
+        for name, samples in (('match', match_times), ('map_update', update_times)):
+            if samples:
+                values[f'{name}_median_ms'] = f'{1e3 * float(np.median(samples)):.2f}'
+                values[f'{name}_p95_ms'] = f'{1e3 * float(np.percentile(samples, 95)):.2f}'
+        if r is not None:
+            values.update(matched_points=r.n_matched, points=r.n_points,
+                          iterations=r.iterations, residual_rms=f'{r.residual_rms:.3f}')
+        return r, values
+
     def publish_diagnostics(self, _event):
+        r, values = self.health_values()
         status = DiagnosticStatus(name='scan_matcher', hardware_id='base_lasers')
-        r = self.last_result
         if r is None:
             status.level, status.message = DiagnosticStatus.WARN, 'no scans matched yet'
         elif not r.ok:
@@ -449,38 +469,30 @@ class ScanMatcherNode:
             status.level, status.message = DiagnosticStatus.WARN, 'degenerate scan geometry'
         else:
             status.level, status.message = DiagnosticStatus.OK, f'tracking ({self.mode})'
-        values = dict(self.counters)
-
-        def stats(name, samples):
-            if samples:
-                values[f'{name}_median_ms'] = f'{1e3 * float(np.median(samples)):.2f}'
-                values[f'{name}_p95_ms'] = f'{1e3 * float(np.percentile(samples, 95)):.2f}'
-        stats('match', self.match_times)
-        stats('map_update', self.update_times)
-        if r is not None:
-            values.update(matched_points=r.n_matched, points=r.n_points,
-                          iterations=r.iterations, residual_rms=f'{r.residual_rms:.3f}')
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = rospy.Time.now()
         self.diag_pub.publish(msg)
 
     def on_shutdown(self):
-        rospy.loginfo('scan_matcher: %d matches, %d failed', self.counters['matches'],
-                      self.counters['failed'])
+        with self.lock:
+            matches, failed = self.counters['matches'], self.counters['failed']
+        rospy.loginfo('scan_matcher: %d matches, %d failed', matches, failed)
 
 
 @node_main
 def main():
     rospy.init_node('scan_matcher')
+    try:
+        cfg = read_config(ParamReader.from_ros())
+    except ConfigError as exc:
+        exit_on_config_error(exc)
     # under /use_sim_time the clock reads 0 until /clock arrives; wait on the wall clock (a
     # ROS-time sleep would block for as long as a simulation holds its clock at start-up)
     while not rospy.is_shutdown() and rospy.get_time() == 0.0:
         time.sleep(0.01)
     try:
-        ScanMatcherNode()
-    except (ConfigError, GeometryError, GridConfigError, MatcherConfigError, MapFormatError,
-            WorldConfigError, TypeError, ValueError) as exc:
-        rospy.logfatal(f'scan_matcher: bad configuration: {exc}')
-        sys.exit(1)
+        ScanMatcherNode(cfg)
+    except (ConfigError, GeometryError) as exc:
+        exit_on_config_error(exc)
     rospy.spin()
