@@ -39,6 +39,10 @@ full_quality: 0
 # [ADVANCED] Reject a measurement whose velocity across the belt (which cannot move sideways)
 # is more than this many sigma off zero.
 cross_gate_sigma: 5.0
+# Plausibility bound: a measurement whose absolute surface speed exceeds this is refused and
+# counted on /diagnostics (rejected implausible), m/s. 5 x the fastest line of the scenarios
+# (0.20 m/s); raise it for a faster line. Defaults to 1.0.
+max_plausible_speed_mps: 1.0
 
 # --- line on/off detection (CUSUM, see src/assembly_line_nav/sensing/line_state.py)
 # Smallest belt speed to detect, m/s, and the decision threshold, nats. With 3 cm/s noise at

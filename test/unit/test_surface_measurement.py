@@ -156,5 +156,61 @@ class TheEstimatorRunsTheTestedSteps(unittest.TestCase):
         self.assertEqual(spy.last_return, se.FLOOR)
 
 
+def reading_for(name, pose, twist, line, line_speed):
+    """Noise-free sensor-frame reading of sensor ``name`` (inverse of eq. 2b)."""
+    frame = GEOMETRY.frame(name)
+    sensor_xy = frame.xyz[:2]
+    p_map = se.sensor_position_in_map(pose, sensor_xy)
+    v_map = line.surface_velocity(np.array([p_map]), line_speed)[0]
+    v_rel_base = se.relative_ground_velocity(rotation_2d(pose[2]).T @ v_map, sensor_xy, twist)
+    return (frame.rotation.T @ np.r_[v_rel_base, 0.0])[:2]
+
+
+class Plausibility(unittest.TestCase):
+    """Issue 10 item 6: a surface velocity of 100 m/s used to drive the wheels."""
+
+    def test_bound(self):
+        self.assertTrue(se.is_plausible((0.6, 0.8), 1.0))
+        self.assertFalse(se.is_plausible((0.6, 0.81), 1.0))
+        self.assertFalse(se.is_plausible((math.nan, 0.0), 1.0))
+        with self.assertRaises(ValueError):
+            se.EstimatorConfig(max_plausible_speed_mps=0.0)
+
+    def test_implausible_measurements_are_refused_counted_and_never_published(self):
+        line = LineGeometry(center=np.array([0.0, 0.0]), length=40.0, width=1.5, yaw=0.0)
+        est = make_estimator(line=line)
+        pose, twist = (0.0, 0.0, 0.3), (0.05, 0.0, 0.1)
+        rng = np.random.default_rng(5)
+        statuses = []
+        for k in range(1, 301):
+            t = 0.01 * k
+            est.add_robot_state(t, pose, twist)
+            for name in OPTIC_NAMES:
+                # optic_fl reads a belt at 100 m/s, the others the real 0.10 m/s
+                speed = 100.0 if name == 'optic_fl' else 0.10
+                v = reading_for(name, pose, twist, line, speed) + rng.normal(0.0, 0.003, 2)
+                status = est.add_measurement(name, t, v, COV)
+                if name == 'optic_fl':
+                    statuses.append(status)
+            out = est.update(t)
+            self.assertLessEqual(float(np.max(np.linalg.norm(out.velocity, axis=1))),
+                                 est.config.max_plausible_speed_mps)
+        self.assertEqual(set(statuses), {se.IMPLAUSIBLE})
+        self.assertEqual(est.sensors['optic_fl'].rejected[se.IMPLAUSIBLE], 300)
+        self.assertEqual(est.sensors['optic_fl'].accepted, 0)
+        self.assertTrue(out.line_state_moving)
+        self.assertAlmostEqual(out.line_speed, 0.10, delta=0.01)
+
+    def test_the_bound_is_a_parameter(self):
+        line = LineGeometry(center=np.array([0.0, 0.0]), length=40.0, width=1.5, yaw=0.0)
+        est = make_estimator(line=line, max_plausible_speed_mps=0.15)
+        pose = (0.0, 0.0, 0.0)
+        est.add_robot_state(0.0, pose, (0.0, 0.0, 0.0))
+        v = reading_for('optic_fl', pose, (0.0, 0.0, 0.0), line, 0.2)
+        self.assertEqual(est.add_measurement('optic_fl', 0.0, v, COV), se.IMPLAUSIBLE)
+        v = reading_for('optic_fl', pose, (0.0, 0.0, 0.0), line, 0.1)
+        self.assertEqual(est.add_measurement('optic_fl', 0.0, v, COV), se.ACCEPTED)
+
+
 if __name__ == '__main__':
     unittest.main()

@@ -54,6 +54,11 @@ stops).
     ``~sensor_margin_m`` (float, default 0.02): sensors this close to the edge are ignored, m.
     ``~cross_gate_sigma`` (float, default 5): reject a measurement whose velocity across the
     belt exceeds this many sigma.
+    ``~max_plausible_speed_mps`` (float, default 1.0, > 0): refuse a measurement whose absolute
+    surface speed (eq. 2b) exceeds this, m/s; 5 times the fastest line of the scenarios
+    (0.20 m/s). The published velocity is a weighted mean of accepted measurements, so it never
+    exceeds it either. Refusals are counted on ``/diagnostics`` (``rejected implausible`` per
+    sensor and in total under ``line state``).
     ``~cross_line_sigma_mps`` (float, default 0.002): sigma across the belt in the output, m/s.
     ``~off_line_sigma_mps`` (float, default 0.001): sigma of the zero output off the line, m/s.
     ``~use_odom_covariance`` (bool, default true): add the odometry twist covariance.
@@ -94,6 +99,7 @@ from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.sensing.estimator_params import read_config
 from assembly_line_nav.sensing.surface_estimation import (
+    IMPLAUSIBLE,
     REJECT_REASONS,
     SurfaceVelocityEstimator,
 )
@@ -271,6 +277,7 @@ class SurfaceVelocityEstimatorNode:
             est = self._last
             det = self.core.detector
             changes = det.changes
+            implausible = sum(s.rejected[IMPLAUSIBLE] for s in self.core.sensors.values())
         if est is None:
             stat.summary(DiagnosticStatus.WARN, 'no estimate yet')
             return stat
@@ -278,6 +285,7 @@ class SurfaceVelocityEstimatorNode:
         stat.add('line speed (m/s)', f'{est.line_speed:.4f}')
         stat.add('line speed sigma (m/s)', f'{math.sqrt(est.line_speed_var):.4f}')
         stat.add('detector changes', str(changes))
+        stat.add('rejected implausible (all sensors)', str(implausible))
         stat.add('newest over-line measurement age (s)', f'{est.line_age_s:.3f}')
         stat.add('odometry fresh', str(est.odom_fresh))
         stat.add('odometry dropped', str(self._odom_rejected))

@@ -38,6 +38,7 @@ ESTIMATOR_PARAMS = {
     'wheel_hysteresis_m': (float, _NON_NEGATIVE, 'm'),
     'sensor_margin_m': (float, _NON_NEGATIVE, 'm'),
     'cross_gate_sigma': (float, _POSITIVE, 'sigma'),
+    'max_plausible_speed_mps': (float, _POSITIVE, 'm/s'),
     'cross_line_sigma_mps': (float, _POSITIVE, 'm/s'),
     'off_line_sigma_mps': (float, _POSITIVE, 'm/s'),
     'bidirectional': (bool, {}, ''),

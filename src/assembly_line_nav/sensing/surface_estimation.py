@@ -72,9 +72,16 @@ LOW_QUALITY = 'low_quality'       # quality below min_quality
 NO_ROBOT_STATE = 'no_robot_state'  # no robot pose/velocity near the measurement's stamp
 DEFERRED = 'deferred'             # waits for the separate velocity source to reach its stamp
 INCONSISTENT = 'inconsistent'     # the belt cannot move sideways: cross component too large
+IMPLAUSIBLE = 'implausible'       # absolute surface speed above max_plausible_speed_mps
 MAX_DEFERRED = 500                # measurements waiting for the velocity, at most
 TIME_JUMP_BACK_S = 1.0            # update's time this far back resets the estimator
-REJECT_REASONS = (NO_TRANSFORM, NOT_FINITE, LOW_QUALITY, NO_ROBOT_STATE, INCONSISTENT)
+#: No floor moves faster than this (m/s): 5 times the fastest line of the project's scenarios
+#: (0.20 m/s, config/scenarios/*.yaml; the world file carries no line speed). A measurement of
+#: a faster absolute surface velocity is refused (IMPLAUSIBLE), so the published velocity never
+#: exceeds it either: it is a weighted mean of accepted measurements.
+DEFAULT_MAX_PLAUSIBLE_SPEED_MPS = 1.0
+REJECT_REASONS = (NO_TRANSFORM, NOT_FINITE, LOW_QUALITY, NO_ROBOT_STATE, INCONSISTENT,
+                  IMPLAUSIBLE)
 
 
 @dataclass(frozen=True)
@@ -101,10 +108,11 @@ class EstimatorConfig:
     odom_history: int = 100
     velocity_from_odom: bool = True
     max_velocity_age_s: float = 0.4
+    max_plausible_speed_mps: float = DEFAULT_MAX_PLAUSIBLE_SPEED_MPS
 
     def __post_init__(self):
         positive = ('detect_speed_mps', 'detect_threshold', 'max_age_s', 'max_odom_age_s',
-                    'max_velocity_age_s',
+                    'max_velocity_age_s', 'max_plausible_speed_mps',
                     'default_measurement_sigma_mps', 'min_measurement_sigma_mps',
                     'cross_gate_sigma', 'cross_line_sigma_mps', 'off_line_sigma_mps')
         for name in positive:
@@ -195,6 +203,11 @@ def relative_ground_velocity(v_surface_base, sensor_xy, twist):
     vx, vy, wz = twist
     return np.array([v_surface_base[0] - vx + wz * sensor_xy[1],
                      v_surface_base[1] - vy - wz * sensor_xy[0]])
+
+
+def is_plausible(v_abs, max_speed_mps):
+    """Whether an absolute surface velocity (2,) is no faster than ``max_speed_mps``."""
+    return math.hypot(float(v_abs[0]), float(v_abs[1])) <= max_speed_mps
 
 
 def point_velocity_jacobian(point_xy):
@@ -528,6 +541,8 @@ class SurfaceVelocityEstimator:
             cov_base = cov_base + point_velocity_covariance(sensor_xy, twist_cov)
         status.last_abs_velocity = v_abs
         status.last_sigma_mps = largest_sigma(cov_base)
+        if not is_plausible(v_abs, self.config.max_plausible_speed_mps):
+            return self._reject(status, IMPLAUSIBLE)
         place = classify_over_line(self.line, sensor_position_in_map((x, y, yaw), sensor_xy),
                                    self.config.sensor_margin_m)
         status.over_line = place == OVER_LINE
