@@ -12,7 +12,7 @@ from assembly_line_nav.localization.rectified_odometry import OdometryConfig
 from assembly_line_nav.localization.scan_matcher_config import read_config as read_matcher
 from assembly_line_nav.localization.scan_matching import MatcherConfig
 from assembly_line_nav.localization.startup_files import load_saved_map, load_world
-from assembly_line_nav.nodes import localization_fusion, odometry
+from assembly_line_nav.nodes import localization_fusion, localization_recorder, odometry
 from assembly_line_nav.ros.params import ConfigError, ParamReader
 
 
@@ -115,6 +115,18 @@ class TestScanMatcherConfig(RefusalCase):
                             '~velocity_filter/gate_chi2')
         self.assert_refused(read_matcher, bad(velocity_filter={'smoothing_lag_s': 5.0}),
                             '~velocity_filter', 'smoothing_lag_s')
+
+
+class TestRecorderConfig(RefusalCase):
+    def test_output_next_to_the_main_log(self):
+        self.assertEqual(localization_recorder.read_config(ParamReader({}), '/tmp/run.npz'),
+                         '/tmp/run_localization.npz')
+
+    def test_refusals(self):
+        self.assert_refused(lambda p: localization_recorder.read_config(p, ''), {},
+                            '/experiment_recorder/output')
+        self.assert_refused(lambda p: localization_recorder.read_config(p, '/tmp/run.npz'),
+                            {'output': '/tmp/x.npz'}, 'unknown', '~output')
 
 
 class TestStartupFiles(RefusalCase):

@@ -8,13 +8,13 @@ that the evaluation can pair the two logs).
 
 :ROS Parameters:
     ``/experiment_recorder/output`` (str, required): the main log's path.
+    No private parameters: any ``~`` parameter stops the node (exit status 2).
+    Each stream keeps at most MAX_ROWS rows (beyond that, rows are counted and dropped).
 :ROS Subscribers:
     ``/scan_matcher/pose``, ``/scan_matcher/velocity``, ``/scan_matcher/degenerate``,
     ``/localization/odom``, ``/odom``, ``/odom_nominal``, ``/ground_truth/odom``.
 """
-import math
 import os
-import sys
 import threading
 
 import numpy as np
@@ -23,11 +23,23 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStam
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Bool
 
+from assembly_line_nav.ros.conversions import yaw_of
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+
+#: Rows kept per stream: 20 min at 200 Hz, far beyond an experiment run.
+MAX_ROWS = 240000
 
 
-def yaw_of(q):
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+def read_config(private, global_output):
+    """The localization log's path from the main log's path (``/experiment_recorder/output``);
+    ``private`` is a ParamReader of ``~`` (this node has no parameters). ConfigError."""
+    private.check_unknown()
+    if not isinstance(global_output, str) or not global_output:
+        raise ConfigError('/experiment_recorder/output must be the main log path, got '
+                          f'{global_output!r}')
+    base = global_output[:-4] if global_output.endswith('.npz') else global_output
+    return base + '_localization.npz'
 
 
 class LocalizationRecorder:
@@ -38,6 +50,7 @@ class LocalizationRecorder:
                                      'odom_nominal', 'truth')}
         self.degenerate = False
         self.saved = False
+        self.dropped = 0
         q = 200
         rospy.Subscriber('/scan_matcher/pose', PoseWithCovarianceStamped, self.on_pose,
                          queue_size=q)
@@ -51,23 +64,30 @@ class LocalizationRecorder:
     def on_degenerate(self, msg):
         self.degenerate = msg.data
 
+    def append(self, key, row):
+        """Keep ``row`` in stream ``key`` (caller holds the lock), unless the stream is full."""
+        if len(self.rows[key]) >= MAX_ROWS:
+            self.dropped += 1
+            return
+        self.rows[key].append(row)
+
     def on_pose(self, msg):
         p, c = msg.pose.pose, msg.pose.covariance
         with self.lock:
-            self.rows['scan_pose'].append((msg.header.stamp.to_sec(), p.position.x,
+            self.append('scan_pose', (msg.header.stamp.to_sec(), p.position.x,
                                            p.position.y, yaw_of(p.orientation), c[0], c[7],
                                            c[35], float(self.degenerate)))
 
     def on_vel(self, msg):
         t = msg.twist.twist
         with self.lock:
-            self.rows['scan_velocity'].append((msg.header.stamp.to_sec(), t.linear.x,
+            self.append('scan_velocity', (msg.header.stamp.to_sec(), t.linear.x,
                                                t.linear.y, t.angular.z))
 
     def on_odom(self, msg, key):
         p, t = msg.pose.pose, msg.twist.twist
         with self.lock:
-            self.rows[key].append((msg.header.stamp.to_sec(), p.position.x, p.position.y,
+            self.append(key, (msg.header.stamp.to_sec(), p.position.x, p.position.y,
                                    yaw_of(p.orientation), t.linear.x, t.linear.y, t.angular.z))
 
     def save(self):
@@ -77,6 +97,10 @@ class LocalizationRecorder:
             self.saved = True
             arrays = {k: np.array(v, dtype=float).reshape(len(v), -1) for k, v in
                       self.rows.items()}
+            dropped = self.dropped
+        if dropped:
+            rospy.logwarn(f'localization_recorder: {dropped} rows beyond {MAX_ROWS} per stream '
+                          'were dropped')
         tmp = self.output + '.tmp.npz'
         np.savez(tmp, **arrays)
         os.replace(tmp, self.output)
@@ -85,11 +109,11 @@ class LocalizationRecorder:
 @node_main
 def main():
     rospy.init_node('localization_recorder')
-    main_output = rospy.get_param('/experiment_recorder/output', '')
-    if not main_output:
-        rospy.logfatal('localization_recorder: /experiment_recorder/output is not set')
-        sys.exit(1)
-    base = main_output[:-4] if main_output.endswith('.npz') else main_output
-    recorder = LocalizationRecorder(base + '_localization.npz')
+    try:
+        output = read_config(ParamReader.from_ros(),
+                             rospy.get_param('/experiment_recorder/output', ''))
+    except ConfigError as exc:
+        exit_on_config_error(exc)
+    recorder = LocalizationRecorder(output)
     rospy.on_shutdown(recorder.save)
     rospy.spin()
