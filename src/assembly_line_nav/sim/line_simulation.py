@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from assembly_line_nav.common.robot_geometry import parse_urdf
+from assembly_line_nav.common.robot_geometry import LASER_FRAMES, parse_urdf
 from assembly_line_nav.common.se2 import rotation_2d, wrap_angle, yaw_from_quaternion
 
 from .encoder_model import EncoderModel, EncoderSpec
@@ -82,8 +82,34 @@ class LineSimulation:
         xml = build_mjcf(urdf_xml, self.geometry, world, start_pose, self.config.model, self.cars)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
+        self._substeps = round(self.config.control_period / self.model.opt.timestep)
+        self._index_model()
+        n = self.geometry.num_wheels
+        self.steer_servos = VelocityServoBank(self.geometry.steer_joints,
+                                              [self.geometry.steer_rate_limit] * n,
+                                              [self.config.steer_accel_limit] * n)
+        self.drive_servos = VelocityServoBank(self.geometry.drive_joints,
+                                              [self.geometry.drive_rate_limit] * n,
+                                              [self.config.drive_accel_limit] * n)
+        self._seed = int(seed)
+        self._periods = 0
+        self.steer_encoder = EncoderModel(self.config.steer_encoder, self._noise(0), wrap=True)
+        self.drive_encoder = EncoderModel(self.config.drive_encoder, self._noise(1), wrap=False)
+        frames = LASER_FRAMES if laser_frames is None else laser_frames
+        self.scanners = {name: LaserScanner(self.model, self.data, name, self.config.scan,
+                                            self._noise(2 + k))
+                         for k, name in enumerate(frames)}
+        self._belt_travel = 0.0
+        self._site_ids = {}
+        mujoco.mj_forward(self.model, self.data)
+        self._update_cars()
+        # Let the robot settle on its wheels with the servos holding, before time t0.
+        for _ in range(round(self.config.settle_time / self.config.control_period)):
+            self.step()
+
+    def _index_model(self):
+        """Joint, actuator, body and mocap indices of the named parts of the MuJoCo model."""
         m = self.model
-        self._substeps = round(self.config.control_period / m.opt.timestep)
 
         def jid(name):
             return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
@@ -111,30 +137,6 @@ class LineSimulation:
         self._car_mocap = np.array([
             m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f'car_{k}')]
             for k in range(len(self.cars))], dtype=int)
-
-        n = self.geometry.num_wheels
-        self.steer_servos = VelocityServoBank(self.geometry.steer_joints,
-                                              [self.geometry.steer_rate_limit] * n,
-                                              [self.config.steer_accel_limit] * n)
-        self.drive_servos = VelocityServoBank(self.geometry.drive_joints,
-                                              [self.geometry.drive_rate_limit] * n,
-                                              [self.config.drive_accel_limit] * n)
-        self._seed = int(seed)
-        self._periods = 0
-        self.steer_encoder = EncoderModel(self.config.steer_encoder, self._noise(0), wrap=True)
-        self.drive_encoder = EncoderModel(self.config.drive_encoder, self._noise(1), wrap=False)
-        frames = laser_frames if laser_frames is not None else (
-            'base_laser_front_link', 'base_laser_rear_link')
-        self.scanners = {name: LaserScanner(m, self.data, name, self.config.scan,
-                                            self._noise(2 + k))
-                         for k, name in enumerate(frames)}
-        self._belt_travel = 0.0
-        self._site_ids = {}
-        mujoco.mj_forward(m, self.data)
-        self._update_cars()
-        # Let the robot settle on its wheels with the servos holding, before time t0.
-        for _ in range(round(self.config.settle_time / self.config.control_period)):
-            self.step()
 
     def _noise(self, stream):
         """The generator of noise source ``stream`` for the current control period: seeded by

@@ -219,21 +219,9 @@ def _robot_xml(worldbody, tree, geometry, options, start_pose):
                 raise GeometryError(f'joint {j.get("name")}: type {kind!r} is not supported')
             child_body = ET.SubElement(body, 'body', name=child, pos=_fmt(t_child[:3, 3]),
                                        quat=_fmt(_quat_wxyz(t_child[:3, :3])))
-            axis_node = j.find('axis')
-            axis = axis_node.get('xyz', '1 0 0') if axis_node is not None else '1 0 0'
-            jattrs = {'name': j.get('name'), 'axis': axis,
-                      'type': 'slide' if kind == 'prismatic' else 'hinge'}
-            if j.get('name') in steer:
-                jattrs.update(armature=f'{options.steer_armature:g}',
-                              damping=f'{options.steer_damping:g}')
-                actuated.append((j.get('name'), 'steer'))
-            elif j.get('name') in drive:
-                jattrs.update(armature=f'{options.drive_armature:g}',
-                              damping=f'{options.drive_damping:g}')
-                actuated.append((j.get('name'), 'drive'))
-            if kind == 'revolute':
-                lim = j.find('limit')
-                jattrs.update(limited='true', range=f'{lim.get("lower")} {lim.get("upper")}')
+            jattrs, role = _joint_attrs(j, kind, steer, drive, options)
+            if role is not None:
+                actuated.append((j.get('name'), role))
             ET.SubElement(child_body, 'joint', **jattrs)
             _set_inertial(child_body, _combine(add_link(child_body, child, np.eye(4))), child)
         return inertials
@@ -243,6 +231,25 @@ def _robot_xml(worldbody, tree, geometry, options, start_pose):
     if missing:
         raise GeometryError(f'joints {sorted(missing)} are not below {ROBOT_ROOT!r}')
     return actuated
+
+
+def _joint_attrs(j, kind, steer, drive, options):
+    """(MJCF <joint> attributes, 'steer' / 'drive' / None) of a moving URDF joint."""
+    axis_node = j.find('axis')
+    axis = axis_node.get('xyz', '1 0 0') if axis_node is not None else '1 0 0'
+    attrs = {'name': j.get('name'), 'axis': axis,
+             'type': 'slide' if kind == 'prismatic' else 'hinge'}
+    role = None
+    if j.get('name') in steer:
+        attrs.update(armature=f'{options.steer_armature:g}', damping=f'{options.steer_damping:g}')
+        role = 'steer'
+    elif j.get('name') in drive:
+        attrs.update(armature=f'{options.drive_armature:g}', damping=f'{options.drive_damping:g}')
+        role = 'drive'
+    if kind == 'revolute':
+        lim = j.find('limit')
+        attrs.update(limited='true', range=f'{lim.get("lower")} {lim.get("upper")}')
+    return attrs, role
 
 
 def _set_inertial(body, inertial, name):
