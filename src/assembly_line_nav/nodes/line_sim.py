@@ -43,13 +43,20 @@ command arrives the wheels are held at zero. Deterministic for a given ``~seed``
     ``~publish_ground_truth_tf`` (bool, true): map -> odom identity, odom -> base_footprint.
     ``~publish_markers`` (bool, true), ``~marker_rate`` (Hz sim, 10).
     ``~px4flow_devices`` / ``~encoder_device`` (bool, false): simulated serial devices under
-    ``~device_dir`` (needs assembly_line_nav.sim.serial_devices); ``~texture_quality``
+    ``~device_dir`` (assembly_line_nav.sim.serial_devices); each PX4Flow sits at the height of
+    its optic frame in the robot description; ``~px4flow_noise_sigma_mps`` (m/s, 0.03, the
+    paper's measurement sigma): their velocity noise at full texture; ``~texture_quality``
     (0..1, 1) and ``~texture_patches`` ([[x_min, y_min, x_max, y_max, quality], ...]).
+    ``~robot_description_param`` (str, ``robot_description``): where the URDF is.
     ``~device_faults`` ([[device, start_s, end_s, kind], ...], []): a simulated device
     misbehaves from start_s to end_s of sim time; device optic_fl .. optic_fr or
     surface_encoder; kind ``unplug`` (pty closed and its link removed, a new one made at
     end_s), ``silent`` (the port stays open, nothing is sent) or ``corrupt`` (optic_* only:
     every frame with a broken checksum).
+
+Every parameter is read through one strict ParamReader (sim.sim_params): a mistyped name at any
+depth, a wrong type (a bool for a number, a number for a bool), NaN or infinity, a bad world file
+or URDF stops the node at start-up with one line naming the parameter (exit status 2).
 
 :ROS Subscribers:
     ``base/twist_controller/wheel_commands`` (assembly_line_nav/WheelCommands)
