@@ -3,7 +3,8 @@
 # Missing keys take the defaults in src/assembly_line_nav/control/path_following.py (FollowerConfig)
 # and control/follower_params.py, which reads and checks every key (types, bounds); an unknown key
 # stops the node at start-up (exit status 2).
-pose_topic: /ground_truth/odom     # pose source (localization later)
+pose_topic: /localization/odom     # pose source: the on-board localization (launch/localization.launch);
+                                   # simulation launch files set /ground_truth/odom
 pose_type: odometry                # odometry | pose_with_covariance
 frame_id: map
 speed: 0.3                         # m/s, cruise speed along the path
