@@ -219,28 +219,10 @@ class UndercarriageController:
         if self._prev_target is None:
             self._prev_target = measured.copy()
 
-        status, message = OK, 'running'
-        # Command timeout: bring the twist to zero (still compensating if the surface is known).
-        target = self._cmd
-        if self._cmd_time is None or now - self._cmd_time > cfg.cmd_timeout:
-            if self._cmd_time is not None and not self._timed_out:
-                self.timeouts += 1
-                self._timed_out = True
-            target = np.zeros(3)
-            status, message = OK, 'no command (timeout): holding position'
-
-        # Surface velocity for Algorithm 1.
-        surface = np.zeros((self.n, 2))
-        if self.compensate:
-            fresh = (self._surface_time is not None
-                     and now - self._surface_time <= cfg.surface_timeout)
-            if not fresh:
-                return self._brake(measured, ERROR, 'surface velocity stale or missing: braking')
-            if np.any(self._surface_on_line & self._surface_stale):
-                return self._brake(measured, ERROR,
-                                   'a wheel on the line has no trustworthy surface velocity: '
-                                   'braking')
-            surface = self._surface
+        target, status, message = self._target_twist(now)
+        surface, problem = self._surface_for(now)
+        if problem is not None:
+            return self._brake(measured, ERROR, problem)
 
         twist = self._limit_twist(target, dt)
         # Eq. 1 at the contact points, the nominal part slowed while wheels are misaligned.
@@ -272,6 +254,28 @@ class UndercarriageController:
                                   status, message)
 
     # ----- pieces of the cycle ------------------------------------------------------------
+    def _target_twist(self, now):
+        """(twist, status, message): the command, or zero after the command timeout (the base
+        then holds its position, still compensating if the surface is known)."""
+        if self._cmd_time is None or now - self._cmd_time > self.config.cmd_timeout:
+            if self._cmd_time is not None and not self._timed_out:
+                self.timeouts += 1
+                self._timed_out = True
+            return np.zeros(3), OK, 'no command (timeout): holding position'
+        return self._cmd, OK, 'running'
+
+    def _surface_for(self, now):
+        """(surface velocity (N, 2) for Algorithm 1, None) or (None, why the wheels brake)."""
+        if not self.compensate:
+            return np.zeros((self.n, 2)), None
+        fresh = (self._surface_time is not None
+                 and now - self._surface_time <= self.config.surface_timeout)
+        if not fresh:
+            return None, 'surface velocity stale or missing: braking'
+        if np.any(self._surface_on_line & self._surface_stale):
+            return None, 'a wheel on the line has no trustworthy surface velocity: braking'
+        return self._surface, None
+
     def _limit_twist(self, target, dt):
         cfg = self.config
         t = target.copy()
