@@ -20,6 +20,8 @@
   <node pkg="assembly_line_nav" type="path_follower" name="path_follower" output="screen"
         clear_params="true">
     <rosparam command="load" file="$(find assembly_line_nav)/config/path_follower.yaml"/>
+    <!-- the simulator's ground truth; a scenario's path_follower: section may name another -->
+    <param name="pose_topic" value="/ground_truth/odom"/>
   </node>
   <rosparam command="load" subst_value="true"
             file="$(find assembly_line_nav)/config/scenarios/$(arg scenario).yaml"/>
