@@ -2,13 +2,11 @@
 # SI units. A missing key takes the default documented in
 # src/assembly_line_nav/nodes/surface_velocity_estimator.py; a key the node does not know, a
 # wrong type or an out-of-range value stops it at start-up (exit status 2) with one line naming
-# the parameter (sensing/estimator_params.py). ~world_file, ~odom_topic, ~velocity_topic and
-# robot_description are set by the launch file.
+# the parameter (sensing/estimator_params.py). ~world_file, ~odom_topic, ~velocity_topic,
+# ~base_frame and robot_description are set by the launch file.
 
 # Optic-flow sensors: frame names; each is read from <name>/twist and <name>/opt_flow.
 sensors: [optic_fl, optic_bl, optic_br, optic_fr]
-# Frame of the output and of the odometry twist (REP 105).
-base_frame: base_footprint
 # Output rate of /base/surface_velocity, Hz. Measurements are fused per output period.
 publish_rate_hz: 50.0
 

@@ -8,13 +8,15 @@
   <arg name="port_bl" default="/dev/ttyACM1" doc="serial device of the back-left sensor"/>
   <arg name="port_br" default="/dev/ttyACM2" doc="serial device of the back-right sensor"/>
   <arg name="port_fr" default="/dev/ttyACM3" doc="serial device of the front-right sensor"/>
-  <arg name="odom_topic" default="/ground_truth/odom"
-       doc="robot pose (map) and absolute twist (base_footprint): ground truth in simulation,
-            /localization/odom with the localization stack"/>
-  <arg name="velocity_topic" default=""
-       doc="if set, the robot's absolute twist for eq. 2b from this TwistWithCovarianceStamped
-            (/scan_matcher/velocity) and only the pose from odom_topic; set it with
-            /localization/odom, whose twist is the rectified odometry's"/>
+  <arg name="odom_topic" default="/localization/odom"
+       doc="robot pose (map) and absolute twist (base_frame): the on-board fusion
+            (launch/localization.launch); simulation: /ground_truth/odom (surface_sensing_sim.launch)"/>
+  <arg name="velocity_topic" default="/scan_matcher/velocity"
+       doc="the robot's absolute twist for eq. 2b from this TwistWithCovarianceStamped and only
+            the pose from odom_topic (needed with /localization/odom, whose twist is the rectified
+            odometry's, computed from the estimate); empty: eq. 2b on odom_topic's twist (ground
+            truth)"/>
+  <arg name="base_frame" default="base_footprint" doc="frame of the output and of the twists"/>
   <arg name="output_topic" default="/base/surface_velocity"/>
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"/>
   <arg name="config" default="$(find assembly_line_nav)/config/surface_velocity_estimator.yaml"/>
@@ -34,6 +36,7 @@
     <param name="world_file" value="$(arg world_file)"/>
     <param name="odom_topic" value="$(arg odom_topic)"/>
     <param name="velocity_topic" value="$(arg velocity_topic)"/>
+    <param name="base_frame" value="$(arg base_frame)"/>
     <remap from="surface_velocity" to="$(arg output_topic)"/>
   </node>
 </launch>

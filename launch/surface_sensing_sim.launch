@@ -1,10 +1,13 @@
 <launch>
   <!-- Optic-flow sensing in simulation: surface_sensing.launch with the px4flow_nodes reading
        line_sim's SimulatedPX4Flow ptys (line_sim ~px4flow_devices: true). Scenarios include it
-       with launch_args extra_launch (see config/scenarios/*_sensed.yaml). -->
+       with launch_args extra_launch (see config/scenarios/*_sensed.yaml). The pose and eq. 2b's
+       velocity default to ground truth (/ground_truth/odom, no separate velocity); the
+       on-board loop (experiments/onboard_sim.launch) passes /localization/odom and
+       /scan_matcher/velocity. -->
   <arg name="device_dir" default="/tmp/assembly_line_nav_devices"
        doc="line_sim's ~device_dir (its default)"/>
-  <arg name="odom_topic" default="/ground_truth/odom"/>
+  <arg name="odom_topic" default="/ground_truth/odom" doc="see launch/surface_sensing.launch"/>
   <arg name="velocity_topic" default="" doc="see launch/surface_sensing.launch"/>
   <include file="$(find assembly_line_nav)/launch/surface_sensing.launch">
     <arg name="port_fl" value="$(arg device_dir)/optic_fl"/>

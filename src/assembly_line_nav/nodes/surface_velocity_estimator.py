@@ -20,14 +20,15 @@ stops).
     ``~sensors`` (list of str, default [optic_fl, optic_bl, optic_br, optic_fr]): sensor frames;
     each is read from ``<name>/twist`` (and, when ``~min_quality`` or ``~full_quality`` is set,
     ``<name>/opt_flow`` for its quality).
-    ``~odom_topic`` (str, default ``/ground_truth/odom``): nav_msgs/Odometry with the pose in
-    map and the absolute twist in base_footprint (ground truth in simulation, the fused
-    localization later).
-    ``~velocity_topic`` (str, default empty): if set, the robot's absolute velocity for eq. 2b
-    comes from this geometry_msgs/TwistWithCovarianceStamped in ``~base_frame`` (the scan
-    matcher's ``/scan_matcher/velocity``) and only the pose from ``~odom_topic``. Set it
-    whenever ``~odom_topic`` carries the rectified odometry's twist (``/localization/odom``):
-    that twist is computed from this node's output, and eq. 2b on it cannot see its own error.
+    ``~odom_topic`` (str, default ``/localization/odom``, the on-board fusion): nav_msgs/Odometry
+    with the pose in map and the absolute twist in ``~base_frame``. Simulation sets
+    ``/ground_truth/odom`` (launch/surface_sensing_sim.launch).
+    ``~velocity_topic`` (str, default ``/scan_matcher/velocity``; empty: off): if set, the
+    robot's absolute velocity for eq. 2b comes from this geometry_msgs/TwistWithCovarianceStamped
+    in ``~base_frame`` and only the pose from ``~odom_topic``. It must be set whenever
+    ``~odom_topic`` carries the rectified odometry's twist (``/localization/odom``): that twist
+    is computed from this node's output, and eq. 2b on it cannot see its own error. Empty with
+    ground truth (simulation).
     ``~max_velocity_age_s`` (float, default 0.4): a ``~velocity_topic`` sample is held for at
     most this long (the scan matcher's smoothed velocity is stamped about 0.16 s back), s.
     ``~base_frame`` (str, default ``base_footprint``): frame of the output and the twist.
@@ -68,7 +69,7 @@ stops).
     of the ground relative to the sensor, in the sensor frame (px4flow_node).
     ``<sensor>/opt_flow`` (assembly_line_nav/OpticalFlowRaw): quality of the sensor's frames
     (only with the quality gate on).
-    ``~odom_topic`` (nav_msgs/Odometry): robot pose in map, twist in base_footprint.
+    ``~odom_topic`` (nav_msgs/Odometry): robot pose in map, twist in ``~base_frame``.
     ``~velocity_topic`` (geometry_msgs/TwistWithCovarianceStamped, if set): robot twist.
 
 :ROS Publishers:

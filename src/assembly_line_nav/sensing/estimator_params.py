@@ -16,8 +16,12 @@ from assembly_line_nav.ros.params import REQUIRED, ConfigError
 from assembly_line_nav.sensing.surface_estimation import EstimatorConfig
 from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
 
-DEFAULT_ODOM_TOPIC = '/ground_truth/odom'
-DEFAULT_VELOCITY_TOPIC = ''
+#: The on-board localization's outputs (launch/localization.launch, as launch/bringup.launch
+#: wires them): the fused pose and, for eq. 2b, the scan matcher's absolute velocity (the fused
+#: twist is the rectified odometry's, computed from this node's output). Simulation wiring
+#: (ground truth) is set by launch/surface_sensing_sim.launch.
+DEFAULT_ODOM_TOPIC = '/localization/odom'
+DEFAULT_VELOCITY_TOPIC = '/scan_matcher/velocity'
 DEFAULT_BASE_FRAME = 'base_footprint'
 DEFAULT_PUBLISH_RATE_HZ = 50.0
 MAX_PUBLISH_RATE_HZ = 1000.0
