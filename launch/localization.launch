@@ -18,9 +18,10 @@
   <arg name="surface_velocity_topic" default="/base/surface_velocity"/>
   <arg name="joint_states_topic" default="/joint_states"/>
   <arg name="fusion" default="true" doc="start localization_fusion"/>
+  <arg name="scan_matcher" default="true" doc="start scan_matcher (false: poses from elsewhere)"/>
 
   <node pkg="assembly_line_nav" type="scan_matcher" name="scan_matcher" output="screen"
-        clear_params="true">
+        clear_params="true" if="$(arg scan_matcher)">
     <rosparam command="load" file="$(find assembly_line_nav)/config/scan_matcher.yaml"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="map_file" value="$(arg map_file)"/>

@@ -83,30 +83,44 @@ class TestRectifiedPairing(unittest.TestCase):
 
     def test_unrectified_tick_not_trusted_whatever_its_covariance(self):
         f, pairing = self.carried()
-        for k in range(1, 51):
+        for k in range(1, 52):
             t = 0.02 * k
             f.add_scan_velocity(t, (0.2, 0.0, 0.0), np.eye(3) * 1e-4)
             # an unrectified tick (no surface velocity) with a tiny covariance: the old
             # node took cov[0, 0] <= 0.01 as "rectified" and integrated 0 m/s here
-            tick = pairing.odometry_at(t, (0.0, 0.0, 0.0), np.eye(3) * 1e-8)
-            self.assertFalse(tick.rectified)
-            f.add_odometry(t, rectified=tick, nominal=twist_estimate((0.0, 0.0, 0.0), False))
-            self.assertNotEqual(f.source, SOURCE_RECTIFIED)
+            for stamp, tick in pairing.add_tick(t, (0.0, 0.0, 0.0), np.eye(3) * 1e-8):
+                self.assertFalse(tick.rectified)
+                f.add_odometry(stamp, rectified=tick,
+                               nominal=twist_estimate((0.0, 0.0, 0.0), False))
+                self.assertNotEqual(f.source, SOURCE_RECTIFIED)
         np.testing.assert_allclose(f.estimate()[0][:2], [0.2, 0.9], atol=1e-9)
 
-    def test_rectified_twist_used_only_at_its_own_stamp(self):
-        f, pairing = self.carried()
-        pairing.add_rectified(0.02, (0.2, 0.0, 0.0), np.eye(3) * 1.0)   # large covariance
-        tick = pairing.odometry_at(0.02, (0.0, 0.0, 0.0), np.eye(3) * 1e-8)
-        self.assertTrue(tick.rectified)
-        np.testing.assert_allclose(tick.twist, [0.2, 0.0, 0.0])
-        f.add_odometry(0.02, rectified=tick)
-        self.assertEqual(f.source, SOURCE_RECTIFIED)
-        # the next tick has no rectified twist of its own: the previous one does not count
-        self.assertFalse(pairing.odometry_at(0.04, (0.0, 0.0, 0.0), np.eye(3)).rectified)
+    def test_rectified_twist_first_then_tick(self):
+        _, pairing = self.carried()
+        self.assertEqual(pairing.add_rectified(0.02, (0.2, 0.0, 0.0), np.eye(3)), [])
+        ready = pairing.add_tick(0.02, (0.0, 0.0, 0.0), np.eye(3) * 1e-8)
+        self.assertEqual([(s, t.rectified) for s, t in ready], [(0.02, True)])
+        np.testing.assert_allclose(ready[0][1].twist, [0.2, 0.0, 0.0])
+        self.assertIsNone(pairing.waiting)
+
+    def test_tick_first_waits_for_its_twist(self):
+        _, pairing = self.carried()
+        self.assertEqual(pairing.add_tick(0.02, (0.0, 0.0, 0.0), np.eye(3)), [])
+        ready = pairing.add_rectified(0.02, (0.2, 0.0, 0.0), np.eye(3) * 4.0)   # large cov
+        self.assertEqual([(s, t.rectified) for s, t in ready], [(0.02, True)])
+
+    def test_next_tick_releases_an_unpaired_one_as_unrectified(self):
+        _, pairing = self.carried()
+        self.assertEqual(pairing.add_tick(0.02, (0.0, 0.0, 0.0), np.eye(3) * 1e-8), [])
+        pairing.add_rectified(0.04, (0.2, 0.0, 0.0), np.eye(3))
+        ready = pairing.add_tick(0.04, (0.0, 0.0, 0.0), np.eye(3))
+        self.assertEqual([(s, t.rectified) for s, t in ready], [(0.02, False), (0.04, True)])
+        # a rectified twist of another stamp never makes a tick rectified
+        self.assertEqual(pairing.add_tick(0.06, (0.0, 0.0, 0.0), np.eye(3)), [])
+        self.assertEqual(pairing.add_rectified(0.05, (0.2, 0.0, 0.0), np.eye(3)), [])
 
     def test_pairing_history_bounded(self):
-        pairing = RectifiedPairing()
+        _, pairing = self.carried()
         for k in range(10000):
             pairing.add_rectified(0.001 * k, (0.0, 0.0, 0.0), np.eye(3))
         self.assertLessEqual(len(pairing.history), 200)

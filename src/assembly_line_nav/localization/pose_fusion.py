@@ -70,9 +70,13 @@ class RectifiedPairing:
     """Which odometry ticks are rectified: exactly those for which the odometry published a
     rectified twist with the same stamp (it does so only when eq. 3 could be applied).
 
-    The two arrive on separate topics; a tick whose rectified twist has not arrived (or never
-    will) is unrectified, whatever its covariance says. The rectified twists are kept in a
-    bounded history (``history_s`` back, at most ``max_items``).
+    The tick (``odom``) and its rectified twist arrive on separate topics, in either order. A
+    tick whose rectified twist has already arrived is ready at once, as rectified. Otherwise it
+    waits: its rectified twist makes it ready as rectified; the next tick makes it ready as
+    unrectified, whatever its covariance says (so an unrectified tick reaches the filter one
+    tick late, a rectified one never waits for more than its own twist). Both methods return
+    the ticks that became ready, oldest first, as ``(stamp, TwistEstimate)``. The rectified
+    twists are kept in a bounded history (``history_s`` back, at most ``max_items``).
     """
 
     #: Stamps closer than this are the same tick (both messages carry the same ROS time).
@@ -80,20 +84,29 @@ class RectifiedPairing:
 
     def __init__(self, history_s=1.0, max_items=200):
         self.history = StampedHistory(history_s, max_items)
+        self.waiting = None        # (stamp, unrectified TwistEstimate) of the last tick
 
     def add_rectified(self, stamp, twist, covariance):
         """A rectified body twist (eq. 3) at ``stamp`` (s)."""
-        self.history.add(stamp, TwistEstimate(np.asarray(twist, dtype=float),
-                                              np.asarray(covariance, dtype=float), 0.0, True))
+        est = TwistEstimate(np.asarray(twist, dtype=float), np.asarray(covariance, dtype=float),
+                            0.0, True)
+        if self.waiting is not None and abs(self.waiting[0] - stamp) <= self.SAME_STAMP_S:
+            self.waiting = None
+            return [(float(stamp), est)]
+        self.history.add(stamp, est)
+        return []
 
-    def odometry_at(self, stamp, twist, covariance):
-        """The tick at ``stamp`` as a TwistEstimate: the rectified twist of the same stamp if
-        one arrived, else ``twist``/``covariance`` flagged unrectified."""
+    def add_tick(self, stamp, twist, covariance):
+        """An odometry tick at ``stamp`` with its own twist and covariance."""
+        ready = [self.waiting] if self.waiting is not None else []
+        self.waiting = None
         rectified = self.history.nearest(stamp, self.SAME_STAMP_S)
         if rectified is not None:
-            return rectified
-        return TwistEstimate(np.asarray(twist, dtype=float), np.asarray(covariance, dtype=float),
-                             0.0, False)
+            ready.append((float(stamp), rectified))
+        else:
+            self.waiting = (float(stamp), TwistEstimate(
+                np.asarray(twist, dtype=float), np.asarray(covariance, dtype=float), 0.0, False))
+        return ready
 
 
 class _PoseEKF(ExtendedKalmanFilter):

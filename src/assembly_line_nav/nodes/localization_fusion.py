@@ -8,8 +8,9 @@ estimate), else the scan matcher's velocity. Output at the odometry rate (or at 
 when no odometry runs).
 
 An odometry tick counts as rectified only if the odometry node published a rectified twist
-(``odom_rectified_twist``) with the same stamp (pose_fusion.RectifiedPairing); the covariance
-of ``odom`` is never read as a flag.
+(``odom_rectified_twist``) with the same stamp (pose_fusion.RectifiedPairing: a tick waits for
+its twist until the next tick, so an unrectified one reaches the filter one tick late); the
+covariance of ``odom`` is never read as a flag.
 
 Threads: every subscriber callback and the diagnostics timer share the core, the pairing and
 the counters under ``self.lock``; messages are converted and checked outside it.
@@ -128,7 +129,7 @@ class FusionNode:
         if not finite(twist, cov):
             return self.refuse('rectified twist')
         with self.lock:
-            self.pairing.add_rectified(msg.header.stamp.to_sec(), twist, cov)
+            self.use_ticks(self.pairing.add_rectified(msg.header.stamp.to_sec(), twist, cov))
 
     def on_nominal(self, msg):
         twist, cov = twist_of(msg.twist)
@@ -141,10 +142,13 @@ class FusionNode:
         twist, cov = twist_of(msg.twist)
         if not finite(twist, cov):
             return self.refuse('odometry')
-        stamp = msg.header.stamp.to_sec()
         with self.lock:
-            tick = self.pairing.odometry_at(stamp, twist, cov)
             self.counters['odom'] += 1
+            self.use_ticks(self.pairing.add_tick(msg.header.stamp.to_sec(), twist, cov))
+
+    def use_ticks(self, ticks):
+        """Feed the odometry ticks the pairing made ready (under the lock)."""
+        for stamp, tick in ticks:
             self.counters['odom_rectified'] += int(tick.rectified)
             self.core.add_odometry(stamp, rectified=tick, nominal=self.pending_nominal)
             self.last_odom_stamp = stamp
