@@ -212,5 +212,16 @@ class Plausibility(unittest.TestCase):
         self.assertEqual(est.add_measurement('optic_fl', 0.0, v, COV), se.ACCEPTED)
 
 
+class StatusSnapshot(unittest.TestCase):
+    def test_a_snapshot_does_not_change_with_later_measurements(self):
+        est = make_estimator()
+        est.add_robot_state(0.0, (20.0, 20.0, 0.0), (0.0, 0.0, 0.0))
+        est.add_measurement('optic_fl', 0.0, [0.0, 0.0], COV)
+        snap = est.sensors['optic_fl'].snapshot()
+        est.add_measurement('optic_fl', 0.01, [math.nan, 0.0], COV)
+        self.assertEqual((snap.received, snap.floor, snap.rejected[se.NOT_FINITE]), (1, 1, 0))
+        self.assertEqual(est.sensors['optic_fl'].rejected[se.NOT_FINITE], 1)
+
+
 if __name__ == '__main__':
     unittest.main()

@@ -64,6 +64,13 @@ stops).
     ``~off_line_sigma_mps`` (float, default 0.001): sigma of the zero output off the line, m/s.
     ``~use_odom_covariance`` (bool, default true): add the odometry twist covariance.
 
+:Threads: rospy runs each subscriber's callbacks, the timer and the diagnostics in threads of
+    their own. One lock (``_lock``) guards the core and the node's counters; callbacks convert
+    the message outside it and hold it only for the core call or the count; the diagnostics copy
+    what they report under it (SensorStatus.snapshot) and format it outside. ``_quality`` is
+    one int per sensor, replaced whole by its ``opt_flow`` callback and read by its ``twist``
+    callback (a stale value is one frame old).
+
 :ROS Subscribers:
     ``<sensor>/twist`` (geometry_msgs/TwistWithCovarianceStamped, frame ``<sensor>``): velocity
     of the ground relative to the sensor, in the sensor frame (px4flow_node).
@@ -168,7 +175,8 @@ class SurfaceVelocityEstimatorNode:
     def _on_twist(self, msg, name):
         frame = msg.header.frame_id.lstrip('/')
         if frame and frame != name:
-            self._wrong_frame[name] += 1
+            with self._lock:
+                self._wrong_frame[name] += 1
             rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: {name}/twist is in frame '
                                    f'{frame!r}, expected {name!r}: dropped')
             return
@@ -182,9 +190,8 @@ class SurfaceVelocityEstimatorNode:
     def _on_odom(self, msg):
         child = msg.child_frame_id.lstrip('/')
         if child and child != self.base_frame:
-            self._odom_rejected += 1
-            rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: odometry twist is in '
-                                   f'{child!r}, expected {self.base_frame!r}: dropped')
+            self._drop_robot_state(f'odometry twist is in {child!r}, expected '
+                                   f'{self.base_frame!r}: dropped')
             return
         p = msg.pose.pose
         tw = msg.twist.twist
@@ -194,9 +201,12 @@ class SurfaceVelocityEstimatorNode:
                                            (p.position.x, p.position.y, yaw_of(p.orientation)),
                                            (tw.linear.x, tw.linear.y, tw.angular.z), cov)
         if not ok:
+            self._drop_robot_state('non-finite odometry dropped')
+
+    def _drop_robot_state(self, why):
+        with self._lock:
             self._odom_rejected += 1
-            rospy.logwarn_throttle(5.0, 'surface_velocity_estimator: non-finite odometry '
-                                   'dropped')
+        rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: {why}')
 
     def _planar_twist_cov(self, twist_with_cov):
         """(3, 3) covariance of (vx, vy, wz), or None (unused, or all zeros: unknown)."""
@@ -208,9 +218,8 @@ class SurfaceVelocityEstimatorNode:
     def _on_velocity(self, msg):
         frame = msg.header.frame_id.lstrip('/')
         if frame and frame != self.base_frame:
-            self._odom_rejected += 1
-            rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: velocity is in {frame!r}, '
-                                   f'expected {self.base_frame!r}: dropped')
+            self._drop_robot_state(f'velocity is in {frame!r}, expected {self.base_frame!r}: '
+                                   'dropped')
             return
         tw = msg.twist.twist
         cov = self._planar_twist_cov(msg.twist)
@@ -218,9 +227,7 @@ class SurfaceVelocityEstimatorNode:
             ok = self.core.add_robot_velocity(msg.header.stamp.to_sec(),
                                               (tw.linear.x, tw.linear.y, tw.angular.z), cov)
         if not ok:
-            self._odom_rejected += 1
-            rospy.logwarn_throttle(5.0, 'surface_velocity_estimator: non-finite velocity '
-                                   'dropped')
+            self._drop_robot_state('non-finite velocity dropped')
 
     # ------------------------------------------------------------------------- output
     def _on_timer(self, _event):
@@ -279,6 +286,7 @@ class SurfaceVelocityEstimatorNode:
             det = self.core.detector
             changes = det.changes
             implausible = sum(s.rejected[IMPLAUSIBLE] for s in self.core.sensors.values())
+            odom_rejected = self._odom_rejected
         if est is None:
             stat.summary(DiagnosticStatus.WARN, 'no estimate yet')
             return stat
@@ -289,7 +297,7 @@ class SurfaceVelocityEstimatorNode:
         stat.add('rejected implausible (all sensors)', str(implausible))
         stat.add('newest over-line measurement age (s)', f'{est.line_age_s:.3f}')
         stat.add('odometry fresh', str(est.odom_fresh))
-        stat.add('odometry dropped', str(self._odom_rejected))
+        stat.add('odometry dropped', str(odom_rejected))
         # (no zip(strict=): Python 3.8 on the robot)
         on_line = [n for i, n in enumerate(est.wheel_names) if est.on_line[i]]
         stat.add('on line', ' '.join(on_line) or 'none')
@@ -309,7 +317,9 @@ class SurfaceVelocityEstimatorNode:
         cfg = self.cfg.estimator
         with self._lock:
             s = self.core.sensors.get(name)
+            s = None if s is None else s.snapshot()
             t = self._last_t
+            wrong_frame = self._wrong_frame[name]
         if s is None or s.last_stamp is None:
             stat.summary(DiagnosticStatus.ERROR, 'no measurement received')
             return stat
@@ -326,7 +336,7 @@ class SurfaceVelocityEstimatorNode:
         stat.add('edge', str(s.edge))
         for reason in REJECT_REASONS:
             stat.add(f'rejected {reason}', str(s.rejected[reason]))
-        stat.add('wrong frame', str(self._wrong_frame[name]))
+        stat.add('wrong frame', str(wrong_frame))
         stat.add('consistency (NIS, ~1 healthy)', f'{s.consistency:.2f}')
         nominal = cfg.filter.measurement_sigma_mps
         if age > cfg.max_age_s:

@@ -48,7 +48,7 @@ and the loop oscillates. A measurement still waiting after ``max_velocity_age_s`
 """
 import bisect
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -157,6 +157,10 @@ class SensorStatus:
 
     def age(self, t):
         return math.inf if self.last_stamp is None else t - self.last_stamp
+
+    def snapshot(self):
+        """A copy that later measurements do not change (for /diagnostics)."""
+        return replace(self, rejected=dict(self.rejected))
 
 
 @dataclass(frozen=True)
