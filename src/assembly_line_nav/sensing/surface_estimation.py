@@ -55,6 +55,7 @@ import numpy as np
 from assembly_line_nav.common.se2 import rotation_2d, wrap_angle
 from assembly_line_nav.sensing.line_state import LineStateDetector
 from assembly_line_nav.sensing.surface_kalman import (
+    PAPER_MEASUREMENT_SIGMA_MPS,
     SteadyStateSurfaceFilter,
     SurfaceFilterConfig,
     fuse_measurements,
@@ -94,7 +95,7 @@ class EstimatorConfig:
     bidirectional: bool = True
     max_age_s: float = 0.3
     max_odom_age_s: float = 0.2
-    default_measurement_sigma_mps: float = 0.03
+    default_measurement_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS   # one home: 0.03
     min_measurement_sigma_mps: float = 0.005
     min_quality: int = 0
     full_quality: int = 0
