@@ -50,6 +50,10 @@ matcher:
   heading_std_floor_rad: 0.001
   degenerate_std_m: 1.0          # std given along a degenerate direction
   min_points: 20                 # fewer matched points: match refused, prior kept
+  poor_inlier_ratio: 0.5         # fewer matched than this fraction: a poor match (good ~1.0,
+                                 # locked 0.5 m / 15 deg off ~0.05); WARN, covariance grown by:
+  poor_match_std_m: 0.5
+  poor_match_std_rad: 0.26
 
 map_update:                      # mapping mode only
   distance_m: 0.1

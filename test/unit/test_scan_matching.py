@@ -24,6 +24,7 @@ from assembly_line_nav.localization.scan_matching import (
     MatcherConfig,
     MatcherConfigError,
     ScanLocalizer,
+    assess_match,
     compensate_motion,
     match_points,
     se2_exp,
@@ -72,6 +73,45 @@ def scan_points(caster, pose, rng, noise=0.01, range_max=29.5):
 
 def pose_error(a, b):
     return math.hypot(a[0] - b[0], a[1] - b[1]), abs(wrap(a[2] - b[2]))
+
+
+class TestMatchQuality(unittest.TestCase):
+    """Issue 10 item 7 groundwork: a match locked on a wrong pose has a sharp Hessian (a
+    confident covariance) but few matched points; the matcher says so itself."""
+
+    def test_wrong_lock_is_poor_and_uncertain_good_match_is_not(self):
+        grid, _, caster = room_map()
+        rng = np.random.default_rng(3)
+        truth = np.array([-2.0, 0.8, 0.3])
+        pts = scan_points(caster, truth, rng)
+        good = match_points(grid, pts, truth + [0.02, 0.0, 0.01])
+        self.assertTrue(good.ok)
+        self.assertFalse(good.poor)
+        self.assertGreater(good.inlier_ratio, 0.9)
+        self.assertLess(math.sqrt(good.covariance[0, 0]), 0.01)
+        bad = match_points(grid, pts, truth + [0.5, 0.0, math.radians(15)])
+        self.assertGreater(pose_error(bad.pose, truth)[0], 0.2)     # locked off
+        self.assertTrue(bad.ok)
+        self.assertTrue(bad.poor, bad.inlier_ratio)
+        self.assertLess(bad.inlier_ratio, 0.2)
+        self.assertGreaterEqual(math.sqrt(bad.covariance[0, 0]), 0.5)
+        self.assertGreaterEqual(math.sqrt(bad.covariance[2, 2]), 0.26)
+        self.assertIn('poor match', bad.message)
+
+    def test_threshold_zero_never_judges_poor(self):
+        grid, _, caster = room_map()
+        truth = np.array([1.0, 1.5, -2.0])
+        pts = scan_points(caster, truth, np.random.default_rng(4))
+        bad = match_points(grid, pts, truth + [0.5, 0.0, math.radians(15)],
+                           MatcherConfig(poor_inlier_ratio=0.0))
+        self.assertFalse(bad.poor)
+        self.assertEqual(assess_match(bad, MatcherConfig(poor_inlier_ratio=0.0)).poor, False)
+
+    def test_bad_thresholds_refused(self):
+        for bad in (dict(poor_inlier_ratio=1.0), dict(poor_inlier_ratio=-0.1),
+                    dict(poor_match_std_m=0.0)):
+            with self.assertRaises(MatcherConfigError):
+                MatcherConfig(**bad)
 
 
 class TestRecovery(unittest.TestCase):

@@ -18,7 +18,7 @@ its own origin and stamp, see :func:`compensate_motion`). Differences from hecto
 Everything works on numpy arrays with time passed in; nothing here imports rospy.
 """
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -49,6 +49,11 @@ class MatcherConfig:
     heading_std_floor_rad: float = 0.001
     degenerate_std_m: float = 1.0           # std given along a degenerate direction
     min_points: int = 20                    # fewer matched points -> match refused
+    # a match with fewer than this fraction of its points matched is poor (a good one matches
+    # ~100 %, one locked 0.5 m / 15 deg off ~5 %); its covariance gets the stds below
+    poor_inlier_ratio: float = 0.5
+    poor_match_std_m: float = 0.5
+    poor_match_std_rad: float = 0.26
 
     def __post_init__(self):
         if not self.iterations or any(int(n) < 1 for n in self.iterations):
@@ -66,6 +71,10 @@ class MatcherConfig:
             raise MatcherConfigError('free_space_weight must be in [0, 1]')
         if not 0 < self.inlier_residual <= 1:
             raise MatcherConfigError('inlier_residual must be in (0, 1]')
+        if not 0 <= self.poor_inlier_ratio < 1:
+            raise MatcherConfigError('poor_inlier_ratio must be in [0, 1)')
+        if not (self.poor_match_std_m > 0 and self.poor_match_std_rad > 0):
+            raise MatcherConfigError('poor_match_std_m and poor_match_std_rad must be > 0')
 
     @classmethod
     def from_dict(cls, cfg):
@@ -103,6 +112,8 @@ class MatchResult:
     n_rejected_free: int
     map_mask: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     message: str = ''
+    inlier_ratio: float = float('nan')   # n_matched / n_points
+    poor: bool = False                    # ok, but too few points matched (assess_match)
 
 
 def robust_weights(residual, loss, scale):
@@ -318,7 +329,22 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
                            message=why, **common)
     cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak)
-    return MatchResult(ok=True, pose=pose, covariance=cov, **common)
+    return assess_match(MatchResult(ok=True, pose=pose, covariance=cov, **common), cfg)
+
+
+def assess_match(result, cfg):
+    """The matcher's own verdict on a match: its inlier ratio, and for an ``ok`` match with
+    fewer than ``cfg.poor_inlier_ratio`` of its points matched, ``poor`` set, a message, and
+    the covariance grown by ``poor_match_std_m`` / ``poor_match_std_rad`` (a match locked on a
+    wrong pose still has a sharp Hessian: only the ratio tells). Returns ``result``."""
+    result.inlier_ratio = result.n_matched / result.n_points if result.n_points else 0.0
+    if result.ok and result.inlier_ratio < cfg.poor_inlier_ratio:
+        result.poor = True
+        result.covariance = result.covariance + np.diag(
+            [cfg.poor_match_std_m ** 2] * 2 + [cfg.poor_match_std_rad ** 2])
+        result.message = (f'poor match: {100 * result.inlier_ratio:.0f} % of '
+                          f'{result.n_points} points matched')
+    return result
 
 
 def covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak=None):
@@ -392,6 +418,9 @@ class ScanLocalizer:
         self.vf = velocity_filter
         self.mode = mode
         self.cfg = config or MatcherConfig()
+        # mapping: unmatched points are new map content, not a sign of a wrong pose
+        self._match_cfg = (replace(self.cfg, poor_inlier_ratio=0.0) if mode == MODE_MAPPING
+                           else self.cfg)
         self.zones = tuple(zones)
         self.gate = gate or MapUpdateGate()
         self.pose = None
@@ -459,8 +488,9 @@ class ScanLocalizer:
                              0, self.zones, lever_arm(pts, ones), np.zeros((3, 0)), np.zeros(3))
             result.ok, result.pose = True, prior.copy()
             result.covariance = np.diag([1e-4, 1e-4, 1e-4])
+            result.poor, result.message = False, ''     # nothing to match against yet
         else:
-            result = match_points(self.grid, pts, prior, self.cfg, self.zones)
+            result = match_points(self.grid, pts, prior, self._match_cfg, self.zones)
         if result.ok:
             self.matches += 1
             self.vf.update(result.pose, result.covariance, stamp)

@@ -54,7 +54,9 @@ update timings, pending transforms for 1 s, at most 8 scanner mounts.
   (geometry_msgs/PoseWithCovarianceStamped, in map).
 :ROS Publishers:
   ``~pose`` (geometry_msgs/PoseWithCovarianceStamped, map; covariance in m^2 / rad^2, x, y,
-  yaw rows; z, roll, pitch given 1e-6 for a planar robot), ``~velocity``
+  yaw rows; z, roll, pitch given 1e-6 for a planar robot; a poor match, fewer than
+  ``~matcher/poor_inlier_ratio`` of the points matched, has its covariance grown and is a WARN
+  on ``/diagnostics``), ``~velocity``
   (geometry_msgs/TwistWithCovarianceStamped, base_frame), ``~map`` (nav_msgs/OccupancyGrid,
   latched), ``~degenerate`` (std_msgs/Bool), ``/tf`` (map -> odom), ``/diagnostics``.
 :ROS Services:
@@ -164,7 +166,7 @@ class ScanMatcherNode:
         self.pending = [None] * n_scanners
         self.first_pending_wall = None
         self.counters = dict(scans=0, invalid_scans=0, tf_failures=0, matches=0, failed=0,
-                             degenerate=0, map_updates_dropped=0, self_filtered=0,
+                             poor=0, degenerate=0, map_updates_dropped=0, self_filtered=0,
                              rejected_line=0, rejected_free=0, map_odom_failures=0)
         self.match_times = []
         self.last_result = None
@@ -289,10 +291,13 @@ class ScanMatcherNode:
         self.last_result = r
         self.counters['matches' if r.ok else 'failed'] += 1
         self.counters['degenerate'] += int(r.degenerate)
+        self.counters['poor'] += int(r.poor)
         self.counters['rejected_line'] += r.n_rejected_line
         self.counters['rejected_free'] += r.n_rejected_free
         if not r.ok:
             rospy.logwarn_throttle(2.0, f'scan match failed: {r.message}; keeping the prior')
+        elif r.poor:
+            rospy.logwarn_throttle(2.0, f'scan matcher: {r.message}; covariance inflated')
         if out.map_job is not None:
             self.hand_over_map_job(out.map_job)
         self.publish(out, rospy.Time.from_sec(stamp))
@@ -455,7 +460,8 @@ class ScanMatcherNode:
                 values[f'{name}_p95_ms'] = f'{1e3 * float(np.percentile(samples, 95)):.2f}'
         if r is not None:
             values.update(matched_points=r.n_matched, points=r.n_points,
-                          iterations=r.iterations, residual_rms=f'{r.residual_rms:.3f}')
+                          iterations=r.iterations, residual_rms=f'{r.residual_rms:.3f}',
+                          inlier_ratio=f'{r.inlier_ratio:.3f}')
         return r, values
 
     def publish_diagnostics(self, _event):
@@ -465,6 +471,8 @@ class ScanMatcherNode:
             status.level, status.message = DiagnosticStatus.WARN, 'no scans matched yet'
         elif not r.ok:
             status.level, status.message = DiagnosticStatus.ERROR, f'match failed: {r.message}'
+        elif r.poor:
+            status.level, status.message = DiagnosticStatus.WARN, r.message
         elif r.degenerate:
             status.level, status.message = DiagnosticStatus.WARN, 'degenerate scan geometry'
         else:
