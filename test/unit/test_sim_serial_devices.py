@@ -315,11 +315,12 @@ class SimulatedEncoderTest(PtyCase):
         self.closers.append(dev.close)
         dev.update(0.0, 0.1)
         host = self.host()
-        for k in range(1, 90):  # up to 0.178 s after the open
+        last = 0.002 * 89            # just before boot_delay_s after the open
+        for k in range(1, 90):
             dev.update(0.002 * k, 0.1)
         termios.tcflush(host.fd, termios.TCIFLUSH)  # what pyserial does, late
         self.assertEqual(host.read_all(), b"")
-        _, parser, est = self.run_device(dev, host, lambda t: 0.1, 0.5, t0=0.178)
+        _, parser, est = self.run_device(dev, host, lambda t: 0.1, 0.5, t0=last)
         self.assertEqual(parser.stats.boots, 1)
         self.assertEqual(parser.stats.seq_gaps, 0)
         self.assertEqual(dev.resets, 1)

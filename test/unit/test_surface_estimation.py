@@ -168,7 +168,7 @@ def test_straddling_uses_only_the_sensors_over_the_line():
 
 def test_on_line_flags_have_hysteresis():
     est = make_estimator(wheel_hysteresis_m=0.04)
-    # heading +x; the fl wheel is at y = +0.184: put it 1 cm outside the edge (y = 0.75)
+    # heading +x; put the fl wheel 1 cm outside the edge (y = 0.75)
     y0 = 0.75 + 0.01 - GEOMETRY.steer_axes_xy[0, 1]
     fl = GEOMETRY.wheel_names.index('fl')
 

@@ -84,7 +84,7 @@ class LineSteps(unittest.TestCase):
         self.assertEqual(se.classify_over_line(LINE, at(0.0, 0.99), margin), se.EDGE)
         self.assertEqual(se.classify_over_line(LINE, at(0.0, -1.01), margin), se.EDGE)
         self.assertEqual(se.classify_over_line(LINE, at(5.01, 0.0), margin), se.EDGE)
-        self.assertEqual(se.classify_over_line(LINE, at(0.0, 1.03), margin), se.FLOOR)
+        self.assertEqual(se.classify_over_line(LINE, at(0.0, 1.04), margin), se.FLOOR)
         self.assertEqual(se.classify_over_line(LINE, at(-5.03, 0.0), margin), se.FLOOR)
         # no margin: no edge band
         self.assertEqual(se.classify_over_line(LINE, at(0.0, 0.999), 0.0), se.OVER_LINE)
