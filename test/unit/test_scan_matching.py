@@ -5,6 +5,7 @@ Stated accuracy (0.025 m cells, 1 cm range noise, starts perturbed by up to 8 cm
 position error <= 1 cm and heading error <= 0.3 deg.
 """
 import math
+import time
 import unittest
 
 import numpy as np
@@ -12,6 +13,12 @@ import numpy as np
 from assembly_line_nav.common.line_world import LineGeometry, World
 from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
 from assembly_line_nav.localization import map_io
+from assembly_line_nav.localization.correlative_search import (
+    RecoveryConfig,
+    RecoveryConfigError,
+    ScoreField,
+    correlative_search,
+)
 from assembly_line_nav.localization.occupancy_grid import MultiResolutionGrid
 from assembly_line_nav.localization.scan_geometry import (
     RayCaster2D,
@@ -288,6 +295,135 @@ class TestPipeline(unittest.TestCase):
     def test_line_zone_is_a_line_geometry(self):
         line = LineGeometry(np.zeros(2), 4.0, 1.0, 0.0)
         self.assertTrue(line.contains(np.array([[0.0, 0.6]]), margin=0.25)[0])
+
+
+#: Start-up errors of issue 10 item 7: 0.5 m and 15 deg, in several directions.
+WRONG_STARTS = [(0.5, 0.0, 15.0), (-0.5, 0.0, -15.0), (0.0, 0.5, -15.0), (0.0, -0.5, 15.0),
+                (0.35, 0.35, 15.0), (-0.35, -0.35, -15.0)]
+
+
+def static_scans(caster, pose, stamp, rng):
+    """Both scanners' ProjectedScans of a robot standing at ``pose``."""
+    scans = []
+    for tf in LASERS:
+        r = simulate_scan(caster, pose, tf, *BEAMS, 29.5, 0.01, rng)
+        scans.append(project_scan(r, *BEAMS[:2], 0.05, 29.5, tf, stamp=stamp,
+                                  footprint=FOOTPRINT))
+    return scans
+
+
+class TestLostLocalization(unittest.TestCase):
+    """Issue 10 item 7: a matcher started (or re-seeded) away from the robot finds it."""
+
+    def localizer(self, **recovery):
+        grid, world, _ = room_map()
+        return ScanLocalizer(grid, VelocityFilter(), MODE_LOCALIZATION, zones=(world.line,),
+                             recovery=RecoveryConfig(**recovery))
+
+    def run_scans(self, loc, truth, t0, n, rng):
+        caster = room_map()[2]
+        return [loc.process(static_scans(caster, truth, t0 + 0.04 * k, rng), t0 + 0.04 * k)
+                for k in range(n)]
+
+    def test_wrong_start_converges_to_2_cm_on_the_first_match(self):
+        rng = np.random.default_rng(21)
+        for truth in ((-2.0, 0.8, 0.3), (3.0, -1.0, 2.8)):
+            for dx, dy, dyaw in WRONG_STARTS:
+                with self.subTest(truth=truth, error=(dx, dy, dyaw)):
+                    loc = self.localizer()
+                    loc.set_pose(np.array(truth) + [dx, dy, math.radians(dyaw)], 0.0)
+                    outs = self.run_scans(loc, truth, 0.0, 3, rng)
+                    for out in outs:
+                        ep, eh = pose_error(out.result.pose, truth)
+                        self.assertLess(ep, 0.02)
+                        self.assertLess(math.degrees(eh), 0.5)
+                        self.assertFalse(out.result.poor)
+                    self.assertTrue(outs[0].result.recovered)
+                    self.assertLess(math.sqrt(outs[-1].result.covariance[0, 0]), 0.02)
+
+    def test_without_recovery_the_wrong_start_stays_lost(self):
+        """What the matcher did before (issue 10 item 7: 28.8 cm RMS in localization_carried)."""
+        loc = self.localizer(enabled=False)
+        truth = (-2.0, 0.8, 0.3)
+        loc.set_pose(np.array(truth) + [0.5, 0.0, math.radians(15)], 0.0)
+        out = self.run_scans(loc, truth, 0.0, 3, np.random.default_rng(2))[-1]
+        self.assertGreater(pose_error(out.result.pose, truth)[0], 0.2)
+        self.assertEqual(loc.searches, 0)
+
+    def test_a_good_match_never_searches(self):
+        loc = self.localizer()
+        truth = (1.0, 1.5, -2.0)
+        loc.set_pose(truth, 0.0)
+        outs = self.run_scans(loc, truth, 0.0, 30, np.random.default_rng(5))
+        self.assertEqual(loc.searches, 1)          # the start-up search only
+        self.assertEqual(loc.recoveries, 0)        # which kept the match
+        self.assertTrue(all(not o.result.poor and not o.result.recovered for o in outs))
+        self.assertLess(max(pose_error(o.result.pose, truth)[0] for o in outs), 0.01)
+
+    def test_a_poor_match_while_tracking_searches_and_recovers(self):
+        loc = self.localizer()
+        truth = np.array([1.0, 1.5, -2.0])
+        loc.set_pose(truth, 0.0)
+        rng = np.random.default_rng(6)
+        self.run_scans(loc, truth, 0.0, 10, rng)
+        kidnapped = truth + [0.4, -0.3, math.radians(12)]    # the robot moved unseen
+        outs = self.run_scans(loc, kidnapped, 0.4, 10, rng)
+        self.assertEqual(loc.searches, 2)
+        self.assertEqual(loc.recoveries, 1)
+        self.assertTrue(outs[0].result.recovered, outs[0].result.message)
+        for out in outs:
+            self.assertLess(pose_error(out.result.pose, kidnapped)[0], 0.02)
+        self.assertIn('recovered by a search', outs[0].result.message)
+
+    def test_nothing_found_keeps_flagging_and_retries_after_the_interval(self):
+        loc = self.localizer(min_interval_s=0.2)
+        truth = np.array([-2.0, 0.8, 0.3])
+        loc.set_pose(truth + [1.5, -1.2, 1.0], 0.0)          # far outside the window
+        outs = self.run_scans(loc, truth, 0.0, 8, np.random.default_rng(8))
+        for out in outs:
+            self.assertTrue(out.result.poor or not out.result.ok)
+            self.assertFalse(out.result.recovered)
+        self.assertIn('no pose within 0.60 m / 0.30 rad', outs[0].result.message)
+        # searches at 0 (start-up), 0.2 and later: not on every scan
+        self.assertEqual(loc.searches, 2)
+
+    def test_initialpose_within_1_m_reconverges(self):
+        rng = np.random.default_rng(9)
+        truth = np.array([1.0, 1.5, -2.0])
+        for error in ((0.7, 0.7, 10.0), (-0.95, 0.2, -15.0), (0.1, -0.9, 5.0)):
+            with self.subTest(error=error):
+                loc = self.localizer()
+                loc.set_pose(truth, 0.0)
+                self.run_scans(loc, truth, 0.0, 5, rng)
+                loc.set_pose(truth + [error[0], error[1], math.radians(error[2])], 0.2,
+                             initialpose=True)
+                outs = self.run_scans(loc, truth, 0.2, 3, rng)
+                self.assertTrue(outs[0].result.recovered)
+                for out in outs:
+                    self.assertLess(pose_error(out.result.pose, truth)[0], 0.02)
+
+    def test_search_cost(self):
+        """The search runs only when needed, and then costs a few tens of ms."""
+        grid, world, caster = room_map()
+        truth = np.array([0.5, -2.0, -0.6])
+        pts = scan_points(caster, truth, np.random.default_rng(12))
+        cache = ScoreField()
+        times = []
+        for dx, dy, dyaw in WRONG_STARTS:
+            start = time.process_time()
+            out = correlative_search(grid, pts, truth + [dx, dy, math.radians(dyaw)],
+                                     (0.6, 0.3), RecoveryConfig(),
+                                     lambda p: match_points(grid, pts, p), cache=cache)
+            times.append(time.process_time() - start)
+            self.assertLess(pose_error(out.best.pose, truth)[0], 0.02)
+        self.assertLess(float(np.median(times)), 0.1)     # ~25 ms on a loaded 2-core machine
+
+    def test_bad_recovery_config_is_refused(self):
+        for bad in (dict(window_m=0.0), dict(window_rad=4.0), dict(max_points=5),
+                    dict(candidates=0), dict(sure_inlier_ratio=0.0),
+                    dict(min_interval_s=-1.0), dict(yaw_step_rad=float('nan'))):
+            with self.subTest(bad=bad), self.assertRaises(RecoveryConfigError):
+                RecoveryConfig(**bad)
 
 
 if __name__ == '__main__':

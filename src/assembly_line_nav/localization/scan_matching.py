@@ -22,6 +22,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from assembly_line_nav.localization.correlative_search import (
+    RecoveryConfig,
+    ScoreField,
+    correlative_search,
+)
 from assembly_line_nav.localization.scan_geometry import transform_points
 
 
@@ -114,6 +119,7 @@ class MatchResult:
     message: str = ''
     inlier_ratio: float = float('nan')   # n_matched / n_points
     poor: bool = False                    # ok, but too few points matched (assess_match)
+    recovered: bool = False               # the pose came from a correlative search
 
 
 def robust_weights(residual, loss, scale):
@@ -327,7 +333,7 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
         why = (f'only {n_matched} matched points (min_points {cfg.min_points})'
                if n_matched < cfg.min_points else 'the map gives no gradient at the points')
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
-                           message=why, **common)
+                           message=why, inlier_ratio=n_matched / max(len(pts), 1), **common)
     cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak)
     return assess_match(MatchResult(ok=True, pose=pose, covariance=cov, **common), cfg)
 
@@ -365,6 +371,9 @@ def covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak=None
 
 
 MODE_MAPPING = 'mapping'
+#: A searched pose replaces a good (not poor) match only if it matches this much larger a
+#: fraction of its points (at start-up both are usually the same pose).
+SEARCH_MARGIN = 0.1
 MODE_LOCALIZATION = 'localization'
 
 
@@ -408,10 +417,14 @@ class ScanLocalizer:
     :param mode: ``'mapping'`` (SLAM from an empty map) or ``'localization'`` (map never written).
     :param velocity_filter: a :class:`velocity_filter.VelocityFilter`.
     :param zones: moving-line zones (``contains(points, margin)``); their points are rejected.
+    :param recovery: :class:`correlative_search.RecoveryConfig`. In localization mode, the first
+        match after :meth:`set_pose` and every failed or poor match (at most once per
+        ``min_interval_s``) also search a window around the prior (:meth:`_recover`); a found
+        pose that is not poor replaces the match and restarts the velocity filter there.
     """
 
     def __init__(self, grid, velocity_filter, mode=MODE_LOCALIZATION, config=None, zones=(),
-                 gate=None):
+                 gate=None, recovery=None):
         if mode not in (MODE_MAPPING, MODE_LOCALIZATION):
             raise MatcherConfigError(f"mode must be 'mapping' or 'localization', got {mode!r}")
         self.grid = grid
@@ -429,16 +442,75 @@ class ScanLocalizer:
         self._last_map_stamp = None
         self.matches = 0
         self.failures = 0
+        self.recovery = recovery or RecoveryConfig()
+        self._score_field = ScoreField()
+        self._search_window = None        # (m, rad): search on the next match (pose just set)
+        self._last_search_stamp = None
+        self.searches = 0
+        self.recoveries = 0
 
     @property
     def initialised(self):
         return self.pose is not None
 
-    def set_pose(self, pose, stamp, covariance=None):
-        """(Re)initialise at a pose (initialpose); the velocity restarts at zero."""
+    def set_pose(self, pose, stamp, covariance=None, initialpose=False):
+        """(Re)initialise at a pose; the velocity restarts at zero. The next match searches
+        around it (the ``initialpose_window_*`` for an operator's ``initialpose``, within 1 m,
+        else the ``window_*``: the robot may have moved since the start-up pose)."""
         self.pose = np.asarray(pose, dtype=float).copy()
         self.stamp = float(stamp)
         self.vf.reset(self.pose, stamp, covariance)
+        rc = self.recovery
+        self._search_window = ((rc.initialpose_window_m, rc.initialpose_window_rad)
+                               if initialpose else (rc.window_m, rc.window_rad))
+
+    def _search_due(self, result, stamp):
+        if self.mode != MODE_LOCALIZATION or not self.recovery.enabled:
+            return None
+        if self._search_window is not None:
+            return self._search_window
+        if result.ok and not result.poor:
+            return None
+        last = self._last_search_stamp
+        if last is not None and 0.0 <= stamp - last < self.recovery.min_interval_s:
+            return None
+        return self.recovery.window_m, self.recovery.window_rad
+
+    def _recover(self, result, pts, prior, stamp):
+        """The match, or a better pose found by a correlative search around ``prior`` when
+        one is due (:meth:`_search_due`): taken if it is ok and not poor and the match is
+        failed, poor, or matches ``SEARCH_MARGIN`` less of its points. A search that finds
+        nothing leaves the match (still poor or failed) and is retried after
+        ``min_interval_s``."""
+        window = self._search_due(result, stamp)
+        if window is None:
+            return result
+        self._search_window = None
+        self._last_search_stamp = stamp
+        self.searches += 1
+        usable = np.ones(len(pts), dtype=bool)
+        pts_prior = transform_points(prior, pts)
+        for zone in self.zones:
+            usable &= ~zone.contains(pts_prior, margin=self.cfg.line_margin_m)
+        found = correlative_search(
+            self.grid, pts, prior, window, self.recovery,
+            lambda pose: match_points(self.grid, pts, pose, self._match_cfg, self.zones),
+            usable=usable, cache=self._score_field).best
+        if found is None or found.poor:
+            if result.ok and not result.poor:
+                return result
+            result.message += (f'; no pose within {window[0]:.2f} m / {window[1]:.2f} rad '
+                               'matches better')
+            return result
+        if (result.ok and not result.poor
+                and found.inlier_ratio < result.inlier_ratio + SEARCH_MARGIN):
+            return result
+        self.recoveries += 1
+        found.recovered = True
+        found.message = (f'recovered by a search within {window[0]:.2f} m / {window[1]:.2f} rad:'
+                         f' {100 * found.inlier_ratio:.0f} % matched'
+                         f' (was {100 * result.inlier_ratio:.0f} %)')
+        return found
 
     def _map_due(self, pose, stamp):
         if self.mode != MODE_MAPPING:
@@ -491,9 +563,13 @@ class ScanLocalizer:
             result.poor, result.message = False, ''     # nothing to match against yet
         else:
             result = match_points(self.grid, pts, prior, self._match_cfg, self.zones)
+            result = self._recover(result, pts, prior, stamp)
         if result.ok:
             self.matches += 1
-            self.vf.update(result.pose, result.covariance, stamp)
+            if result.recovered:      # a jump the filter's gate would refuse: restart there
+                self.vf.reset(result.pose, stamp, result.covariance)
+            else:
+                self.vf.update(result.pose, result.covariance, stamp)
             self.pose = result.pose.copy()
         else:
             self.failures += 1
