@@ -17,26 +17,44 @@
   <arg name="port_bl" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:2:1.0"/>
   <arg name="port_br" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:3:1.0"/>
   <arg name="port_fr" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:4:1.0"/>
-  <arg name="driver_ns" default="/base/driver" doc="namespace of cob's ros_control driver"/>
-  <arg name="description" default="true" doc="start robot_state_publisher on this URDF (false if cob_bringup publishes one with the optic frames)"/>
+  <!-- Inside cob's raw3 bringup (issue 11; facts in config/cob/facts.yaml): -->
+  <arg name="controller_ns" default="/base" doc="namespace of cob's controller manager"/>
+  <arg name="cob_base" default="true" doc="launch/cob_base.launch: our controller and spawn list
+       in the controller manager, the line-aware stand-still halt"/>
+  <arg name="joint_states_topic" default="/base/joint_states"
+       doc="the drivers' joint states (50 Hz); /joint_states is cob's 100 Hz merge"/>
+  <arg name="wheel_commands_topic" default="/base/assembly_line_nav/wheel_commands"
+       doc="our WheelCommands; never cob's /base/twist_controller/wheel_commands, which cob's
+            halt_detector reads as cob_base_controller_utils/WheelCommands"/>
+  <arg name="odom_frame" default="odom" doc="parent of base_footprint (odom_combined as cob
+       names it); our odometry is its only parent, cob's odometry_controller does not run"/>
+  <arg name="description" default="false" doc="our robot_state_publisher on our URDF: never
+       inside cob's bringup, which runs /robot_state_publisher on the whole robot"/>
 
   <include file="$(find assembly_line_nav)/launch/description.launch" if="$(arg description)"/>
 
-  <include file="$(find assembly_line_nav)/launch/controller.launch">
-    <arg name="compensate" value="$(arg compensate)"/>
-    <arg name="surface_velocity_topic" value="/base/surface_velocity"/>
+  <include file="$(find assembly_line_nav)/launch/cob_base.launch" if="$(arg cob_base)">
+    <arg name="ns" value="$(arg controller_ns)"/>
   </include>
 
-  <!-- wheel commands to the joint-group velocity controller of config/hardware.yaml, whose
-       definition is loaded into the driver's namespace (spawn it there with cob's
-       controller_manager instead of cob's twist_controller) -->
-  <rosparam command="load" file="$(find assembly_line_nav)/config/hardware.yaml"
-            ns="$(arg driver_ns)"/>
+  <group>
+    <!-- the controller node keeps cob's twist input /base/twist_controller/command; its
+         ~wheel_commands move to a name of our own -->
+    <remap from="/base/twist_controller/wheel_commands" to="$(arg wheel_commands_topic)"/>
+    <include file="$(find assembly_line_nav)/launch/controller.launch">
+      <arg name="compensate" value="$(arg compensate)"/>
+      <arg name="surface_velocity_topic" value="/base/surface_velocity"/>
+      <arg name="joint_states_topic" value="$(arg joint_states_topic)"/>
+    </include>
+  </group>
+
+  <!-- wheel commands to the joint-group velocity controller of config/hardware.yaml in the
+       controller manager's namespace (loaded and spawned by cob_base.launch) -->
   <node pkg="assembly_line_nav" type="wheel_command_bridge" name="wheel_command_bridge"
         ns="base" output="screen" clear_params="true">
-    <param name="joints_param" value="$(arg driver_ns)/wheel_velocity_controller/joints"/>
-    <remap from="wheel_commands" to="/base/twist_controller/wheel_commands"/>
-    <remap from="command" to="$(arg driver_ns)/wheel_velocity_controller/command"/>
+    <param name="joints_param" value="$(arg controller_ns)/wheel_velocity_controller/joints"/>
+    <remap from="wheel_commands" to="$(arg wheel_commands_topic)"/>
+    <remap from="command" to="$(arg controller_ns)/wheel_velocity_controller/command"/>
   </node>
 
   <include file="$(find assembly_line_nav)/launch/surface_sensing.launch">
@@ -55,7 +73,12 @@
     <arg name="mode" value="$(arg localization_mode)"/>
     <arg name="map_file" value="$(arg map_file)"/>
     <arg name="world_file" value="$(arg world_file)"/>
+    <arg name="joint_states_topic" value="$(arg joint_states_topic)"/>
   </include>
+  <!-- the odometry frame of the odometry node (odom -> base_footprint) and of the scan matcher
+       (map -> odom) -->
+  <param name="/odometry/odom_frame" value="$(arg odom_frame)"/>
+  <param name="/scan_matcher/odom_frame" value="$(arg odom_frame)"/>
 
   <node pkg="assembly_line_nav" type="rviz_markers" name="rviz_markers">
     <param name="world_file" value="$(arg world_file)"/>
