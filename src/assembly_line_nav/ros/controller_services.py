@@ -55,8 +55,11 @@ def service_types():
     """(LoadController, SwitchController, ListControllers) service classes."""
     if 'types' not in _cache:
         try:
-            from controller_manager_msgs.srv import (ListControllers, LoadController,
-                                                     SwitchController)
+            from controller_manager_msgs.srv import (
+                ListControllers,
+                LoadController,
+                SwitchController,
+            )
             _cache['types'] = (LoadController, SwitchController, ListControllers)
         except ImportError:
             _cache['types'] = tuple(_service_class(n) for n in
