@@ -55,6 +55,19 @@ matcher:
   poor_match_std_m: 0.5
   poor_match_std_rad: 0.26
 
+recovery:                        # localization mode: a lost matcher searches for its pose
+  enabled: true                  # at start-up, after /initialpose, after a failed or poor match
+  window_m: 0.6                  # half-width of the x and y window around the prediction
+  window_rad: 0.3                # half-width of the yaw window (17 deg)
+  initialpose_window_m: 1.1      # after /initialpose (rviz "2D Pose Estimate", within 1 m)
+  initialpose_window_rad: 0.35
+  yaw_step_rad: 0.0175           # 1 deg; the x, y step is the coarsest map cell (0.1 m)
+  max_points: 300                # endpoints scored, evenly subsampled
+  candidates: 4                  # best distinct poses refined by Gauss-Newton, best first ...
+  sure_inlier_ratio: 0.8         # ... until one matches this fraction of its points
+  min_interval_s: 0.25           # s, a search that found nothing is retried after this
+# start_after_s: 0.0             # s ROS time, scans stamped earlier are dropped (experiments)
+
 map_update:                      # mapping mode only
   distance_m: 0.1
   angle_rad: 0.05

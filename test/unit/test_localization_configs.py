@@ -7,6 +7,7 @@ import unittest
 import yaml
 
 from assembly_line_nav.common.package_paths import SOURCE_DIR
+from assembly_line_nav.localization.correlative_search import RecoveryConfig
 from assembly_line_nav.localization.pose_fusion import FusionConfig
 from assembly_line_nav.localization.rectified_odometry import OdometryConfig
 from assembly_line_nav.localization.scan_matcher_config import read_config as read_matcher
@@ -83,6 +84,8 @@ class TestScanMatcherConfig(RefusalCase):
         self.assertEqual(cfg.grid_shape.levels, 3)
         self.assertEqual(cfg.velocity_filter['max_rejections'], 5)
         self.assertEqual(cfg.initial_pose.tolist(), [0.0, 0.0, 0.0])
+        self.assertEqual(cfg.recovery, RecoveryConfig())      # the yaml restates the defaults
+        self.assertEqual(cfg.start_after_s, 0.0)
 
     def test_mapping_needs_no_map_file(self):
         cfg = read_matcher(ParamReader({'mode': 'mapping', 'initial_pose': [1, 2.5, 0.1],
@@ -115,6 +118,14 @@ class TestScanMatcherConfig(RefusalCase):
                             '~velocity_filter/gate_chi2')
         self.assert_refused(read_matcher, bad(velocity_filter={'smoothing_lag_s': 5.0}),
                             '~velocity_filter', 'smoothing_lag_s')
+        self.assert_refused(read_matcher, bad(recovery={'window_m': -0.5}), '~recovery',
+                            'window_m')
+        self.assert_refused(read_matcher, bad(recovery={'enabled': 'false'}),
+                            '~recovery/enabled', 'true or false')
+        self.assert_refused(read_matcher, bad(recovery={'candidates': 2.5}),
+                            '~recovery/candidates')
+        self.assert_refused(read_matcher, bad(recovery={'windw_m': 0.5}), '~recovery/windw_m')
+        self.assert_refused(read_matcher, bad(start_after_s=-1.0), '~start_after_s')
 
 
 class TestRecorderConfig(RefusalCase):

@@ -1,7 +1,8 @@
 """The scan matcher node's configuration, read from a ros.params.ParamReader (no master needed).
 
 Every parameter is typed and checked (bool/number confusion, NaN, empty strings, bounds); the
-groups ``~map``, ``~grid``, ``~matcher``, ``~map_update`` and ``~velocity_filter`` are read key
+groups ``~map``, ``~grid``, ``~matcher``, ``~recovery``, ``~map_update`` and
+``~velocity_filter`` are read key
 by key after their defaults, and :meth:`ParamReader.check_unknown` refuses any other name at any
 depth. Errors are ros.params.ConfigError, one line naming the parameter.
 """
@@ -12,6 +13,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from assembly_line_nav.localization.correlative_search import RecoveryConfig, RecoveryConfigError
 from assembly_line_nav.localization.occupancy_grid import GridConfigError, GridUpdateModel
 from assembly_line_nav.localization.scan_matching import (
     MODE_LOCALIZATION,
@@ -59,6 +61,8 @@ class ScanMatcherConfig:
     matcher: MatcherConfig
     map_update: MapUpdateGate
     velocity_filter: dict          # keyword arguments of velocity_filter.VelocityFilter
+    recovery: RecoveryConfig
+    start_after_s: float           # s ROS time: scans stamped earlier are dropped (0: none)
 
 
 #: List parameters whose length is free (one entry per map level).
@@ -85,7 +89,7 @@ def read_group(params, group, defaults, build):
     values = {name: _typed(params, f'{group}/{name}', d) for name, d in defaults.items()}
     try:
         return build(**values)
-    except (GridConfigError, MatcherConfigError, ValueError) as exc:
+    except (GridConfigError, MatcherConfigError, RecoveryConfigError, ValueError) as exc:
         raise ConfigError(f'~{group}: {exc}') from None
 
 
@@ -118,8 +122,8 @@ def read_scan_topics(params):
 
 
 def read_groups(params):
-    """The five parameter groups as (GridShape, GridUpdateModel, MatcherConfig, MapUpdateGate,
-    VelocityFilter keyword arguments)."""
+    """The parameter groups as (GridShape, GridUpdateModel, MatcherConfig, MapUpdateGate,
+    VelocityFilter keyword arguments, RecoveryConfig)."""
     shape = read_group(params, 'map', dataclass_defaults(GridShape), GridShape)
     if not 1 <= shape.levels <= 6 or not shape.resolution_m > 0:
         raise ConfigError(f'~map: levels must be 1..6 and resolution_m > 0, got {shape.levels}'
@@ -129,7 +133,9 @@ def read_groups(params):
     gate = read_group(params, 'map_update', dataclass_defaults(MapUpdateGate), MapUpdateGate)
     vf_kwargs = read_group(params, 'velocity_filter', velocity_filter_defaults(), dict)
     _check_velocity_filter(vf_kwargs)
-    return shape, model, matcher, gate, vf_kwargs
+    recovery = read_group(params, 'recovery', dataclass_defaults(RecoveryConfig),
+                          RecoveryConfig)
+    return shape, model, matcher, gate, vf_kwargs, recovery
 
 
 def _check_velocity_filter(kwargs):
@@ -148,7 +154,7 @@ def read_config(params):
 
     def number(name, default, unit, low=0.0, strict=True):
         return params.get(name, default, float, low=low, low_inclusive=not strict, unit=unit)
-    shape, model, matcher, gate, vf_kwargs = read_groups(params)
+    shape, model, matcher, gate, vf_kwargs, recovery = read_groups(params)
     cfg = ScanMatcherConfig(
         mode=mode, map_file=map_file,
         world_file=params.get('world_file', '', str, allow_empty=True),
@@ -166,6 +172,7 @@ def read_config(params):
         save_map_path=os.path.expanduser(
             params.get('save_map_path', '~/.ros/scan_matcher_map.yaml', str)),
         grid_shape=shape, grid_model=model, matcher=matcher, map_update=gate,
-        velocity_filter=vf_kwargs)
+        velocity_filter=vf_kwargs, recovery=recovery,
+        start_after_s=number('start_after_s', 0.0, 's', strict=False))
     params.check_unknown()
     return cfg

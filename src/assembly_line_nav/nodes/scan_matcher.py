@@ -29,6 +29,13 @@ written. Points over the moving line and points in known free space never reach 
   free_threshold, occupied_threshold, free_clearance_m).
   ``~matcher/*``: scan_matching.MatcherConfig (iterations per level coarse to fine, clamps,
   convergence, robust loss, rejection, degeneracy, covariance scale and floors).
+  ``~recovery/*``: correlative_search.RecoveryConfig (localization mode): at start-up, after an
+  ``initialpose`` and after a failed or poor match (at most every ``min_interval_s``, 0.25 s)
+  the matcher searches ``window_m`` (0.6 m) and ``window_rad`` (0.3 rad) around its prediction
+  (``initialpose_window_m/_rad``, 1.1 m and 0.35 rad, after an ``initialpose``) and takes the
+  best pose found if it is not poor (logged, counted on ``/diagnostics``).
+  ``~start_after_s`` (s ROS time, 0): scans stamped earlier are dropped, as if the node had
+  started then (experiments on start-up timing).
   ``~map_update/{distance_m, angle_rad, period_s}`` (0.1, 0.05, 2.0): mapping-mode gating.
   ``~velocity_filter/{maneuver_accel_std (m/s^2), angular_maneuver_accel_std (rad/s^2),
   maneuver_time_s (s), smoothing_lag_s (s), gate_chi2, robust_chi2, max_rejections, max_gap_s
@@ -151,7 +158,7 @@ class ScanMatcherNode:
         zones = (load_world('world_file', cfg.world_file).line,) if cfg.world_file else ()
         self.grid = build_grid(cfg)
         self.core = ScanLocalizer(self.grid, VelocityFilter(**cfg.velocity_filter), self.mode,
-                                  cfg.matcher, zones, cfg.map_update)
+                                  cfg.matcher, zones, cfg.map_update, cfg.recovery)
         self.tf_timeout = rospy.Duration(cfg.tf_timeout_s)
         self.init_state(len(cfg.scan_topics))
         self.init_ros(cfg.scan_topics)
@@ -166,8 +173,9 @@ class ScanMatcherNode:
         self.pending = [None] * n_scanners
         self.first_pending_wall = None
         self.counters = dict(scans=0, invalid_scans=0, tf_failures=0, matches=0, failed=0,
-                             poor=0, degenerate=0, map_updates_dropped=0, self_filtered=0,
-                             rejected_line=0, rejected_free=0, map_odom_failures=0)
+                             poor=0, searches=0, recoveries=0, too_early=0, degenerate=0,
+                             map_updates_dropped=0, self_filtered=0, rejected_line=0,
+                             rejected_free=0, map_odom_failures=0)
         self.match_times = []
         self.last_result = None
         self.last_tf_stamp = None
@@ -239,6 +247,9 @@ class ScanMatcherNode:
 
     def on_scan(self, msg, index):
         self.count('scans')
+        if msg.header.stamp.to_sec() < self.cfg.start_after_s:
+            self.count('too_early')
+            return
         scan = self.project(msg, index)
         if scan is None:
             return
@@ -272,8 +283,9 @@ class ScanMatcherNode:
             rospy.logerr('initialpose is not finite: ignored')
             return
         stamp = msg.header.stamp.to_sec() or rospy.get_time()
+        # a pose set before the first scan: the first match starts from it (not initial_pose)
         with self.lock:
-            self.core.set_pose(pose, stamp)
+            self.core.set_pose(pose, stamp, initialpose=True)
         rospy.loginfo('scan_matcher: pose set to (%.3f, %.3f, %.3f)', *pose)
 
     # -- matching (under self.lock) ---------------------------------------------------------------
@@ -292,6 +304,10 @@ class ScanMatcherNode:
         self.counters['matches' if r.ok else 'failed'] += 1
         self.counters['degenerate'] += int(r.degenerate)
         self.counters['poor'] += int(r.poor)
+        self.counters['searches'] = self.core.searches
+        self.counters['recoveries'] = self.core.recoveries
+        if r.recovered:
+            rospy.loginfo(f'scan matcher: {r.message}')
         self.counters['rejected_line'] += r.n_rejected_line
         self.counters['rejected_free'] += r.n_rejected_free
         if not r.ok:
