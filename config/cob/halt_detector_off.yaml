@@ -7,5 +7,5 @@
 # Parameter names: issue 11 (stop_threshold, stop_timeout, stuck_threshold). Values chosen out of
 # reach: a ~32-year stop timeout, and a steering error threshold above any wrapped error (pi).
 stop_threshold: 0.001     # issue 11: raw3's value, unchanged
-stop_timeout: 1.0e9       # s (raw3: 10 s)
-stuck_threshold: 1.0e3    # rad (raw3: 0.1745 rad)
+stop_timeout: 1.0e+9      # s (raw3: 10 s)
+stuck_threshold: 1000.0    # rad (raw3: 0.1745 rad)
