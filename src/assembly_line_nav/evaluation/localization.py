@@ -5,9 +5,12 @@ written by experiments/localization_recorder; paired with the main log by its gr
 for each part named in ``experiment.evaluation_params.parts`` (``{name: [t_start, t_end]}``, s
 sim), computes against the ground truth interpolated at the scan matcher's stamps (scan rate):
 ``pose_rms_m``, ``pose_max_m``, ``heading_rms_deg``, ``velocity_rms_mps`` (scan matcher), the
-same for the fused /localization/odom (``fused_*``), and, for parts listed in
-``evaluation_params.odometry_parts``, the error of the nominal and of the rectified odometry over
-the part (``odom_nominal_error_m``, ``odom_rectified_error_m``, with ``distance_carried_m``).
+same for the fused /localization/odom (``fused_*``), ``converge_time_s`` (from the part's first
+scan matcher pose to the first one after which every position error is at most
+``evaluation_params.converged_m``, 0.02 m; infinite if the last one is worse), and, for parts
+listed in ``evaluation_params.odometry_parts``, the error of the nominal and of the rectified
+odometry over the part (``odom_nominal_error_m``, ``odom_rectified_error_m``, with
+``distance_carried_m``).
 Flattened metric names are ``<part>.<metric>`` so that targets can name them.
 """
 import glob
@@ -76,6 +79,17 @@ def _relative(a0, a1):
     return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
 
 
+def convergence_time(t, d, bound):
+    """Seconds from ``t[0]`` to the first sample after which every error ``d`` is <= bound
+    (0 if all are; inf if the last is not)."""
+    bad = np.flatnonzero(np.asarray(d) > bound)
+    if not len(bad):
+        return 0.0
+    if bad[-1] == len(d) - 1:
+        return float('inf')
+    return float(t[bad[-1] + 1] - t[0])
+
+
 def odometry_errors(log, loc, t0, t1):
     """Error of the odometry displacement over [t0, t1], in the robot frame at t0."""
     truth = np.stack([log.x, log.y, log.yaw], axis=1)
@@ -96,6 +110,7 @@ def evaluate(log, scenario):
     params = scenario.get('experiment', {}).get('evaluation_params', {}) or {}
     parts = params.get('parts') or {'all': [0.0, float(log.t[-1])]}
     odom_parts = set(params.get('odometry_parts', []))
+    converged_m = float(params.get('converged_m', 0.02))
     loc = find_localization_log(log, scenario)
     scan, vel, fused = loc['scan_pose'], loc['scan_velocity'], loc['fused']
     metrics = {}
@@ -106,6 +121,7 @@ def evaluate(log, scenario):
         if len(t):
             res.update(pose_rms_m=float(np.sqrt(np.mean(d ** 2))), pose_max_m=float(d.max()),
                        heading_rms_deg=float(np.degrees(np.sqrt(np.mean(h ** 2)))),
+                       converge_time_s=convergence_time(t, d, converged_m),
                        degenerate_fraction=float(np.mean(scan[(scan[:, 0] >= t0)
                                                               & (scan[:, 0] <= t1), 7])))
         mv = (vel[:, 0] >= t0) & (vel[:, 0] <= t1) if len(vel) else np.zeros(0, bool)

@@ -117,7 +117,7 @@ class MatchResult:
     n_rejected_free: int
     map_mask: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     message: str = ''
-    inlier_ratio: float = float('nan')   # n_matched / n_points
+    inlier_ratio: float = float('nan')   # n_matched / points not over the line
     poor: bool = False                    # ok, but too few points matched (assess_match)
     recovered: bool = False               # the pose came from a correlative search
 
@@ -333,23 +333,29 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
         why = (f'only {n_matched} matched points (min_points {cfg.min_points})'
                if n_matched < cfg.min_points else 'the map gives no gradient at the points')
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
-                           message=why, inlier_ratio=n_matched / max(len(pts), 1), **common)
+                           message=why, inlier_ratio=n_matched / max(int((~over_line).sum()), 1),
+                           **common)
     cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak)
-    return assess_match(MatchResult(ok=True, pose=pose, covariance=cov, **common), cfg)
+    result = MatchResult(ok=True, pose=pose, covariance=cov, **common)
+    result.inlier_ratio = n_matched / max(int((~over_line).sum()), 1)
+    return assess_match(result, cfg)
 
 
 def assess_match(result, cfg):
-    """The matcher's own verdict on a match: its inlier ratio, and for an ``ok`` match with
+    """The matcher's own verdict on a match: its inlier ratio (of the points not over the line,
+    which may be cars: those in known free space count, they are what a wrong pose sees; set by
+    :func:`_finish`, else taken over all points), and for an ``ok`` match with
     fewer than ``cfg.poor_inlier_ratio`` of its points matched, ``poor`` set, a message, and
     the covariance grown by ``poor_match_std_m`` / ``poor_match_std_rad`` (a match locked on a
     wrong pose still has a sharp Hessian: only the ratio tells). Returns ``result``."""
-    result.inlier_ratio = result.n_matched / result.n_points if result.n_points else 0.0
+    if not math.isfinite(result.inlier_ratio):
+        result.inlier_ratio = result.n_matched / result.n_points if result.n_points else 0.0
     if result.ok and result.inlier_ratio < cfg.poor_inlier_ratio:
         result.poor = True
         result.covariance = result.covariance + np.diag(
             [cfg.poor_match_std_m ** 2] * 2 + [cfg.poor_match_std_rad ** 2])
         result.message = (f'poor match: {100 * result.inlier_ratio:.0f} % of '
-                          f'{result.n_points} points matched')
+                          f'{result.n_points - result.n_rejected_line} points matched')
     return result
 
 
@@ -371,8 +377,9 @@ def covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak=None
 
 
 MODE_MAPPING = 'mapping'
-#: A searched pose replaces a good (not poor) match only if it matches this much larger a
-#: fraction of its points (at start-up both are usually the same pose).
+#: A searched pose replaces an ok match only if it matches this much larger a fraction of its
+#: points (at start-up both are usually the same pose; a pose that is only as good along a
+#: corridor is no recovery).
 SEARCH_MARGIN = 0.1
 MODE_LOCALIZATION = 'localization'
 
@@ -478,8 +485,8 @@ class ScanLocalizer:
 
     def _recover(self, result, pts, prior, stamp):
         """The match, or a better pose found by a correlative search around ``prior`` when
-        one is due (:meth:`_search_due`): taken if it is ok and not poor and the match is
-        failed, poor, or matches ``SEARCH_MARGIN`` less of its points. A search that finds
+        one is due (:meth:`_search_due`): taken if it is ok and not poor and the match failed
+        or matches ``SEARCH_MARGIN`` less of its points. A search that finds
         nothing leaves the match (still poor or failed) and is retried after
         ``min_interval_s``."""
         window = self._search_due(result, stamp)
@@ -502,8 +509,7 @@ class ScanLocalizer:
             result.message += (f'; no pose within {window[0]:.2f} m / {window[1]:.2f} rad '
                                'matches better')
             return result
-        if (result.ok and not result.poor
-                and found.inlier_ratio < result.inlier_ratio + SEARCH_MARGIN):
+        if result.ok and found.inlier_ratio < result.inlier_ratio + SEARCH_MARGIN:
             return result
         self.recoveries += 1
         found.recovered = True
@@ -567,7 +573,8 @@ class ScanLocalizer:
         if result.ok:
             self.matches += 1
             if result.recovered:      # a jump the filter's gate would refuse: restart there
-                self.vf.reset(result.pose, stamp, result.covariance)
+                self.vf.reset(result.pose, stamp, result.covariance,
+                              velocity_body=self.vf.velocity_body()[0])
             else:
                 self.vf.update(result.pose, result.covariance, stamp)
             self.pose = result.pose.copy()
