@@ -22,3 +22,6 @@ frames:                            # [parent, child]: tf must resolve each
   - [base_footprint, base_laser_front_link]
   - [base_footprint, base_laser_rear_link]
   - [map, base_footprint]                 # scan matcher (map -> odom) and odometry (odom -> base)
+# Controllers and tf parents (issue 11; config/cob/facts.yaml). launch/preflight.launch with
+# cob:=true (the default, a real Rob@Work 3) loads config/cob/preflight.yaml, which sets them.
+single_parent_frames: [base_footprint]   # one odometry parent (odom or odom_combined, not both)

@@ -14,10 +14,17 @@ before the first goal: ``roslaunch assembly_line_nav preflight.launch``.
     ``~frames`` (list of [parent, child], default []): tf must resolve each pair at the end of
     the window (latest data).
     ``robot_description`` (str): the URDF, for the joint names.
+    ``~controllers`` ({namespace, running, not_running}, default unset): through the
+    controller manager's list_controllers in ``namespace`` (/base on a Rob@Work 3), each of
+    ``running`` must run and none of ``not_running`` (cob's twist_controller, issue 11).
+    ``~single_parent_frames`` (list of str, default []): each must have exactly one tf parent
+    over the window (/tf and /tf_static), e.g. base_footprint (not odom and odom_combined).
 
 :ROS Subscribers:
     every ``~topics`` topic (rospy.AnyMsg: counted, not deserialised);
     ``~joint_states_topic`` (sensor_msgs/JointState); ``/tf``, ``/tf_static``.
+:ROS Service clients:
+    ``<~controllers/namespace>/controller_manager/list_controllers``.
 """
 import sys
 import threading
@@ -26,29 +33,45 @@ import time
 import rospy
 import tf2_ros
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.ros.controller_services import service_types
 from assembly_line_nav.ros.conversions import TF_ERRORS
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.preflight import (
     PreflightConfigError,
+    controller_results,
     frame_result,
     joints_result,
+    parse_controller_check,
     parse_frame_checks,
+    parse_single_parent_frames,
     parse_topic_checks,
     rate_result,
     report,
+    single_parent_result,
 )
 
 
+class PreflightConfig(tuple):
+    """(duration s, topic checks, frame checks, joint-states topic, joint names), and the
+    ``controllers`` check (or None) and the ``single_parent`` frames as attributes."""
+
+    controllers = None
+    single_parent = ()
+
+
 def read_config(params, urdf):
-    """(duration s, topic checks, frame checks, joint-states topic, joint names) from a
-    ParamReader and the URDF text; raises ConfigError, PreflightConfigError or GeometryError."""
+    """PreflightConfig from a ParamReader and the URDF text; raises ConfigError,
+    PreflightConfigError or GeometryError."""
     duration = params.get('duration_s', 3.0, float, low=0.0, low_inclusive=False, unit='s')
     joints_topic = params.get('joint_states_topic', '/joint_states', str, allow_empty=True)
     topics = parse_topic_checks(params.get('topics', [], list))
     frames = parse_frame_checks(params.get('frames', [], list))
+    controllers = parse_controller_check(params)
+    single_parent = parse_single_parent_frames(params.get('single_parent_frames', [], list))
     params.check_unknown()
     joints = []
     if joints_topic:
@@ -57,17 +80,52 @@ def read_config(params, urdf):
                                        ' and ~joint_states_topic asks for the joints')
         geometry = parse_urdf(urdf)
         joints = list(geometry.steer_joints) + list(geometry.drive_joints)
-    return duration, topics, frames, joints_topic, joints
+    config = PreflightConfig((duration, topics, frames, joints_topic, joints))
+    config.controllers, config.single_parent = controllers, single_parent
+    return config
+
+
+def list_controllers(check):
+    """({name: state}, None) from the controller manager of ``check``, or (None, error)."""
+    service = f'{check.namespace}/controller_manager/list_controllers'
+    try:
+        rospy.wait_for_service(service, timeout=2.0)
+        answer = rospy.ServiceProxy(service, service_types()[2])()
+    except (rospy.ServiceException, rospy.ROSException) as exc:
+        return None, str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return {c.name: c.state for c in answer.controller}, None
+
+
+def cob_results(config, parents):
+    """Results of the controller and single-parent checks (``parents``: frame -> set)."""
+    results = []
+    if config.controllers is not None:
+        states, error = list_controllers(config.controllers)
+        results += controller_results(config.controllers, states, error)
+    results += [single_parent_result(f, parents.get(f, set())) for f in config.single_parent]
+    return results
+
+
+def frame_results(buffer, frames):
+    results = []
+    for c in frames:
+        try:
+            buffer.lookup_transform(c.parent, c.child, rospy.Time(0))
+            error = None
+        except TF_ERRORS as exc:
+            error = str(exc) or type(exc).__name__
+        results.append(frame_result(c, error))
+    return results
 
 
 @node_main
 def main():
     rospy.init_node('preflight')
     try:
-        duration, topics, frames, joints_topic, joints = read_config(
-            ParamReader.from_ros(), rospy.get_param('robot_description', ''))
+        config = read_config(ParamReader.from_ros(), rospy.get_param('robot_description', ''))
     except (ConfigError, PreflightConfigError, GeometryError) as exc:
         exit_on_config_error(exc)
+    duration, topics, frames, joints_topic, joints = config
     lock = threading.Lock()
     arrivals = {c.topic: [] for c in topics}
     names = {'seen': None}
@@ -86,6 +144,17 @@ def main():
     wanted = {c.topic for c in topics} | ({joints_topic} if joints_topic else set())
     subs = [rospy.Subscriber(t, JointState if t == joints_topic else rospy.AnyMsg, on_msg,
                              callback_args=t, queue_size=200) for t in sorted(wanted)]
+    parents = {f: set() for f in config.single_parent}
+
+    def on_tf(msg):
+        with lock:
+            for t in msg.transforms:
+                if t.child_frame_id.lstrip('/') in parents:   # /tf_static is latched
+                    parents[t.child_frame_id.lstrip('/')].add(t.header.frame_id.lstrip('/'))
+
+    if parents:
+        subs += [rospy.Subscriber(t, TFMessage, on_tf, queue_size=100)
+                 for t in ('/tf', '/tf_static')]
     buffer = tf2_ros.Buffer()
     tf2_ros.TransformListener(buffer)
     time.sleep(1.0)                     # connections up before the window opens
@@ -96,13 +165,10 @@ def main():
         results = [rate_result(c, arrivals[c.topic], duration) for c in topics]
         if joints_topic:
             results.append(joints_result(joints_topic, joints, names['seen']))
-    for c in frames:
-        try:
-            buffer.lookup_transform(c.parent, c.child, rospy.Time(0))
-            error = None
-        except TF_ERRORS as exc:
-            error = str(exc) or type(exc).__name__
-        results.append(frame_result(c, error))
+    results += frame_results(buffer, frames)
+    with lock:
+        seen = {f: set(p) for f, p in parents.items()}
+    results += cob_results(config, seen)
     for s in subs:
         s.unregister()
     print(report(results), flush=True)

@@ -101,3 +101,71 @@ def report(results):
     failed = sum(not r.ok for r in results)
     lines.append(f'preflight: {len(results) - failed} passed, {failed} failed')
     return '\n'.join(lines)
+
+
+@dataclass(frozen=True)
+class ControllerCheck:
+    """In the controller manager of ``namespace``: ``running`` must run, ``not_running`` not."""
+
+    namespace: str
+    running: tuple
+    not_running: tuple
+
+
+def _names(value, name):
+    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+        raise PreflightConfigError(f'~{name} must be a list of names, got {value!r}')
+    return tuple(value)
+
+
+def parse_controller_check(params):
+    """``~controllers/{namespace,running,not_running}`` of a ParamReader; None when unset."""
+    namespace = params.get('controllers/namespace', '', str, allow_empty=True)
+    running = _names(params.get('controllers/running', [], list), 'controllers/running')
+    not_running = _names(params.get('controllers/not_running', [], list),
+                         'controllers/not_running')
+    if not namespace:
+        if running or not_running:
+            raise PreflightConfigError('~controllers/namespace is required with '
+                                       '~controllers/running or not_running')
+        return None
+    if not namespace.startswith('/'):
+        raise PreflightConfigError(f'~controllers/namespace must be absolute, got {namespace!r}')
+    if set(running) & set(not_running):
+        raise PreflightConfigError('~controllers/running and not_running share '
+                                   f'{sorted(set(running) & set(not_running))}')
+    return ControllerCheck(namespace.rstrip('/'), running, not_running)
+
+
+def controller_results(check, states, error=None):
+    """Judge ``states`` ({name: state} from list_controllers; None with ``error`` when the
+    service could not be called): each of ``running`` running, none of ``not_running``."""
+    where = f'{check.namespace}/controller_manager'
+    if states is None:
+        return [CheckResult(f'controllers in {check.namespace}', 'listed',
+                            (error or 'no answer')[:28], False)]
+    out = []
+    for name in check.running:
+        state = states.get(name, 'not loaded')
+        out.append(CheckResult(f'controller {name} ({where})', 'running', state,
+                               state == 'running'))
+    for name in check.not_running:
+        state = states.get(name, 'not loaded')
+        out.append(CheckResult(f'controller {name} ({where})', 'not running', state,
+                               state != 'running'))
+    return out
+
+
+def parse_single_parent_frames(value):
+    """``~single_parent_frames``: frames that must have exactly one tf parent."""
+    names = _names(value, 'single_parent_frames')
+    if any(n.startswith('/') for n in names):
+        raise PreflightConfigError(f'~single_parent_frames without a leading slash, got {value!r}')
+    return names
+
+
+def single_parent_result(frame, parents):
+    """``parents``: the parent frames seen on /tf and /tf_static for ``frame``."""
+    parents = sorted(parents)
+    measured = 'no parent seen' if not parents else ', '.join(parents)
+    return CheckResult(f'tf parents of {frame}', 'exactly one', measured[:28], len(parents) == 1)
