@@ -8,7 +8,8 @@ A watchdog sends zeros when wheel commands stop; zeros are sent on shutdown.
 :ROS Parameters:
   ``~joints`` (list of str): the group controller's joint order; or
   ``~joints_param`` (str): the name of the parameter that holds it, e.g.
-  ``/base/driver/wheel_velocity_controller/joints`` (the controller's own definition).
+  ``/base/wheel_velocity_controller/joints`` (the controller's own definition, loaded into
+  the controller manager's namespace /base by launch/cob_base.launch).
   ``~timeout_s`` (float, 0.2): no wheel command for this long -> zero velocities, s (> 0).
   A wrong type, an empty or repeated joint list, an unset ``~joints_param`` target or an
   unknown name stops the node with one line naming it (exit status 2).
