@@ -528,6 +528,22 @@ class ScanLocalizer:
                 or abs(wrap(d[2])) > self.gate.angle_rad
                 or stamp - self._last_map_stamp > self.gate.period_s)
 
+    def _accept(self, result, prior, stamp):
+        """The match's pose into the velocity filter (a recovered one restarts it there, a
+        jump its gate would refuse, with its twist); a failed match keeps the prior."""
+        if result.ok:
+            self.matches += 1
+            if result.recovered:
+                self.vf.reset(result.pose, stamp, result.covariance,
+                              velocity_body=self.vf.velocity_body()[0])
+            else:
+                self.vf.update(result.pose, result.covariance, stamp)
+            self.pose = result.pose.copy()
+        else:
+            self.failures += 1
+            self.pose = prior.copy()
+        self.stamp = stamp
+
     def process(self, scans, stamp, odom_prior=None, max_prediction_s=0.3):
         """Match scans (list of :class:`scan_geometry.ProjectedScan` in base_footprint, each
         with its own stamp and origin) jointly at ``stamp``. Requires :meth:`set_pose` first.
@@ -570,18 +586,7 @@ class ScanLocalizer:
         else:
             result = match_points(self.grid, pts, prior, self._match_cfg, self.zones)
             result = self._recover(result, pts, prior, stamp)
-        if result.ok:
-            self.matches += 1
-            if result.recovered:      # a jump the filter's gate would refuse: restart there
-                self.vf.reset(result.pose, stamp, result.covariance,
-                              velocity_body=self.vf.velocity_body()[0])
-            else:
-                self.vf.update(result.pose, result.covariance, stamp)
-            self.pose = result.pose.copy()
-        else:
-            self.failures += 1
-            self.pose = prior.copy()
-        self.stamp = stamp
+        self._accept(result, prior, stamp)
         velocity_stamp, velocity, vcov = self.vf.smoothed_velocity()
         job = None
         if result.ok and self._map_due(result.pose, stamp):
