@@ -70,7 +70,7 @@ def plot(logs, scenario, world, out_dir):
     pts = path.points
     lo = pts.min(axis=0) - 0.9
     hi = pts.max(axis=0) + 0.9
-    for ax, name in zip(axes[0], names, strict=True):
+    for ax, name in zip(axes[0], names):
         log = logs[name]
         plotting.draw_line(ax, world)
         ax.annotate('', xy=pts[-1], xytext=pts[0],
@@ -124,7 +124,7 @@ def plot_torques(logs, names, t0, path):
         m = log.effort_t >= t0
         steer = [k for k, n in enumerate(log.effort_names) if 'rotation' in n]
         drive = [k for k, n in enumerate(log.effort_names) if 'wheel' in n]
-        for ax, idx in zip(axes, (steer, drive), strict=True):
+        for ax, idx in zip(axes, (steer, drive)):
             ax.plot(log.effort_t[m], np.abs(log.effort[m][:, idx]).max(axis=1),
                     color=plotting.COLORS[name], lw=0.8, label=plotting.LABELS[name])
     axes[0].set_ylabel('max |steer torque| (N m)')

@@ -341,7 +341,7 @@ def _shade_flag(ax, t, flag, label):
     if not len(t):
         return
     edges = np.flatnonzero(np.diff(np.r_[0, flag.astype(int), 0]))
-    for k, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+    for k, (a, b) in enumerate(zip(edges[::2], edges[1::2])):
         ax.axvspan(t[a], t[min(b, len(t) - 1)], color='tab:green', alpha=0.12, lw=0,
                    label=label if k == 0 else None)
 

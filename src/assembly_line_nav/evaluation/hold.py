@@ -98,7 +98,7 @@ def plot(logs, scenario, world, out_dir):
     out.append(plotting.save(fig, os.path.join(out_dir, 'drift.png')))
 
     fig, axes = plt.subplots(1, len(names), figsize=(5.0 * len(names), 5.0), squeeze=False)
-    for ax, name in zip(axes[0], names, strict=True):
+    for ax, name in zip(axes[0], names):
         log = logs[name]
         m = log.window(t0)
         reach = max(0.02, float(np.max(np.hypot(log.x[m] - goal[0], log.y[m] - goal[1]))) * 1.2)

@@ -9,7 +9,7 @@ def check_targets(metrics, targets):
     out = {}
     for key, bound in (targets or {}).items():
         value = metrics.get(key)
-        met = isinstance(value, int | float) and math.isfinite(value) and value <= float(bound)
+        met = isinstance(value, (int, float)) and math.isfinite(value) and value <= float(bound)
         out[key] = {'target': float(bound), 'value': value, 'met': bool(met)}
     return out
 
@@ -28,7 +28,7 @@ def summary_table(name, result, summary_keys=DEFAULT_SUMMARY_KEYS):
         row = f'{k:<26}'
         for c in CONTROLLERS:
             v = result.get(c, {}).get(k)
-            row += f'{v:>14.4f}' if isinstance(v, int | float) else f'{"-":>14}'
+            row += f'{v:>14.4f}' if isinstance(v, (int, float)) else f'{"-":>14}'
         t = targets.get(k, {}).get('target')
         mark = '' if t is None else (' ok' if targets[k]['met'] else ' MISSED')
         row += f'{t:>12.4f}{mark}' if t is not None else f'{"":>12}'

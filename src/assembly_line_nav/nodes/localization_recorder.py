@@ -95,8 +95,9 @@ class LocalizationRecorder:
             if self.saved:
                 return
             self.saved = True
-            arrays = {k: np.array(v, dtype=float).reshape(len(v), -1) for k, v in
-                      self.rows.items()}
+            # (rows, columns); a stream that recorded nothing is an empty (0, 0) array
+            arrays = {k: np.array(v, dtype=float).reshape(len(v), -1 if v else 0)
+                      for k, v in self.rows.items()}
             dropped = self.dropped
         if dropped:
             rospy.logwarn(f'localization_recorder: {dropped} rows beyond {MAX_ROWS} per stream '
