@@ -40,6 +40,7 @@ catkin_install_python(PROGRAMS
   scripts/px4flow_node
   scripts/rviz_markers
   scripts/scan_matcher
+  scripts/stand_still_halt
   scripts/surface_velocity_estimator
   scripts/undercarriage_controller
   scripts/wheel_command_bridge
