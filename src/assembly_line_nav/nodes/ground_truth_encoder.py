@@ -22,6 +22,10 @@ with backoff after unplugging; the node never exits for a link error.
     ``~reconnect_backoff_min_s`` / ``~reconnect_backoff_max_s`` (float, default 0.1 / 5.0):
     reopen backoff, s.
     ``~silence_timeout_s`` (float, default 2.0): reopen after this long without bytes, s.
+    ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
+    Every parameter is checked at start-up (type, range, unknown names): a bad one stops the
+    node with one line and exit status 2. A port that cannot be opened is logged (every 10 s
+    while it stays so) and retried.
 
 :ROS Subscribers:
     none (``/clock`` under ``/use_sim_time``).
@@ -31,198 +35,108 @@ with backoff after unplugging; the node never exits for a link error.
     surface speed along the belt, m/s; stamped with host (ROS) time.
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): link state, line rate, checksum errors,
     malformed lines, sequence gaps, device resets, last speed and its resolution.
+
+Threads and signals: everything runs in the main thread's read loop. SIGINT/SIGTERM only set a
+:class:`~assembly_line_nav.sensing.stop_request.StopRequest` (rospy's handler is disabled): the
+loop ends, the port is closed, then rospy shuts down.
 """
 
 from __future__ import annotations
 
-import math
-import re
-import sys
 import time
 
 import diagnostic_updater
 import rospy
-from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
 
 from assembly_line_nav.ros.node import node_main
-from assembly_line_nav.sensing.encoder_protocol import (
-    EncoderBoot,
-    EncoderLineParser,
-    EncoderSample,
-    SurfaceSpeedEstimator,
+from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.sensing.driver_config import EncoderConfig, read_encoder_config
+from assembly_line_nav.sensing.encoder_driver import EncoderDriver
+from assembly_line_nav.sensing.serial_link import (
+    LinkMonitor,
+    ReconnectingSerialReader,
+    pyserial_opener,
 )
-from assembly_line_nav.sensing.serial_link import ReconnectingSerialReader, pyserial_opener
+from assembly_line_nav.sensing.stop_request import StopRequest
 
-FRAME_ID_RE = re.compile(r"^[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
-
-
-class ConfigError(ValueError):
-    """A parameter is missing or out of range; the message says what to fix."""
-
-
-def _param(name, default, kind):
-    value = rospy.get_param("~" + name, default)
-    if kind is bool:
-        if isinstance(value, bool):
-            return value
-        raise ConfigError(f"~{name} must be true or false, got {value!r}")
-    try:
-        return kind(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"~{name} must be a {kind.__name__}, got {value!r}") from exc
-
-
-KNOWN_PARAMS = {
-    "port", "baud", "ticks_per_rev", "wheel_radius_m", "frame_id", "direction", "window_s",
-    "max_sample_gap_s", "stamp_at_window_centre", "reconnect_backoff_min_s",
-    "reconnect_backoff_max_s", "silence_timeout_s", "diagnostic_period",
-}
-
-
-def read_config():
-    unknown = sorted(set(rospy.get_param("~", {})) - KNOWN_PARAMS)
-    if unknown:
-        raise ConfigError(f"unknown parameters {unknown} (typo?); known: {sorted(KNOWN_PARAMS)}")
-    cfg = {
-        "port": _param("port", "/dev/ttyACM1", str),
-        "baud": _param("baud", 115200, int),
-        "frame_id": _param("frame_id", "line_belt", str),
-        "stamp_at_centre": _param("stamp_at_window_centre", True, bool),
-        "backoff_min_s": _param("reconnect_backoff_min_s", 0.1, float),
-        "backoff_max_s": _param("reconnect_backoff_max_s", 5.0, float),
-        "silence_timeout_s": _param("silence_timeout_s", 2.0, float),
-    }
-    if cfg["frame_id"].startswith("/") or not FRAME_ID_RE.match(cfg["frame_id"]):
-        raise ConfigError(f"~frame_id {cfg['frame_id']!r} must be a tf frame name without a "
-                          "leading '/'")
-    if cfg["baud"] <= 0:
-        raise ConfigError(f"~baud must be > 0, got {cfg['baud']}")
-    try:
-        cfg["estimator"] = SurfaceSpeedEstimator(
-            ticks_per_rev=_param("ticks_per_rev", 2000.0, float),
-            wheel_radius_m=_param("wheel_radius_m", 0.025, float),
-            window_s=_param("window_s", 0.1, float),
-            max_sample_gap_s=_param("max_sample_gap_s", 0.5, float),
-            direction=_param("direction", 1, int))
-        cfg["reader"] = ReconnectingSerialReader(
-            pyserial_opener(cfg["port"], cfg["baud"]), backoff_min_s=cfg["backoff_min_s"],
-            backoff_max_s=cfg["backoff_max_s"], silence_timeout_s=cfg["silence_timeout_s"])
-    except ValueError as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(str(exc)) from exc
-    return cfg
+NAME = "ground_truth_encoder"
 
 
 class GroundTruthEncoderNode:
-    def __init__(self, cfg):
+    def __init__(self, cfg: EncoderConfig):
         self.cfg = cfg
-        self.reader: ReconnectingSerialReader = cfg["reader"]
-        self.estimator: SurfaceSpeedEstimator = cfg["estimator"]
-        self.parser = EncoderLineParser()
+        link = cfg.link
+        self.reader = ReconnectingSerialReader(
+            pyserial_opener(link.port, link.baud), backoff_min_s=link.backoff_min_s,
+            backoff_max_s=link.backoff_max_s, silence_timeout_s=link.silence_timeout_s)
+        self.driver = EncoderDriver(cfg.estimator(), cfg.stamp_at_centre)
+        self.monitor = LinkMonitor()
         self.pub = rospy.Publisher("surface_speed", TwistStamped, queue_size=10)
-        self.generation = 0
-        self.was_connected = False
-        self.samples = 0
-        self.published = 0
-        self.unstamped = 0
-        self.last_speed = math.nan
-        self.last_resolution = math.nan
-        self.last_sample_wall: float | None = None
-        self._rate_mark = (None, 0)
         self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID(f"ground-truth encoder on {cfg['port']}")
+        self.updater.setHardwareID(f"ground-truth encoder on {link.port}")
         self.updater.add("ground truth encoder", self.diagnose)
-        rospy.on_shutdown(self.reader.close)
 
-    def spin(self):
-        while not rospy.is_shutdown():
-            data = self.reader.read()
-            if self.reader.generation != self.generation:
-                self.generation = self.reader.generation
-                self.parser.reset()
-                self.estimator.reset()
-                rospy.loginfo("ground_truth_encoder: opened %s", self.cfg["port"])
-            if self.was_connected and not self.reader.connected:
-                rospy.logwarn("ground_truth_encoder: link to %s lost (%s); reconnecting",
-                              self.cfg["port"], self.reader.stats.last_error)
-            self.was_connected = self.reader.connected
-            if data:
-                stamp = rospy.Time.now()
-                for item in self.parser.feed(data, stamp.to_sec()):
-                    self.handle(item, stamp)
-            self.updater.update()
+    def spin(self, stop: StopRequest):
+        """Read until a stop request or a ROS shutdown, then close the port (here, never under
+        a running read) and shut rospy down."""
+        try:
+            while not (stop.requested or rospy.is_shutdown()):
+                self.step()
+        except rospy.ROSException:
+            if not rospy.is_shutdown():   # publishing on a closed topic during shutdown
+                raise
+        finally:
+            self.reader.close()
+            rospy.signal_shutdown(stop.signal_name or "ROS shutdown")
 
-    def handle(self, item, stamp):
-        if isinstance(item, EncoderBoot):
-            rospy.loginfo("ground_truth_encoder: device booted (protocol %d)", item.version)
-            self.estimator.reset()
-            return
-        if not isinstance(item, EncoderSample):
-            return
-        self.samples += 1
-        self.last_sample_wall = time.monotonic()
-        speed = self.estimator.add(item)
-        if speed is None:
-            return
-        self.last_speed = speed.speed_mps
-        self.last_resolution = speed.resolution_mps
-        if stamp.is_zero():
-            self.unstamped += 1
-            return
-        out = TwistStamped()
-        out.header.frame_id = self.cfg["frame_id"]
-        if self.cfg["stamp_at_centre"] and stamp.to_sec() > speed.window_s / 2:
-            out.header.stamp = stamp - rospy.Duration.from_sec(speed.window_s / 2)
-        else:
-            out.header.stamp = stamp
-        out.twist.linear.x = speed.speed_mps
-        self.pub.publish(out)
-        self.published += 1
+    def step(self):
+        data = self.reader.read()
+        self._log_link()
+        if data:
+            for speed in self.driver.feed(data, rospy.Time.now().to_sec(), time.monotonic()):
+                out = TwistStamped()
+                out.header.frame_id = self.cfg.frame_id
+                out.header.stamp = rospy.Time.from_sec(speed.stamp_s)
+                out.twist.linear.x = speed.speed_mps
+                self.pub.publish(out)
+            for version in self.driver.boot_versions:
+                rospy.loginfo("%s: device booted (protocol %d)", NAME, version)
+            self.driver.boot_versions.clear()
+        self.updater.update()
+
+    def _log_link(self):
+        port = self.cfg.link.port
+        for event in self.monitor.events(self.reader):
+            if event == "opened":
+                self.driver.reset()
+                rospy.loginfo("%s: opened %s", NAME, port)
+            elif event == "lost":
+                rospy.logwarn("%s: link to %s lost (%s); reconnecting", NAME, port,
+                              self.reader.stats.last_error)
+            else:
+                rospy.logwarn_throttle(10.0, f"{NAME}: cannot open {port} "
+                                             f"({self.reader.stats.last_error}); retrying")
 
     def diagnose(self, stat):
-        ps = self.parser.stats
-        ls = self.reader.stats
-        now = rospy.Time.now().to_sec()
-        t0, n0 = self._rate_mark
-        rate = (self.samples - n0) / (now - t0) if t0 is not None and now > t0 else math.nan
-        self._rate_mark = (now, self.samples)
-        age = None if self.last_sample_wall is None else time.monotonic() - self.last_sample_wall
-        if not self.reader.connected:
-            stat.summary(DiagnosticStatus.ERROR, f"link down: {ls.last_error or 'not opened'}")
-        elif age is None or age > 0.5:
-            stat.summary(DiagnosticStatus.WARN, "connected, no samples")
-        else:
-            stat.summary(DiagnosticStatus.OK, "streaming")
-        stat.add("port", self.cfg["port"])
-        stat.add("link state", "connected" if self.reader.connected else "disconnected")
-        stat.add("opens", ls.opens)
-        stat.add("disconnects", ls.disconnects)
-        stat.add("last link error", ls.last_error)
-        stat.add("line rate (Hz)", f"{rate:.1f}")
-        stat.add("lines ok", ps.lines_ok)
-        stat.add("checksum errors", ps.checksum_errors)
-        stat.add("malformed lines", ps.malformed_lines + ps.overlong_lines)
-        stat.add("garbage bytes", ps.garbage_bytes)
-        stat.add("sequence gaps", ps.seq_gaps)
-        stat.add("device boots", ps.boots)
-        stat.add("estimate restarts", self.estimator.resets)
-        stat.add("published", self.published)
-        stat.add("unstamped", self.unstamped)
-        stat.add("last speed (m/s)", f"{self.last_speed:.4f}")
-        stat.add("speed resolution (m/s)", f"{self.last_resolution:.5f}")
+        level, message, values = self.driver.status(rospy.Time.now().to_sec(), time.monotonic(),
+                                                    self.reader.stats)
+        stat.summary(level, message)
+        stat.add("port", self.cfg.link.port)
+        for key, value in values:
+            stat.add(key, value)
         return stat
 
 
 @node_main
 def main():
-    rospy.init_node("ground_truth_encoder")
+    rospy.init_node(NAME, disable_signals=True)   # SIGINT/SIGTERM: StopRequest below
+    stop = StopRequest()
+    stop.install()
     try:
-        cfg = read_config()
+        cfg = read_encoder_config(ParamReader.from_ros())
     except ConfigError as exc:
-        rospy.logfatal("ground_truth_encoder: bad configuration: %s", exc)
-        sys.exit(2)
+        exit_on_config_error(exc)
     node = GroundTruthEncoderNode(cfg)
-    rospy.loginfo("ground_truth_encoder: reading %s at %d baud", cfg["port"], cfg["baud"])
-    node.spin()
+    rospy.loginfo("%s: reading %s at %d baud", NAME, cfg.link.port, cfg.link.baud)
+    node.spin(stop)
