@@ -1,6 +1,7 @@
 # Parameters of the ground_truth_encoder node (Arduino sketch in firmware/ground_truth_encoder).
-# SI units; a missing key takes the default documented in scripts/ground_truth_encoder. Unknown
-# keys are an error (typos).
+# SI units; a missing key takes the default documented in
+# src/assembly_line_nav/nodes/ground_truth_encoder.py. Unknown keys, wrong types and
+# out-of-range values stop the node at start-up (exit status 2).
 
 # Serial link; must match BAUD in the sketch.
 baud: 115200
@@ -10,7 +11,7 @@ baud: 115200
 ticks_per_rev: 2000
 # Rolling radius of the measuring wheel, m (calibrate against a known belt length).
 wheel_radius_m: 0.025
-# +1 or -1 so that the belt's forward motion gives a positive speed.
+# 1 or -1 (nothing else) so that the belt's forward motion gives a positive speed.
 direction: 1
 
 # Frame whose +x axis is the belt's direction of travel.
@@ -30,3 +31,5 @@ stamp_at_window_centre: true
 reconnect_backoff_min_s: 0.1
 reconnect_backoff_max_s: 5.0
 silence_timeout_s: 2.0
+# Period of the /diagnostics report, s.
+diagnostic_period: 1.0

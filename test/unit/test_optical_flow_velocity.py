@@ -3,6 +3,7 @@
 import math
 import unittest
 
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
 from assembly_line_nav.sensing.mavlink_flow import OpticalFlow, OpticalFlowRad
 from assembly_line_nav.sensing.optical_flow_velocity import (
     DEFAULT_FOCAL_LENGTH_PX,
@@ -10,11 +11,13 @@ from assembly_line_nav.sensing.optical_flow_velocity import (
     FlowVelocityConverter,
     flow_from_velocity,
     focal_length_px_from_mm,
+    rad_flow_dpix,
     twist_covariance,
     velocity_from_flow,
 )
 
-H = 0.184
+H = float(load_urdf(default_urdf_path()).frame("optic_fl").xyz[2])   # the robot description
+SIGMA = FlowVelocityConfig(mount_height_m=H).sigma_mps
 F = DEFAULT_FOCAL_LENGTH_PX
 
 
@@ -38,10 +41,10 @@ class FormulaTest(unittest.TestCase):
             focal_length_px_from_mm(0.0, 24.0)
 
     def test_velocity_from_deci_pixels(self):
-        # 100 dpix = 10 px in 10 ms at 0.184 m with f = 666.67 px: 10 * 0.184 / 666.67 / 0.01
+        # 100 dpix = 10 px in 10 ms at h with f = 666.67 px: 10 * h / 666.67 / 0.01
         vx, vy = velocity_from_flow(100, -50, 0.01, F, H)
-        self.assertAlmostEqual(vx, 0.276, places=6)
-        self.assertAlmostEqual(vy, -0.138, places=6)
+        self.assertAlmostEqual(vx, 10 * H / F / 0.01, places=9)
+        self.assertAlmostEqual(vy, -5 * H / F / 0.01, places=9)
 
     def test_inverse(self):
         fx, fy = flow_from_velocity(0.2, -0.05, 0.008, F, H)
@@ -51,14 +54,14 @@ class FormulaTest(unittest.TestCase):
         self.assertGreater(fx, 0)  # positive flow = ground moving along +x relative to sensor
 
     def test_scale_is_proportional_to_height(self):
-        v1 = velocity_from_flow(100, 0, 0.01, F, 0.184)[0]
-        v2 = velocity_from_flow(100, 0, 0.01, F, 0.185)[0]
-        self.assertAlmostEqual(v2 / v1 - 1.0, 0.00543, places=5)
+        v1 = velocity_from_flow(100, 0, 0.01, F, H)[0]
+        v2 = velocity_from_flow(100, 0, 0.01, F, H + 0.001)[0]
+        self.assertAlmostEqual(v2 / v1 - 1.0, 0.001 / H, places=9)   # 1 mm: 0.54 % of scale
 
 
 class ConverterTest(unittest.TestCase):
     def setUp(self):
-        self.conv = FlowVelocityConverter(FlowVelocityConfig(min_quality=100))
+        self.conv = FlowVelocityConverter(FlowVelocityConfig(mount_height_m=H, min_quality=100))
 
     def test_first_message_has_no_period_then_period_from_time_usec(self):
         r0 = self.conv.convert_optical_flow(flow(1_000_000, 80, 0))
@@ -130,7 +133,7 @@ class ConverterTest(unittest.TestCase):
         self.assertTrue(self.conv.convert_optical_flow(flow(20_000, 10, 0, quality=100)).valid)
 
     def test_quality_zero_is_never_valid(self):
-        conv = FlowVelocityConverter(FlowVelocityConfig(min_quality=0))
+        conv = FlowVelocityConverter(FlowVelocityConfig(mount_height_m=H, min_quality=0))
         conv.convert_optical_flow(flow(0, 0, 0))
         self.assertFalse(conv.convert_optical_flow(flow(10_000, 0, 0, quality=0)).valid)
 
@@ -139,8 +142,8 @@ class ConverterTest(unittest.TestCase):
         full = self.conv.convert_optical_flow(flow(10_000, 0, 0, quality=255)).variance
         half = self.conv.convert_optical_flow(flow(20_000, 0, 0, quality=127)).variance
         step = 0.1 * H / (F * 0.01)
-        self.assertAlmostEqual(full, 0.03 ** 2 + step ** 2 / 12)
-        self.assertAlmostEqual(half, 0.03 ** 2 * 255 / 127 + step ** 2 / 12)
+        self.assertAlmostEqual(full, SIGMA ** 2 + step ** 2 / 12)
+        self.assertAlmostEqual(half, SIGMA ** 2 * 255 / 127 + step ** 2 / 12)
 
     def test_rad_axes_are_swapped_back(self):
         # integrated_y = -sum px_x / f: negative integrated_y is ground moving along +x
@@ -148,6 +151,15 @@ class ConverterTest(unittest.TestCase):
         self.assertTrue(r.valid)
         self.assertAlmostEqual(r.vx, 0.01 * H / 0.01)
         self.assertAlmostEqual(r.vy, 0.02 * H / 0.01)
+
+    def test_rad_as_deci_pixels_uses_the_same_axis_swap(self):
+        fx, fy = rad_flow_dpix(rad(ix=0.02, iy=-0.01), F)
+        self.assertAlmostEqual(fx, 10 * F * 0.01)
+        self.assertAlmostEqual(fy, 10 * F * 0.02)
+
+    def test_mount_height_has_no_default(self):
+        with self.assertRaises(TypeError):
+            FlowVelocityConfig()
 
     def test_rad_agrees_with_optical_flow_for_the_same_motion(self):
         fx, fy = flow_from_velocity(0.15, 0.05, 0.01, F, H)  # deci-pixels
@@ -174,7 +186,7 @@ class ConverterTest(unittest.TestCase):
                   enumerate(true_us)]
         errors = {}
         for mode in ("measured", "smoothed"):
-            conv = FlowVelocityConverter(FlowVelocityConfig(period_mode=mode))
+            conv = FlowVelocityConverter(FlowVelocityConfig(mount_height_m=H, period_mode=mode))
             v = [conv.convert_optical_flow(flow(t, fx, 0)).vx for t in stamps]
             errors[mode] = max(abs(x - 0.2) for x in v[50:])
         self.assertGreater(errors["measured"], 0.02)
@@ -197,7 +209,7 @@ class ConfigTest(unittest.TestCase):
                              ({"period_smoothing": 0.0}, "period_smoothing"),
                              ({"period_mode": "sonar"}, "period_mode")):
             with self.assertRaises(ValueError) as ctx:
-                FlowVelocityConfig(**kwargs)
+                FlowVelocityConfig(**dict({"mount_height_m": H}, **kwargs))
             self.assertIn(name, str(ctx.exception))
 
     def test_covariance_layout(self):

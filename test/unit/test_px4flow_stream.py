@@ -6,6 +6,7 @@ since the previous message it *sent*, whether or not the host received that one.
 
 import unittest
 
+from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
 from assembly_line_nav.sensing import mavlink_flow as mav
 from assembly_line_nav.sensing.optical_flow_velocity import (
     DEFAULT_FOCAL_LENGTH_PX,
@@ -14,7 +15,7 @@ from assembly_line_nav.sensing.optical_flow_velocity import (
     flow_from_velocity,
 )
 
-H = 0.184
+H = float(load_urdf(default_urdf_path()).frame("optic_fl").xyz[2])   # the robot description
 F = DEFAULT_FOCAL_LENGTH_PX
 PERIOD_US = 10_000
 V = (0.2, -0.1)

@@ -2,7 +2,7 @@
 
 import unittest
 
-from assembly_line_nav.sensing.serial_link import ReconnectingSerialReader
+from assembly_line_nav.sensing.serial_link import LinkMonitor, ReconnectingSerialReader
 
 
 class FakeClock:
@@ -111,7 +111,7 @@ class ReaderTest(unittest.TestCase):
             reader.read()
             if opener.calls != calls:
                 attempts.append(round(clock.t - 100.0, 6))
-        gaps = [round(b - a, 6) for a, b in zip(attempts[:-1], attempts[1:], strict=True)]
+        gaps = [round(attempts[i + 1] - attempts[i], 6) for i in range(len(attempts) - 1)]
         self.assertEqual(gaps, [0.1, 0.2, 0.4, 0.5, 0.5, 0.5])
         self.assertEqual(reader.stats.open_failures, 6)
         self.assertIn("no such device", reader.stats.last_error)
@@ -166,6 +166,20 @@ class ReaderTest(unittest.TestCase):
                    {"silence_timeout_s": -1.0}, {"chunk_size": 0}):
             with self.assertRaises(ValueError):
                 make(Opener([]), clock, **kw)
+
+    def test_link_monitor_reports_open_lost_and_cannot_open(self):
+        clock = FakeClock()
+        opener = Opener([OSError("busy"), FakePort([b"a", OSError("unplugged")]),
+                         OSError("gone")])
+        reader = make(opener, clock, backoff_min_s=0.1, backoff_max_s=0.1)
+        monitor = LinkMonitor()
+        events = []
+        for _ in range(40):
+            reader.read()
+            events += monitor.events(reader)
+            if reader.stats.open_failures >= 2:
+                break
+        self.assertEqual(events, ["cannot_open", "opened", "lost", "cannot_open"])
 
     def test_close_then_read_reopens(self):
         clock = FakeClock()

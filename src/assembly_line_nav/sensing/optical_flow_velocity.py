@@ -40,10 +40,10 @@ import math
 from dataclasses import dataclass
 
 from assembly_line_nav.sensing.mavlink_flow import OpticalFlow, OpticalFlowRad
+from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 
 #: Lens 16 mm over 6 um pixels binned 4x4 (24 um super-pixels): the PX4Flow's default optics.
 DEFAULT_FOCAL_LENGTH_PX = 16.0 / 0.024
-DEFAULT_MOUNT_HEIGHT_M = 0.184
 FULL_QUALITY = 255
 #: A gap between consecutive ``time_usec`` longer than this many estimated periods means a
 #: message was lost, even when the sequence numbers say nothing.
@@ -79,14 +79,28 @@ def flow_from_velocity(vx_mps: float, vy_mps: float, period_s: float, focal_leng
     return vx_mps * scale, vy_mps * scale
 
 
+def rad_flow_angles(msg: OpticalFlowRad) -> tuple[float, float]:
+    """Flow of an OPTICAL_FLOW_RAD (rad) along optic +x and +y: the sensor swaps its axes
+    (``integrated_x = sum px_y / f``, ``integrated_y = -sum px_x / f``); this swaps them back."""
+    return -msg.integrated_y, msg.integrated_x
+
+
+def rad_flow_dpix(msg: OpticalFlowRad, focal_length_px: float) -> tuple[float, float]:
+    """The OPTICAL_FLOW deci-pixels (optic +x, +y, unrounded) equal to an OPTICAL_FLOW_RAD."""
+    ax, ay = rad_flow_angles(msg)
+    return 10.0 * focal_length_px * ax, 10.0 * focal_length_px * ay
+
+
 @dataclass(frozen=True)
 class FlowVelocityConfig:
     """Parameters of :class:`FlowVelocityConverter`.
 
+    :ivar mount_height_m: height of the sensor above the floor, > 0 (no default: the robot
+        description holds it, see :mod:`~assembly_line_nav.sensing.driver_config`).
     :ivar focal_length_px: focal length in (binned) pixels, > 0.
-    :ivar mount_height_m: height of the sensor above the floor, > 0.
     :ivar min_quality: messages with quality below this are not valid, 0..255.
-    :ivar sigma_mps: velocity noise (1 sigma, per axis) at full quality, > 0.
+    :ivar sigma_mps: velocity noise (1 sigma, per axis) at full quality, > 0 (default: the
+        paper's measurement sigma).
     :ivar max_period_s: a message covering more time than this is not valid (s).
     :ivar period_smoothing: weight of a new period in the running period estimate that
         replaces ``T`` when a message may have been lost, (0, 1].
@@ -96,10 +110,10 @@ class FlowVelocityConfig:
         is +-12 % of velocity) while the true period is a fixed number of camera frames.
     """
 
+    mount_height_m: float
     focal_length_px: float = DEFAULT_FOCAL_LENGTH_PX
-    mount_height_m: float = DEFAULT_MOUNT_HEIGHT_M
     min_quality: int = 50
-    sigma_mps: float = 0.03
+    sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS
     max_period_s: float = 0.5
     period_smoothing: float = 0.1
     period_mode: str = "measured"
@@ -235,8 +249,8 @@ class FlowVelocityConverter:
         if not 0 < period_s <= self.config.max_period_s:
             return self._invalid("bad_period", period_s, msg.quality)
         h = self.config.mount_height_m
-        vx = -msg.integrated_y * h / period_s
-        vy = msg.integrated_x * h / period_s
+        ax, ay = rad_flow_angles(msg)
+        vx, vy = ax * h / period_s, ay * h / period_s
         return self._finish(vx, vy, period_s, msg.quality)
 
 

@@ -193,3 +193,28 @@ class ReconnectingSerialReader:
     def close(self) -> None:
         """Close the port (shutdown); a later :meth:`read` reopens it."""
         self._close()
+
+
+class LinkMonitor:
+    """What changed on a :class:`ReconnectingSerialReader` since the last look, for the node's
+    log: ``opened`` (a new generation: reset the parser), ``lost`` (connected, now not) and
+    ``cannot_open`` (an open attempt failed while disconnected)."""
+
+    def __init__(self):
+        self.generation = 0
+        self.was_connected = False
+        self._open_failures = 0
+
+    def events(self, reader: ReconnectingSerialReader) -> list[str]:
+        out = []
+        if reader.generation != self.generation:
+            self.generation = reader.generation
+            out.append("opened")
+        connected = reader.connected
+        if self.was_connected and not connected:
+            out.append("lost")
+        if not connected and reader.stats.open_failures != self._open_failures:
+            out.append("cannot_open")
+        self._open_failures = reader.stats.open_failures
+        self.was_connected = connected
+        return out

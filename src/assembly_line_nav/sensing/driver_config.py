@@ -1,0 +1,167 @@
+"""Start-up configuration of the two serial sensor drivers (px4flow_node, ground_truth_encoder).
+
+Each ``read_*_config`` takes a :class:`~assembly_line_nav.ros.params.ParamReader` of the node's
+private parameters (a plain dict in tests, ``ParamReader.from_ros()`` in the node), reads every
+parameter strictly (types, bounds, NaN/infinity, empty strings, unknown names) and returns a
+frozen config, or raises :class:`~assembly_line_nav.ros.params.ConfigError` naming the parameter,
+the value and what is allowed. The PX4Flow's mounting height comes from the robot description
+(the height of the sensor's tf frame above ``base_footprint``, which lies on the floor) unless
+``~mount_height_m`` overrides it.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.sensing.encoder_protocol import SurfaceSpeedEstimator
+from assembly_line_nav.sensing.optical_flow_velocity import (
+    DEFAULT_FOCAL_LENGTH_PX,
+    FULL_QUALITY,
+    FlowVelocityConfig,
+    focal_length_px_from_mm,
+)
+from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
+
+FRAME_ID_RE = re.compile(r"^[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
+#: The highest plausible mounting height of a downward optic-flow sensor, m.
+MAX_MOUNT_HEIGHT_M = 2.0
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """Serial port and reconnection (both drivers)."""
+
+    port: str
+    baud: int
+    backoff_min_s: float
+    backoff_max_s: float
+    silence_timeout_s: float
+    diagnostic_period_s: float
+
+
+@dataclass(frozen=True)
+class Px4FlowConfig:
+    link: LinkConfig
+    frame_id: str
+    flow: FlowVelocityConfig
+    stale_timeout_s: float
+    accept_v2: bool
+    mount_height_source: str   # "robot_description" or "~mount_height_m"
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    link: LinkConfig
+    frame_id: str
+    ticks_per_rev: float
+    wheel_radius_m: float
+    window_s: float
+    max_sample_gap_s: float
+    direction: int
+    stamp_at_centre: bool
+
+    def estimator(self) -> SurfaceSpeedEstimator:
+        return SurfaceSpeedEstimator(self.ticks_per_rev, self.wheel_radius_m, self.window_s,
+                                     self.max_sample_gap_s, self.direction)
+
+
+def check_frame_id(frame_id: str) -> str:
+    if frame_id.startswith("/"):
+        raise ConfigError(f"~frame_id {frame_id!r}: drop the leading '/' (tf2 rejects it)")
+    if not FRAME_ID_RE.match(frame_id):
+        raise ConfigError(f"~frame_id {frame_id!r} must be a non-empty tf frame name "
+                          "(letters, digits, '_', '/' between parts)")
+    return frame_id
+
+
+def read_link_config(reader: ParamReader, default_port: str) -> LinkConfig:
+    get = reader.get
+    backoff_min = get("reconnect_backoff_min_s", 0.1, float, low=0.0, low_inclusive=False,
+                      unit="s")
+    link = LinkConfig(
+        port=get("port", default_port, str),
+        baud=get("baud", 115200, int, low=1),
+        backoff_min_s=backoff_min,
+        backoff_max_s=get("reconnect_backoff_max_s", 5.0, float, low=backoff_min, unit="s"),
+        silence_timeout_s=get("silence_timeout_s", 2.0, float, low=0.0, unit="s"),
+        diagnostic_period_s=get("diagnostic_period", 1.0, float, low=0.0, low_inclusive=False,
+                                unit="s"))
+    return link
+
+
+def mount_height_from_description(urdf_xml: str | None, frame_id: str) -> float:
+    """Height (m) of ``frame_id`` above ``base_footprint`` (the floor) in the robot description."""
+    if urdf_xml is None:
+        raise ConfigError("robot_description is not set (launch/description.launch), and "
+                          "~mount_height_m does not override the sensor height")
+    try:
+        height = float(parse_urdf(urdf_xml).frame(frame_id).xyz[2])
+    except GeometryError as exc:
+        raise ConfigError(f"sensor height of ~frame_id {frame_id!r}: {exc}") from None
+    if not 0.0 < height <= MAX_MOUNT_HEIGHT_M:
+        raise ConfigError(f"frame {frame_id!r} is {height} m above base_footprint in the robot "
+                          f"description: a sensor height must be in (0, {MAX_MOUNT_HEIGHT_M}] m")
+    return height
+
+
+def _focal_length_px(reader: ParamReader) -> float:
+    has_px = reader.has("focal_length_px")
+    has_mm = reader.has("focal_length_mm"), reader.has("pixel_size_um")
+    positive = dict(low=0.0, low_inclusive=False)
+    if has_px and any(has_mm):
+        raise ConfigError("give either ~focal_length_px or ~focal_length_mm with "
+                          "~pixel_size_um, not both")
+    if any(has_mm):
+        if not all(has_mm):
+            raise ConfigError("~focal_length_mm and ~pixel_size_um must be given together")
+        return focal_length_px_from_mm(reader.get("focal_length_mm", None, float, **positive),
+                                       reader.get("pixel_size_um", None, float, **positive))
+    return reader.get("focal_length_px", DEFAULT_FOCAL_LENGTH_PX, float, **positive)
+
+
+def read_px4flow_config(reader: ParamReader, default_frame_id: str,
+                        robot_description: str | None) -> Px4FlowConfig:
+    """The px4flow_node's configuration; ConfigError on any bad or unknown parameter."""
+    get = reader.get
+    link = read_link_config(reader, "/dev/ttyACM0")
+    frame_id = check_frame_id(get("frame_id", default_frame_id, str))
+    height = get("mount_height_m", None, float, low=0.0, low_inclusive=False,
+                 high=MAX_MOUNT_HEIGHT_M, unit="m")
+    source = "~mount_height_m"
+    if height is None:
+        height = mount_height_from_description(robot_description, frame_id)
+        source = "robot_description"
+    flow = FlowVelocityConfig(
+        mount_height_m=height, focal_length_px=_focal_length_px(reader),
+        min_quality=get("min_quality", 50, int, low=0, high=FULL_QUALITY),
+        sigma_mps=get("velocity_sigma_mps", PAPER_MEASUREMENT_SIGMA_MPS, float, low=0.0,
+                      low_inclusive=False, unit="m/s"),
+        max_period_s=get("max_period_s", 0.5, float, low=0.0, low_inclusive=False, unit="s"),
+        period_mode=get("period_mode", "measured", str, choices=("measured", "smoothed")))
+    config = Px4FlowConfig(
+        link=link, frame_id=frame_id, flow=flow,
+        stale_timeout_s=get("stale_timeout_s", 0.5, float, low=0.0, low_inclusive=False,
+                            unit="s"),
+        accept_v2=get("accept_mavlink_v2", True, bool), mount_height_source=source)
+    reader.check_unknown()
+    return config
+
+
+def read_encoder_config(reader: ParamReader) -> EncoderConfig:
+    """The ground_truth_encoder's configuration; ConfigError on any bad or unknown parameter."""
+    get = reader.get
+    positive = dict(low=0.0, low_inclusive=False)
+    link = read_link_config(reader, "/dev/ttyACM1")
+    config = EncoderConfig(
+        link=link, frame_id=check_frame_id(get("frame_id", "line_belt", str)),
+        ticks_per_rev=get("ticks_per_rev", 2000.0, float, **positive),
+        wheel_radius_m=get("wheel_radius_m", 0.025, float, unit="m", **positive),
+        window_s=get("window_s", 0.1, float, unit="s", **positive),
+        max_sample_gap_s=get("max_sample_gap_s", 0.5, float, unit="s", **positive),
+        direction=int(get("direction", 1, float, choices=(-1, 1))),
+        stamp_at_centre=get("stamp_at_window_centre", True, bool))
+    reader.check_unknown()
+    return config
