@@ -1,6 +1,8 @@
 <launch>
   <!-- Four downward PX4Flow sensors, one px4flow_node each, in namespaces optic_fl, optic_bl,
        optic_br, optic_fr: publishes /optic_xx/twist (frame optic_xx) and /optic_xx/opt_flow.
+       Each takes its height above the floor from robot_description (launch/description.launch,
+       started by the caller; ~mount_height_m overrides it).
        All PX4Flows report the same USB serial number: name them by /dev/serial/by-path. -->
   <arg name="port_fl" default="/dev/ttyACM0" doc="serial device of the front-left sensor"/>
   <arg name="port_bl" default="/dev/ttyACM1" doc="serial device of the back-left sensor"/>
