@@ -368,30 +368,12 @@ class MavlinkFlowParser:
                     pos = self._reject(pos)
                     continue
                 break
-            length = buf[pos + 1]
-            if v2:
-                incompat = buf[pos + 2]
-                if incompat & ~V2_INCOMPAT_SIGNED:
-                    stats.incompat_errors += 1
-                    pos = self._reject(pos)
-                    continue
-                msgid = buf[pos + 7] | (buf[pos + 8] << 8) | (buf[pos + 9] << 16)
-            else:
-                incompat = 0
-                msgid = buf[pos + 5]
-            spec = MESSAGE_SPECS.get(msgid)
-            if spec is None:
-                stats.unknown_ids += 1
+            header = self._header(pos, v2)
+            if header is None:
                 pos = self._reject(pos)
                 continue
-            if (v2 and not 1 <= length <= spec.max_len) or (not v2 and length != spec.base_len):
-                stats.length_errors += 1
-                pos = self._reject(pos)
-                continue
-            total = header_len + length + CRC_LEN
-            signed = bool(incompat & V2_INCOMPAT_SIGNED)
-            if signed:
-                total += SIGNATURE_LEN
+            spec, length, signed = header
+            total = header_len + length + CRC_LEN + (SIGNATURE_LEN if signed else 0)
             if n - pos < total:
                 if final:
                     stats.truncated += 1
@@ -404,24 +386,48 @@ class MavlinkFlowParser:
                 stats.crc_errors += 1
                 pos = self._reject(pos)
                 continue
-            payload = bytes(buf[pos + header_len:crc_end])
-            if v2:
-                seq, sysid, compid = buf[pos + 4], buf[pos + 5], buf[pos + 6]
-                if len(payload) < spec.max_len:
-                    payload += bytes(spec.max_len - len(payload))
-            else:
-                seq, sysid, compid = buf[pos + 2], buf[pos + 3], buf[pos + 4]
-            lost = self._count_gap(sysid, compid, msgid, seq)
-            version = 2 if v2 else 1
-            out.append(MavlinkFrame(version, seq, sysid, compid, msgid, payload,
-                                    self._rx_time_of(pos + total), lost, signed,
-                                    decode_payload(msgid, payload, version)))
+            out.append(self._frame(pos, header_len, crc_end, total, spec, v2, signed))
             stats.frames_ok += 1
             stats.frame_bytes += total
-            stats.frames_by_id[msgid] = stats.frames_by_id.get(msgid, 0) + 1
+            stats.frames_by_id[spec.msgid] = stats.frames_by_id.get(spec.msgid, 0) + 1
             pos += total
         self._consume(pos)
         return out
+
+    def _header(self, pos: int, v2: bool) -> tuple[MessageSpec, int, bool] | None:
+        """(spec, payload length, signed) of the header at ``buf[pos]``, or None (counted)."""
+        buf, stats = self._buf, self.stats
+        length = buf[pos + 1]
+        incompat = buf[pos + 2] if v2 else 0
+        if incompat & ~V2_INCOMPAT_SIGNED:
+            stats.incompat_errors += 1
+            return None
+        msgid = buf[pos + 7] | (buf[pos + 8] << 8) | (buf[pos + 9] << 16) if v2 else buf[pos + 5]
+        spec = MESSAGE_SPECS.get(msgid)
+        if spec is None:
+            stats.unknown_ids += 1
+            return None
+        if (v2 and not 1 <= length <= spec.max_len) or (not v2 and length != spec.base_len):
+            stats.length_errors += 1
+            return None
+        return spec, length, bool(incompat & V2_INCOMPAT_SIGNED)
+
+    def _frame(self, pos: int, header_len: int, crc_end: int, total: int, spec: MessageSpec,
+               v2: bool, signed: bool) -> MavlinkFrame:
+        """The checked frame at ``buf[pos:pos + total]``, decoded, gap counted and stamped."""
+        buf = self._buf
+        payload = bytes(buf[pos + header_len:crc_end])
+        if v2:
+            seq, sysid, compid = buf[pos + 4], buf[pos + 5], buf[pos + 6]
+            if len(payload) < spec.max_len:
+                payload += bytes(spec.max_len - len(payload))
+        else:
+            seq, sysid, compid = buf[pos + 2], buf[pos + 3], buf[pos + 4]
+        lost = self._count_gap(sysid, compid, spec.msgid, seq)
+        version = 2 if v2 else 1
+        return MavlinkFrame(version, seq, sysid, compid, spec.msgid, payload,
+                            self._rx_time_of(pos + total), lost, signed,
+                            decode_payload(spec.msgid, payload, version))
 
     def _count_gap(self, sysid: int, compid: int, msgid: int, seq: int) -> int:
         """Messages of the source lost since its previous frame of ``msgid``."""
