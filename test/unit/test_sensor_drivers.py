@@ -88,7 +88,7 @@ class Px4FlowDriverTest(unittest.TestCase):
 
     def test_low_quality_and_stale(self):
         self.stream(3, quality=0)
-        self.assertEqual(self.driver.status(1.0, 1.03, UP)[0], WARN)
+        self.assertEqual(self.driver.status(1.0, 1.04, UP)[0], WARN)
         self.assertEqual(self.driver.status(2.0, 5.0, UP)[:2],
                          (WARN, "connected, no flow frames"))
 
