@@ -27,6 +27,12 @@
   <exec_depend>rospy</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>genmsg</exec_depend>
+  <exec_depend>genpy</exec_depend>
+  <!-- cob's controller manager services on the robot; on Debian 12 (no package) preflight and
+       the stand-in use service types of their own, built with genpy -->
+  <exec_depend>controller_manager_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
@@ -51,6 +57,7 @@
   <test_depend>roslaunch</test_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
+  <test_depend>rosgraph</test_depend>
   <test_depend>rosbash</test_depend>
   <test_depend>roslib</test_depend>
   <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-nose</test_depend>

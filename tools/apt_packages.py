@@ -84,7 +84,7 @@ def read_table(path=TABLE):
             name, *packages = line.split()
             if group is None or not packages:
                 raise DependencyError(f'{path}:{number}: expected `NAME PACKAGE...` in a [group]')
-            group[name] = packages
+            group[name] = [] if packages == ['-'] else packages
     return groups
 
 
@@ -113,7 +113,7 @@ def apt_packages(types=TYPES, groups=DEFAULT_GROUPS, package_xml=PACKAGE_XML, ta
     if 'tools' in types and 'tools' in groups:
         out.update(p for packages in entries.get('tools', {}).values() for p in packages)
     for g in groups:
-        if g not in ('keys', 'tools'):       # an optional group: all of it
+        if g not in ('keys', 'tools', 'robot'):   # an optional group: all of it
             out.update(p for packages in entries.get(g, {}).values() for p in packages)
     return sorted(out)
 

@@ -46,6 +46,7 @@ MODULE_PROVIDERS = {
     'rosservice': ('rosservice',),
     'rosmsg': ('rosmsg',),
     'genpy': ('genpy',),
+    'genmsg': ('genmsg',),
     'message_filters': ('message_filters',),
     'actionlib': ('actionlib',),
     'tf2_ros': ('tf2_ros',),
