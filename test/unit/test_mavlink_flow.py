@@ -43,8 +43,15 @@ def pymavlink_v2():
     return mav2.MAVLink(None, srcSystem=81, srcComponent=50)
 
 
-def stream(n: int, version: int = 1, start_seq: int = 0) -> list[bytes]:
+def stream(n: int, version: int = 1, start_seq: int = 0):
     return [mf.pack_optical_flow(flow_msg(i), start_seq + i, version=version) for i in range(n)]
+
+
+def pymavlink_frames(data: bytes):
+    """The messages pymavlink (v2 dialect, which reads v1 too, robust parsing) finds in data."""
+    mav = pymavlink_v2()
+    mav.robust_parsing = True
+    return [m for m in mav.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
 
 
 def parse_all(chunks, parser=None):
@@ -184,6 +191,46 @@ class FramingTest(unittest.TestCase):
         out, parser = parse_all([false_header + frames[0] + frames[1]])
         self.assertEqual([f.seq for f in out], [0, 1])
         self.assertEqual(parser.stats.crc_errors, 1)
+
+    def test_cut_off_frame_completed_by_the_next_start_byte_is_a_whole_frame(self):
+        # Found by hypothesis: a v2 OPTICAL_FLOW (seq 1) whose CRC ends in 0xfd, cut off before
+        # that last byte, then a v2 OPTICAL_FLOW (seq 4), which starts with 0xfd. The stream
+        # then holds frame 1 again, whole and CRC-valid (no collision: the same 38 bytes), its
+        # last byte being frame 4's start byte. pymavlink reads it the same way; no parser can
+        # tell it from a resent frame, and frame 4 is lost under it.
+        frame1 = bytes.fromhex("fd1a0000015132640000e700000000000000cbb482bfab9503c18fc2"
+                               "f5bc3ef0a001cd9ddafd")
+        frame4 = bytes.fromhex("fd01000004513264000000a640")
+        self.assertEqual(mf.pack_optical_flow(parse_all([frame1])[0][0].message, 1, version=2),
+                         frame1)
+        data = frame1[:-1] + frame4
+        out, parser = parse_all([data])
+        self.assertEqual([(f.seq, f.offset, f.size) for f in out], [(1, 0, len(frame1))])
+        self.assertEqual(parser.stats.garbage_bytes, len(frame4) - 1)
+        self.assertEqual([(m.get_seq(), bytes(m.get_msgbuf())) for m in pymavlink_frames(data)],
+                         [(1, frame1)])
+        # cut one byte earlier, the prefix is only a false start and frame 4 comes through
+        out, parser = parse_all([frame1[:-2] + frame4])
+        self.assertEqual([(f.seq, f.offset) for f in out], [(4, len(frame1) - 2)])
+        self.assertEqual(parser.stats.crc_errors, 1)
+
+    def test_offset_and_size_locate_each_frame_in_the_stream(self):
+        frames = stream(3) + [mf.pack_optical_flow(flow_msg(3), 3, version=2)]
+        data = b"\x00\xfe" + frames[0] + b"junk" + frames[1] + frames[2][:7] + frames[3]
+        parser = mf.MavlinkFlowParser()
+        out = []
+        for a in range(0, len(data), 11):
+            out += parser.feed(data[a:a + 11])
+        out += parser.flush()
+        self.assertEqual([f.seq for f in out], [0, 1, 3])
+        for f in out:
+            self.assertEqual(data[f.offset:f.offset + f.size], frames[f.seq])
+        # reset drops the buffered bytes, the offsets go on counting every byte fed
+        parser = mf.MavlinkFlowParser()
+        parser.feed(frames[0][:20])
+        parser.reset()
+        out = parser.feed(frames[1])
+        self.assertEqual([(f.seq, f.offset, f.size) for f in out], [(1, 20, len(frames[1]))])
 
     def test_truncated_frame_followed_by_good_frames(self):
         frames = stream(4)
@@ -349,76 +396,89 @@ noise_byte = st.one_of(st.sampled_from([0xFE, 0xFD, 26, 34, 44, 100, 106, 81, 50
 
 @st.composite
 def noisy_stream(draw):
+    """(frames sent, {index: offset} of the frames sent whole, the bytes, read boundaries)."""
     n = draw(st.integers(1, 12))
     versions = draw(st.lists(st.sampled_from([1, 2]), min_size=n, max_size=n))
     msgs = draw(st.lists(flow_fields, min_size=n, max_size=n))
     frames = [mf.pack_optical_flow(m, i, version=v) for i, (m, v) in
-              enumerate(zip(msgs, versions, strict=True))]
+              enumerate(zip(msgs, versions))]
     data = bytearray()
-    overlapped = set()
+    clean = {}
     for i, frame in enumerate(frames):
         if draw(st.booleans()):  # noise before this frame
             kind = draw(st.sampled_from(["bytes", "prefix"]))
             if kind == "bytes":
                 data += bytes(draw(st.lists(noise_byte, min_size=1, max_size=40)))
-            else:  # a cut-off real frame (strictly shorter than a whole frame)
+            else:  # a cut-off real frame; the bytes after it may complete it again
                 other = frames[draw(st.integers(0, n - 1))]
                 data += other[:draw(st.integers(1, len(other) - 1))]
         if draw(st.integers(0, 4)) == 0:  # noise inside this frame
             cut = draw(st.integers(1, len(frame) - 1))
             inner = bytes(draw(st.lists(noise_byte, min_size=1, max_size=10)))
             data += frame[:cut] + inner + frame[cut:]
-            overlapped.add(i)
         else:
+            clean[i] = len(data)
             data += frame
     if draw(st.booleans()):
         data += bytes(draw(st.lists(noise_byte, max_size=40)))
     cuts = sorted(draw(st.lists(st.integers(0, len(data)), max_size=8)))
-    return frames, overlapped, bytes(data), cuts
+    return frames, clean, bytes(data), cuts
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(noisy_stream())
-def test_noise_never_costs_a_clean_frame(case):
-    frames, overlapped, data, cuts = case
+def chunks_at(data: bytes, cuts):
     bounds = [0, *cuts, len(data)]
-    chunks = [data[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-    out, parser = parse_all(chunks)
-    got = [(f.seq, f.payload) for f in out]
-    for i, frame in enumerate(frames):
-        if i in overlapped:
-            continue
-        ref = parse_all([frame])[0][0]
-        assert (ref.seq, ref.payload) in got, f"clean frame {i} lost"
-    # nothing is invented: every output is one of the frames sent, in order
-    sent = [(f.seq, f.payload) for fr in frames for f in parse_all([fr])[0]]
-    it = iter(sent)
-    assert all(g in it for g in got)
-    assert parser.stats.frame_bytes + parser.stats.garbage_bytes == len(data)
+    return [data[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.binary(max_size=600), st.lists(st.integers(0, 600), max_size=6))
-def test_random_bytes_never_raise(data, cuts):
-    bounds = [0, *sorted(c for c in cuts if c <= len(data)), len(data)]
-    parser = mf.MavlinkFlowParser()
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-        parser.feed(data[a:b])
-        assert parser.buffered < mf.MAX_FRAME_LEN
-    parser.flush()
-    s = parser.stats
-    assert s.frame_bytes + s.garbage_bytes == len(data)
+class PropertyTest(unittest.TestCase):
+    """What the parser guarantees for any noise and any read boundaries.
 
+    It takes a frame at the first start byte where a whole CRC-valid frame begins, so noise can
+    cost a clean frame only by forming, with the bytes after it, a frame that runs into the
+    clean one: a cut-off frame completed by the next frame's start byte (see
+    FramingTest.test_cut_off_frame_completed_by_the_next_start_byte_is_a_whole_frame), or, with
+    a chance of 2**-16 per plausible header, a CRC collision. Neither is invented: the frame
+    returned is in the stream byte for byte, and pymavlink reads it too.
+    """
 
-@settings(max_examples=150, deadline=None)
-@given(flow_fields, st.integers(0, 255))
-def test_pymavlink_agrees_on_random_fields(msg, seq):
-    mav = pymavlink_v1()
-    ours = mf.pack_optical_flow(msg, seq)
-    theirs = mav.parse_buffer(ours)
-    assert theirs is not None and len(theirs) == 1
-    t = theirs[0]
-    assert (t.time_usec, t.flow_x, t.flow_y, t.quality, t.sensor_id, t.get_seq()) == (
-        msg.time_usec, msg.flow_x, msg.flow_y, msg.quality, msg.sensor_id, seq)
-    back = parse_all([ours])[0][0].message
-    assert back == msg
+    @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(noisy_stream())
+    def test_noise_costs_a_clean_frame_only_under_a_frame_returned(self, case):
+        frames, clean, data, cuts = case
+        out, parser = parse_all(chunks_at(data, cuts))
+        end = 0
+        for f in out:  # in stream order, no overlap, each one a valid frame pymavlink reads
+            self.assertGreaterEqual(f.offset, end)
+            end = f.offset + f.size
+            raw = data[f.offset:end]
+            self.assertEqual([(m.get_seq(), bytes(m.get_msgbuf())) for m in pymavlink_frames(raw)],
+                             [(f.seq, raw)])
+        spans = {(f.offset, f.offset + f.size) for f in out}
+        for i, pos in clean.items():
+            if (pos, pos + len(frames[i])) not in spans:
+                self.assertTrue(any(a < pos < b for a, b in spans),
+                                f"clean frame {i} at byte {pos} lost with no frame over it")
+        self.assertEqual(parser.stats.frame_bytes + parser.stats.garbage_bytes, len(data))
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.binary(max_size=600), st.lists(st.integers(0, 600), max_size=6))
+    def test_random_bytes_never_raise(self, data, cuts):
+        parser = mf.MavlinkFlowParser()
+        for chunk in chunks_at(data, sorted(c for c in cuts if c <= len(data))):
+            parser.feed(chunk)
+            self.assertLess(parser.buffered, mf.MAX_FRAME_LEN)
+        parser.flush()
+        s = parser.stats
+        self.assertEqual(s.frame_bytes + s.garbage_bytes, len(data))
+
+    @settings(max_examples=150, deadline=None)
+    @given(flow_fields, st.integers(0, 255))
+    def test_pymavlink_agrees_on_random_fields(self, msg, seq):
+        mav = pymavlink_v1()
+        ours = mf.pack_optical_flow(msg, seq)
+        theirs = mav.parse_buffer(ours)
+        self.assertEqual(len(theirs or []), 1)
+        t = theirs[0]
+        self.assertEqual((t.time_usec, t.flow_x, t.flow_y, t.quality, t.sensor_id, t.get_seq()),
+                         (msg.time_usec, msg.flow_x, msg.flow_y, msg.quality, msg.sensor_id, seq))
+        self.assertEqual(parse_all([ours])[0][0].message, msg)

@@ -24,6 +24,13 @@ How a frame is accepted (the rules the PX4Flow's own driver and pymavlink get wr
 7. stamp every frame with the ``rx_time`` of the read that delivered its last byte, also when a
    false start in front of it held it back until a later read.
 
+So a frame is taken at the first start byte where a whole CRC-valid frame begins, and noise
+can cost a clean frame only by forming, with the bytes after it, a valid frame that runs into
+it: a CRC collision (2**-16 per plausible header), or a cut-off frame completed again by the
+bytes behind it, e.g. a v2 frame whose last CRC byte is 0xFD cut before that byte and followed
+by a v2 frame (pymavlink reads that stream the same way). Each frame carries its ``offset`` in
+the stream and its ``size``.
+
 v2 signatures are skipped but not verified (there is no key on this link). Frames of ids not
 in :data:`MESSAGE_SPECS` cannot be checked (their CRC_EXTRA is unknown), so their start byte
 is treated as a false start: counted in ``unknown_ids`` and their bytes in ``garbage_bytes``.
@@ -196,6 +203,11 @@ class MavlinkFrame:
         the same message id, from the sequence numbers (0 = none lost, a repeated sequence
         number, or the first frame of this id from that source).
     :ivar message: the decoded message for ids 0, 100, 106; None for other known ids.
+    :ivar offset: position of the frame's start byte in the stream, counted over every byte
+        passed to :meth:`MavlinkFlowParser.feed` since the parser was made (also across
+        :meth:`MavlinkFlowParser.reset`).
+    :ivar size: the frame's bytes on the wire (header, payload as sent, CRC, signature), so the
+        frame is ``stream[offset:offset + size]``.
     """
 
     version: int
@@ -208,6 +220,8 @@ class MavlinkFrame:
     lost_before: int
     signed: bool = False
     message: OpticalFlow | OpticalFlowRad | Heartbeat | None = None
+    offset: int = 0
+    size: int = 0
 
 
 def decode_payload(msgid: int, payload: bytes, version: int):
@@ -288,6 +302,7 @@ class MavlinkFlowParser:
 
     def reset(self) -> None:
         """Forget buffered bytes and sequence history (after a reconnect); keeps the counters."""
+        self._buf_offset += len(self._buf)
         self._buf.clear()
         self._chunk_ends.clear()
         self._chunk_times.clear()
@@ -427,7 +442,8 @@ class MavlinkFlowParser:
         version = 2 if v2 else 1
         return MavlinkFrame(version, seq, sysid, compid, spec.msgid, payload,
                             self._rx_time_of(pos + total), lost, signed,
-                            decode_payload(spec.msgid, payload, version))
+                            decode_payload(spec.msgid, payload, version),
+                            self._buf_offset + pos, total)
 
     def _count_gap(self, sysid: int, compid: int, msgid: int, seq: int) -> int:
         """Messages of the source lost since its previous frame of ``msgid``."""
