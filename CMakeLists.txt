@@ -57,10 +57,14 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_nosetests(test/unit)
   # Every launch file resolves: packages, node executables, includes and args.
   # (demo_rviz.launch needs rviz, which only `make screenshot` installs.)
-  foreach(_launch bringup controller description experiment ground_truth_encoder localization
+  foreach(_launch controller description experiment ground_truth_encoder localization
       preflight px4flow record sim surface_sensing surface_sensing_sim)
     roslaunch_add_file_check(launch/${_launch}.launch IGNORE_UNSET_ARGS)
   endforeach()
+  # On the robot, cob_base.launch runs ros_control's spawner (controller_manager), which Debian
+  # 12 does not package: checked without it here (test/rostest/cob_bringup.test runs a stand-in).
+  roslaunch_add_file_check(launch/bringup.launch IGNORE_UNSET_ARGS cob_base:=false)
+  roslaunch_add_file_check(launch/cob_base.launch IGNORE_UNSET_ARGS spawn:=false)
   roslaunch_add_file_check(experiments/flow_vs_truth_sim.launch IGNORE_UNSET_ARGS)
   roslaunch_add_file_check(experiments/localization_sim.launch IGNORE_UNSET_ARGS)
   roslaunch_add_file_check(experiments/onboard_sim.launch IGNORE_UNSET_ARGS)

@@ -33,6 +33,8 @@
   <!-- cob's controller manager services on the robot; on Debian 12 (no package) preflight and
        the stand-in use service types of their own, built with genpy -->
   <exec_depend>controller_manager_msgs</exec_depend>
+  <!-- its spawner, run by launch/cob_base.launch on the robot -->
+  <exec_depend>controller_manager</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
