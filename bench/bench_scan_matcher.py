@@ -68,7 +68,7 @@ def main():
         ranges = [simulate_scan(caster, truth(t), tf, *BEAMS, 29.0, 0.01, rng) for tf in lasers]
         c0 = time.process_time()
         scans = [project_scan(r, *BEAMS[:2], 0.05, 29.0, tf, t, footprint)
-                 for r, tf in zip(ranges, lasers, strict=True)]
+                 for r, tf in zip(ranges, lasers)]
         c1 = time.process_time()
         out = loc.process(scans, t)
         c2 = time.process_time()
@@ -85,7 +85,7 @@ def main():
             c3 = time.process_time()
             grid.update(origins, pts @ rot + out.result.pose[:2], index)
             t_update.append(time.process_time() - c3)
-            for lvl, lo in zip(grid.levels, saved, strict=True):
+            for lvl, lo in zip(grid.levels, saved):
                 lvl.log_odds[:] = lo
                 lvl.refresh()
         e = out.result.pose - truth(t)

@@ -115,8 +115,7 @@ class SpeedTest(unittest.TestCase):
         est2 = self.make()
         speeds2 = self.run_speeds(est2, [EncoderSample(s.seq, s.device_time_us, k, None)
                                          for s, k in zip(samples_for(-0.2, 50, ticks0=-(2**31)
-                                                                     + 30), wrapped,
-                                                         strict=True)])
+                                                                     + 30), wrapped)])
         self.assertAlmostEqual(speeds[-1].speed_mps, speeds2[-1].speed_mps)
         self.assertAlmostEqual(speeds2[-1].speed_mps, -0.2, delta=speeds2[-1].resolution_mps)
         self.assertEqual(est2.resets, 0)

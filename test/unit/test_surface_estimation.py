@@ -151,7 +151,7 @@ def test_straddling_uses_only_the_sensors_over_the_line():
     out = run(est, 0.0, 3.0, pose, twist, lambda t: 0.2, rng)
     last = out[-1]
     names = GEOMETRY.wheel_names
-    on = dict(zip(names, last.on_line, strict=True))
+    on = dict(zip(names, last.on_line))
     assert on == {'fl': False, 'bl': True, 'br': True, 'fr': False}, on
     over = {n: est.sensors[n].over_line for n in OPTIC_NAMES}
     assert over == {'optic_fl': False, 'optic_bl': True, 'optic_br': True, 'optic_fr': False}

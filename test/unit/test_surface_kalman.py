@@ -80,7 +80,7 @@ def test_variable_dt_gain_grows_with_the_gap_and_skips_repeats():
         f = SteadyStateSurfaceFilter()
         f.step(0.0, 0.0, R0)
         gains.append(f.step(dt, 0.1, R0))
-    assert all(a < b for a, b in zip(gains, gains[1:], strict=False)), gains
+    assert all(a < b for a, b in zip(gains, gains[1:])), gains
     assert gains[-1] > 0.9                    # after a long gap: trust the new measurement
     f = SteadyStateSurfaceFilter()
     f.step(1.0, 0.1, R0)

@@ -58,7 +58,7 @@ def run(times, poses, noise=0.0, seed=0, **kwargs):
     rng = np.random.default_rng(seed)
     vf = VelocityFilter(**kwargs)
     filtered, smoothed = [], []
-    for t, p in zip(times, poses, strict=True):
+    for t, p in zip(times, poses):
         z = p + noise * rng.normal(size=3) * np.array([POS_STD, POS_STD, YAW_STD])
         z[2] = (z[2] + math.pi) % (2 * math.pi) - math.pi
         vf.update(z, R, t)
@@ -152,7 +152,7 @@ class TestNoise(unittest.TestCase):
             e, covs = smoothed_errors(smoothed, times, twists, 2.0)
             errs.append(e)
             nees.extend(ei[:2] @ np.linalg.solve(c[:2, :2], ei[:2]) for ei, c in
-                        zip(e, covs, strict=True))
+                        zip(e, covs))
         e = np.concatenate(errs)
         self.assertLess(np.sqrt(np.mean(np.sum(e[:, :2] ** 2, axis=1))), 0.015)
         self.assertLess(np.mean(nees), 3.0, 'velocity covariance does not cover the error')
@@ -180,7 +180,7 @@ class TestNoise(unittest.TestCase):
                                  maneuver_time_s=tau)
             e, covs = smoothed_errors(smoothed, times, twists, 2.0)
             nees.extend(ei[:2] @ np.linalg.solve(c[:2, :2], ei[:2]) for ei, c in
-                        zip(e, covs, strict=True))
+                        zip(e, covs))
         self.assertGreater(np.mean(nees), 1.5, 'velocity covariance pessimistic')
         self.assertLess(np.mean(nees), 2.6, 'velocity covariance optimistic')
 
@@ -191,7 +191,7 @@ class TestSmoother(unittest.TestCase):
         vf = VelocityFilter(smoothing_lag_s=0.16)
         vf.update(poses[0], R, times[0])
         self.assertEqual(vf.smoothed_velocity()[0], times[0])     # only one pose yet
-        for t, p in zip(times[1:], poses[1:], strict=True):
+        for t, p in zip(times[1:], poses[1:]):
             vf.update(p, R, t)
         stamp = vf.smoothed_velocity()[0]
         self.assertAlmostEqual(stamp, times[-1] - 0.16, places=6)
@@ -199,7 +199,7 @@ class TestSmoother(unittest.TestCase):
     def test_zero_lag_is_the_filtered_twist(self):
         times, poses, _ = integrate(lambda t: (0.2, 0.05, 0.1), 1.0)
         vf = VelocityFilter(smoothing_lag_s=0.0)
-        for t, p in zip(times, poses, strict=True):
+        for t, p in zip(times, poses):
             vf.update(p, R, t)
         stamp, v, cov = vf.smoothed_velocity()
         self.assertEqual(stamp, times[-1])
@@ -209,7 +209,7 @@ class TestSmoother(unittest.TestCase):
     def test_smoothed_covariance_smaller_than_filtered(self):
         times, poses, _ = integrate(lambda t: (0.2, 0.0, 0.0), 2.0)
         vf = VelocityFilter()
-        for t, p in zip(times, poses, strict=True):
+        for t, p in zip(times, poses):
             vf.update(p, R, t)
         _, _, cov_s = vf.smoothed_velocity()
         cov_f = vf.velocity_body()[1]
@@ -260,7 +260,7 @@ class TestPriorAndRobustness(unittest.TestCase):
         for robust in (7.81, 1e6):
             vf = VelocityFilter(robust_chi2=robust)
             peak = 0.0
-            for k, (t, p) in enumerate(zip(times, poses, strict=True)):
+            for k, (t, p) in enumerate(zip(times, poses)):
                 vf.update(p + ([0.015, 0.0, 0.0] if k == 50 else 0.0), R, t)
                 peak = max(peak, abs(vf.smoothed_velocity()[1][0]))
             peaks.append(peak)

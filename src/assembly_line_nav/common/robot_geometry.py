@@ -182,7 +182,7 @@ def parse_urdf(urdf_xml, root_frame='base_footprint', wheel_names=WHEEL_NAMES):
     steer_joints = tuple(f'{w}_caster_rotation_joint' for w in wheel_names)
     drive_joints = tuple(f'{w}_caster_r_wheel_joint' for w in wheel_names)
     axes, radii, offsets = [], [], []
-    for sj, dj in zip(steer_joints, drive_joints, strict=True):
+    for sj, dj in zip(steer_joints, drive_joints):
         s, d = joint(sj), joint(dj)
         t_steer = pose_of(s.find('child').get('link'))
         axes.append(t_steer[:2, 3])
