@@ -3,6 +3,7 @@ import math
 import unittest
 
 import numpy as np
+from genpy import Time
 from geometry_msgs.msg import Quaternion
 
 from assembly_line_nav.common.se2 import (
@@ -14,8 +15,12 @@ from assembly_line_nav.common.se2 import (
     wrap_angle,
     yaw_from_quaternion,
 )
-from assembly_line_nav.ros.conversions import quaternion_msg, rotation_of, yaw_of
+from assembly_line_nav.ros.conversions import diagnostic_array, quaternion_msg, rotation_of, yaw_of
 from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, coerce
+
+
+def rospy_time(seconds):
+    return Time.from_sec(seconds)
 
 
 class TestSE2(unittest.TestCase):
@@ -38,6 +43,16 @@ class TestSE2(unittest.TestCase):
         np.testing.assert_allclose(rotation_of(Quaternion(0, 0, 0, 2.0)), np.eye(3))  # normalised
         with self.assertRaises(ValueError):
             quaternion_matrix(0.0, 0.0, 0.0, 0.0)
+
+    def test_diagnostic_array_has_one_status_with_string_values(self):
+        msg = diagnostic_array('odometry', 'base', 1, 'no joint states yet',
+                               {'ticks': 3, 'distance': '0.500'}, rospy_time(2.5))
+        (st,) = msg.status
+        self.assertEqual((st.name, st.hardware_id, st.level, st.message),
+                         ('odometry', 'base', 1, 'no joint states yet'))
+        self.assertEqual([(kv.key, kv.value) for kv in st.values],
+                         [('ticks', '3'), ('distance', '0.500')])
+        self.assertEqual(msg.header.stamp.to_sec(), 2.5)
 
     def test_planar_covariance_layout(self):
         c3 = np.array([[1.0, 0.1, 0.2], [0.1, 2.0, 0.3], [0.2, 0.3, 3.0]])

@@ -36,7 +36,7 @@ import threading
 
 import numpy as np
 import rospy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 
@@ -45,7 +45,7 @@ from assembly_line_nav.common.se2 import planar_covariance_3x3, planar_covarianc
 from assembly_line_nav.localization.pose_fusion import FusionConfig, PoseFusion, RectifiedPairing
 from assembly_line_nav.localization.startup_files import load_world
 from assembly_line_nav.localization.wheel_odometry import TwistEstimate
-from assembly_line_nav.ros.conversions import quaternion_msg, yaw_of
+from assembly_line_nav.ros.conversions import diagnostic_array, quaternion_msg, yaw_of
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
 
@@ -197,19 +197,16 @@ class FusionNode:
         self.pub.publish(msg)
 
     def publish_diagnostics(self, _event):
-        st = DiagnosticStatus(name='localization_fusion', hardware_id='base')
         with self.lock:
             initialised, source = self.core.initialised, self.core.source
             values = dict(self.counters, **{f'source_{k}': v
                                             for k, v in self.core.source_counts.items()})
         if not initialised:
-            st.level, st.message = DiagnosticStatus.WARN, 'waiting for a scan pose'
+            level, message = DiagnosticStatus.WARN, 'waiting for a scan pose'
         else:
-            st.level, st.message = DiagnosticStatus.OK, f'predicting with {source}'
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[st])
-        msg.header.stamp = rospy.Time.now()
-        self.diag_pub.publish(msg)
+            level, message = DiagnosticStatus.OK, f'predicting with {source}'
+        self.diag_pub.publish(diagnostic_array('localization_fusion', 'base', level, message,
+                                               values, rospy.Time.now()))
 
 
 @node_main

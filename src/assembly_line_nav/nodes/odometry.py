@@ -42,7 +42,7 @@ import threading
 import numpy as np
 import rospy
 import tf2_ros
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TransformStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -52,7 +52,7 @@ from assembly_line_nav.common.se2 import planar_covariance_6x6
 from assembly_line_nav.localization.rectified_odometry import OdometryConfig, RectifiedOdometry
 from assembly_line_nav.localization.wheel_odometry import SurfaceAtWheels
 from assembly_line_nav.msg import SurfaceVelocityArray
-from assembly_line_nav.ros.conversions import quaternion_msg
+from assembly_line_nav.ros.conversions import diagnostic_array, quaternion_msg
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 
@@ -212,22 +212,19 @@ class OdometryNode:
         self.tf.sendTransform(msg)
 
     def publish_diagnostics(self, _event):
-        st = DiagnosticStatus(name='odometry', hardware_id='base')
         with self.lock:
             counters = dict(self.counters)
             have_surface = len(self.core.surface) > 0
             values = dict(counters, distance_rectified=f'{self.core.rectified.distance:.3f}',
                           distance_nominal=f'{self.core.nominal.distance:.3f}')
         if counters['joint_states'] == 0:
-            st.level, st.message = DiagnosticStatus.WARN, 'no joint states yet'
+            level, message = DiagnosticStatus.WARN, 'no joint states yet'
         elif not have_surface:
-            st.level, st.message = DiagnosticStatus.WARN, 'no surface velocity: unrectified'
+            level, message = DiagnosticStatus.WARN, 'no surface velocity: unrectified'
         else:
-            st.level, st.message = DiagnosticStatus.OK, 'rectified (eq. 3)'
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[st])
-        msg.header.stamp = rospy.Time.now()
-        self.diag_pub.publish(msg)
+            level, message = DiagnosticStatus.OK, 'rectified (eq. 3)'
+        self.diag_pub.publish(diagnostic_array('odometry', 'base', level, message, values,
+                                               rospy.Time.now()))
 
 
 @node_main

@@ -71,7 +71,7 @@ import rospy
 from geometry_msgs.msg import TwistWithCovarianceStamped
 
 from assembly_line_nav.msg import OpticalFlowRaw
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, spin_until_stopped
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.sensing.driver_config import Px4FlowConfig, read_px4flow_config
 from assembly_line_nav.sensing.optical_flow_velocity import twist_covariance
@@ -108,17 +108,8 @@ class Px4FlowNode:
         self.updater.add("PX4Flow " + cfg.frame_id, self.diagnose)
 
     def spin(self, stop: StopRequest):
-        """Read until a stop request or a ROS shutdown, then close the port (here, never under
-        a running read) and shut rospy down."""
-        try:
-            while not (stop.requested or rospy.is_shutdown()):
-                self.step()
-        except rospy.ROSException:
-            if not rospy.is_shutdown():   # publishing on a closed topic during shutdown
-                raise
-        finally:
-            self.reader.close()
-            rospy.signal_shutdown(stop.signal_name or "ROS shutdown")
+        """Read until a stop request or a ROS shutdown, then close the port."""
+        spin_until_stopped(self.step, self.reader.close, stop)
 
     def step(self):
         data = self.reader.read()

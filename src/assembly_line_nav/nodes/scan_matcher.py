@@ -77,7 +77,7 @@ import time
 import numpy as np
 import rospy
 import tf2_ros
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import (
     PoseWithCovarianceStamped,
     TransformStamped,
@@ -102,7 +102,13 @@ from assembly_line_nav.localization.scan_matching import (
 )
 from assembly_line_nav.localization.startup_files import load_saved_map, load_world
 from assembly_line_nav.localization.velocity_filter import VelocityFilter
-from assembly_line_nav.ros.conversions import TF_ERRORS, quaternion_msg, rotation_of, yaw_of
+from assembly_line_nav.ros.conversions import (
+    TF_ERRORS,
+    diagnostic_array,
+    quaternion_msg,
+    rotation_of,
+    yaw_of,
+)
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 
@@ -482,21 +488,18 @@ class ScanMatcherNode:
 
     def publish_diagnostics(self, _event):
         r, values = self.health_values()
-        status = DiagnosticStatus(name='scan_matcher', hardware_id='base_lasers')
         if r is None:
-            status.level, status.message = DiagnosticStatus.WARN, 'no scans matched yet'
+            level, message = DiagnosticStatus.WARN, 'no scans matched yet'
         elif not r.ok:
-            status.level, status.message = DiagnosticStatus.ERROR, f'match failed: {r.message}'
+            level, message = DiagnosticStatus.ERROR, f'match failed: {r.message}'
         elif r.poor:
-            status.level, status.message = DiagnosticStatus.WARN, r.message
+            level, message = DiagnosticStatus.WARN, r.message
         elif r.degenerate:
-            status.level, status.message = DiagnosticStatus.WARN, 'degenerate scan geometry'
+            level, message = DiagnosticStatus.WARN, 'degenerate scan geometry'
         else:
-            status.level, status.message = DiagnosticStatus.OK, f'tracking ({self.mode})'
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = rospy.Time.now()
-        self.diag_pub.publish(msg)
+            level, message = DiagnosticStatus.OK, f'tracking ({self.mode})'
+        self.diag_pub.publish(diagnostic_array('scan_matcher', 'base_lasers', level, message,
+                                               values, rospy.Time.now()))
 
     def on_shutdown(self):
         with self.lock:

@@ -1,5 +1,6 @@
 """Message <-> number conversions every node shares (geometry_msgs and tf2)."""
 import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Quaternion
 
 from assembly_line_nav.common.se2 import quaternion_from_yaw, quaternion_matrix, yaw_from_quaternion
@@ -23,3 +24,12 @@ def quaternion_msg(yaw):
 def rotation_of(q):
     """3x3 rotation matrix of a geometry_msgs/Quaternion (normalised first)."""
     return quaternion_matrix(q.x, q.y, q.z, q.w)
+
+
+def diagnostic_array(name, hardware_id, level, message, values, stamp):
+    """A /diagnostics message with one status; ``values`` a mapping shown as strings."""
+    status = DiagnosticStatus(name=name, hardware_id=hardware_id, level=level, message=message)
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp = stamp
+    return msg

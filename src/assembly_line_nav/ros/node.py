@@ -17,3 +17,18 @@ def node_main(main):
         except rospy.ROSInterruptException:
             return None
     return run
+
+
+def spin_until_stopped(step, close, stop):
+    """Call ``step()`` until ``stop.requested`` (SIGINT/SIGTERM, see sensing.stop_request) or a
+    ROS shutdown, then ``close()`` (so a port is never closed under a running read) and shut
+    rospy down. A publish on a topic already closed by the shutdown ends the loop quietly."""
+    try:
+        while not (stop.requested or rospy.is_shutdown()):
+            step()
+    except rospy.ROSException:
+        if not rospy.is_shutdown():
+            raise
+    finally:
+        close()
+        rospy.signal_shutdown(stop.signal_name or 'ROS shutdown')
