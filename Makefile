@@ -100,23 +100,23 @@ demo: setup
 	echo "[run]   demo     traverse, both controllers   $$(( $$(date +%s) - t0 )) s"
 
 experiment: setup $(HALL_MAP)
-	$(WSRUN) $(PY) experiments/run_experiment.py --scenario $(SCENARIO)
+	@$(WSRUN) $(PY) experiments/run_experiment.py --scenario $(SCENARIO)
 
 experiments: setup $(HALL_MAP)
-	$(WSRUN) for s in traverse traverse_fast hold_on hold_straddle hold_straddle_across; do $(PY) experiments/run_experiment.py --scenario $$s; done
+	@$(WSRUN) for s in traverse traverse_fast hold_on hold_straddle hold_straddle_across; do $(PY) experiments/run_experiment.py --scenario $$s; done
 
 # The localization experiment's four parts (a)-(d): a suite of three scenarios, each with its
 # own controller and real-time factor (config/scenarios/localization*.yaml).
 localization: setup $(HALL_MAP)
-	$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization
+	@$(WSRUN) $(PY) experiments/run_experiment.py --scenario localization
 
 # The paper's experiments with the whole on-board loop (config/scenarios/onboard.yaml): a suite of
 # four real-time scenarios.
 onboard: setup $(HALL_MAP)
-	$(WSRUN) $(PY) experiments/run_experiment.py --scenario onboard
+	@$(WSRUN) $(PY) experiments/run_experiment.py --scenario onboard
 
 bench: setup
-	$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
+	@$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
 
 screenshot: setup
 	@( $(STEP) view "rviz and Xvfb (Debian packages)"
