@@ -134,86 +134,107 @@ def parse_urdf(urdf_xml, root_frame='base_footprint', wheel_names=WHEEL_NAMES):
     Joint positions are taken at zero joint angles, which is where the steering axes and the
     sensor mounts are defined. Raises :class:`GeometryError` saying what is missing.
     """
-    try:
-        robot = ET.fromstring(urdf_xml)
-    except ET.ParseError as exc:
-        raise GeometryError(f'robot description is not valid XML: {exc}') from None
-    joints = {j.get('name'): j for j in robot.findall('joint')}
-    links = {link.get('name'): link for link in robot.findall('link')}
-    parent_of = {}
-    for j in joints.values():
-        child = j.find('child').get('link')
-        parent_of[child] = j
-
-    frames = {}
-
-    def pose_of(link):
-        if link in frames:
-            return frames[link].transform
-        if link == root_frame:
-            t = np.eye(4)
-        elif link not in parent_of:
-            raise GeometryError(f'link {link!r} is not connected to {root_frame!r}')
-        else:
-            j = parent_of[link]
-            t = pose_of(j.find('parent').get('link')) @ _origin(j)
-        frames[link] = FramePose(link, t)
-        return t
-
-    if root_frame not in links:
+    tree = _FrameTree(_xml_root(urdf_xml), root_frame)
+    if root_frame not in tree.links:
         raise GeometryError(f'root frame {root_frame!r} is not a link of the robot description')
-    for link in links:
-        pose_of(link)
-
-    def joint(name):
-        if name not in joints:
-            raise GeometryError(f'joint {name!r} is missing from the robot description')
-        return joints[name]
-
-    def limit(j, attr):
-        node = j.find('limit')
-        if node is None or node.get(attr) is None:
-            raise GeometryError(f'joint {j.get("name")} has no <limit {attr}=...>')
-        value = float(node.get(attr))
-        if not value > 0:
-            raise GeometryError(f'joint {j.get("name")}: limit {attr} must be > 0, got {value}')
-        return value
-
+    for link in tree.links:
+        tree.pose_of(link)
     steer_joints = tuple(f'{w}_caster_rotation_joint' for w in wheel_names)
     drive_joints = tuple(f'{w}_caster_r_wheel_joint' for w in wheel_names)
+    axes, radius, offsets = _wheel_mounts(tree, steer_joints, drive_joints)
+    s0, d0 = tree.joint(steer_joints[0]), tree.joint(drive_joints[0])
+    body = tree.links.get('base_link')
+    body_size, body_center = _body_box(tree, body)
+    return RobotGeometry(
+        wheel_names=tuple(wheel_names), steer_joints=steer_joints, drive_joints=drive_joints,
+        steer_axes_xy=np.array(axes), wheel_radius=float(radius),
+        wheel_offset=float(max(offsets)),
+        steer_rate_limit=_limit(s0, 'velocity'), steer_torque_limit=_limit(s0, 'effort'),
+        drive_rate_limit=_limit(d0, 'velocity'), drive_torque_limit=_limit(d0, 'effort'),
+        body_size=body_size, body_center=body_center[:3], body_mass=_mass(body),
+        total_mass=sum(_mass(link) for link in tree.links.values()), frames=tree.frames)
+
+
+def _xml_root(urdf_xml):
+    try:
+        return ET.fromstring(urdf_xml)
+    except ET.ParseError as exc:
+        raise GeometryError(f'robot description is not valid XML: {exc}') from None
+
+
+class _FrameTree:
+    """The joints and links of a URDF and the poses of its links in ``root_frame``, each
+    computed once, on first use, at zero joint angles."""
+
+    def __init__(self, robot, root_frame):
+        self.root_frame = root_frame
+        self.joints = {j.get('name'): j for j in robot.findall('joint')}
+        self.links = {link.get('name'): link for link in robot.findall('link')}
+        self.parent_of = {}
+        for j in self.joints.values():
+            self.parent_of[j.find('child').get('link')] = j
+        self.frames = {}
+
+    def pose_of(self, link):
+        """4x4 transform of ``link`` in the root frame (recorded in :attr:`frames`)."""
+        if link in self.frames:
+            return self.frames[link].transform
+        if link == self.root_frame:
+            t = np.eye(4)
+        elif link not in self.parent_of:
+            raise GeometryError(f'link {link!r} is not connected to {self.root_frame!r}')
+        else:
+            j = self.parent_of[link]
+            t = self.pose_of(j.find('parent').get('link')) @ _origin(j)
+        self.frames[link] = FramePose(link, t)
+        return t
+
+    def joint(self, name):
+        if name not in self.joints:
+            raise GeometryError(f'joint {name!r} is missing from the robot description')
+        return self.joints[name]
+
+
+def _limit(j, attr):
+    node = j.find('limit')
+    if node is None or node.get(attr) is None:
+        raise GeometryError(f'joint {j.get("name")} has no <limit {attr}=...>')
+    value = float(node.get(attr))
+    if not value > 0:
+        raise GeometryError(f'joint {j.get("name")}: limit {attr} must be > 0, got {value}')
+    return value
+
+
+def _wheel_mounts(tree, steer_joints, drive_joints):
+    """(steering-axis positions, wheel radius, steering-axis to wheel-centre offsets)."""
     axes, radii, offsets = [], [], []
     for sj, dj in zip(steer_joints, drive_joints):
-        s, d = joint(sj), joint(dj)
-        t_steer = pose_of(s.find('child').get('link'))
+        s, d = tree.joint(sj), tree.joint(dj)
+        t_steer = tree.pose_of(s.find('child').get('link'))
         axes.append(t_steer[:2, 3])
         radii.append(t_steer[2, 3])            # steering joint height = wheel radius (cob)
         offsets.append(float(np.hypot(*_origin(d)[:2, 3])))
     radius = radii[0]
     if not radius > 0 or not np.allclose(radii, radius, atol=1e-6):
         raise GeometryError(f'steering joint heights (wheel radii) must be equal and > 0: {radii}')
-    s0, d0 = joint(steer_joints[0]), joint(drive_joints[0])
+    return axes, radius, offsets
 
-    body = links.get('base_link')
+
+def _body_box(tree, body):
+    """(size, homogeneous centre in the root frame) of the body's collision box."""
     box = body.find('collision/geometry/box') if body is not None else None
     if box is None:
         raise GeometryError('base_link needs a <collision> box (the body planform)')
     body_size = np.array(_floats(box.get('size'), 3, 'base_link box size'))
     body_origin = body.find('collision/origin')
-    body_center = pose_of('base_link') @ (
+    body_center = tree.pose_of('base_link') @ (
         _origin_node(body_origin) @ np.array([0.0, 0.0, 0.0, 1.0]))
+    return body_size, body_center
 
-    def mass(link):
-        node = link.find('inertial/mass')
-        return float(node.get('value')) if node is not None else 0.0
 
-    return RobotGeometry(
-        wheel_names=tuple(wheel_names), steer_joints=steer_joints, drive_joints=drive_joints,
-        steer_axes_xy=np.array(axes), wheel_radius=float(radius),
-        wheel_offset=float(max(offsets)),
-        steer_rate_limit=limit(s0, 'velocity'), steer_torque_limit=limit(s0, 'effort'),
-        drive_rate_limit=limit(d0, 'velocity'), drive_torque_limit=limit(d0, 'effort'),
-        body_size=body_size, body_center=body_center[:3], body_mass=mass(body),
-        total_mass=sum(mass(link) for link in links.values()), frames=frames)
+def _mass(link):
+    node = link.find('inertial/mass')
+    return float(node.get('value')) if node is not None else 0.0
 
 
 def _origin_node(node):
