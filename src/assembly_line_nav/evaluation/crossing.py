@@ -5,6 +5,7 @@ and ``experiment.evaluation_params.start_s`` (deviation counted from then; defau
 follower's start time).
 """
 import math
+import os
 
 import numpy as np
 
@@ -54,19 +55,24 @@ def evaluate(log, scenario):
 
 
 def plot(logs, scenario, world, out_dir):
-    import os
-
+    """path.png (Fig. 6), deviation.png (Fig. 5) and wheel_torque.png of the logs given."""
     from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
-    plt = plotting.plt
     path = desired_path(scenario)
     t0 = start_time(scenario)
     geometry = load_urdf(default_urdf_path())
-    out = []
-
-    # Actual against desired path, the line drawn, nominal and compensated side by side.
     names = [n for n in plotting.ORDER if n in logs]
-    fig, axes = plt.subplots(1, len(names), figsize=(4.0 * len(names) + 1.0, 6.5),
-                             squeeze=False)
+    return [plot_paths(logs, names, path, t0, world, geometry,
+                       os.path.join(out_dir, 'path.png')),
+            plot_deviation(logs, names, path, t0, scenario,
+                           os.path.join(out_dir, 'deviation.png')),
+            plot_torques(logs, names, t0, os.path.join(out_dir, 'wheel_torque.png'))]
+
+
+def plot_paths(logs, names, path, t0, world, geometry, png):
+    """Actual against desired path, the line drawn, one panel per controller side by side,
+    the footprint every 3 s."""
+    fig, axes = plotting.plt.subplots(1, len(names), figsize=(4.0 * len(names) + 1.0, 6.5),
+                                      squeeze=False)
     pts = path.points
     lo = pts.min(axis=0) - 0.9
     hi = pts.max(axis=0) + 0.9
@@ -89,10 +95,13 @@ def plot(logs, scenario, world, out_dir):
         ax.set_xlabel('map x (m)  [line moves +x]')
         ax.set_ylabel('map y (m)')
         ax.legend(loc='lower right', fontsize=8)
-    out.append(plotting.save(fig, os.path.join(out_dir, 'path.png')))
+    return plotting.save(fig, png)
 
-    # Deviation against time (Fig. 5), with the times any wheel stands on the line.
-    fig, ax = plt.subplots(figsize=(8.0, 4.0))
+
+def plot_deviation(logs, names, path, t0, scenario, png):
+    """Deviation against time (Fig. 5), with the times any wheel stands on the line and the
+    scenario's ``max_deviation_m`` target."""
+    fig, ax = plotting.plt.subplots(figsize=(8.0, 4.0))
     for name in names:
         log = logs[name]
         m = log.window(t0)
@@ -110,10 +119,7 @@ def plot(logs, scenario, world, out_dir):
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    out.append(plotting.save(fig, os.path.join(out_dir, 'deviation.png')))
-
-    out.append(plot_torques(logs, names, t0, os.path.join(out_dir, 'wheel_torque.png')))
-    return out
+    return plotting.save(fig, png)
 
 
 def plot_torques(logs, names, t0, path):

@@ -263,15 +263,51 @@ def output_along(log, direction):
 
 
 def evaluate(log, scenario):
+    """The metrics of the module docstring, in the order metrics.json lists them."""
     intervals = motion_intervals(scenario)
     t0 = start_time(scenario)
     direction = line_direction(scenario)
+    metrics = speed_errors(log, scenario, intervals, t0, direction)
+    metrics.update(detection_metrics(log, intervals, t0))
+    metrics.update(chain_health(log, t0))
+    hold_metrics = hold.evaluate(log, scenario) if 'path_follower' in scenario else {}
+    metrics['max_drift_m'] = hold_metrics.get('max_drift_m', math.nan)
+    metrics['max_heading_drift_deg'] = hold_metrics.get('max_heading_drift_deg', math.nan)
+    return metrics
+
+
+def speed_errors(log, scenario, intervals, t0, direction):
+    """The ``*rmse_on*`` metrics: filtered, fused raw, single optic sensors, encoder, output."""
     cfg = scenario.get('line_sim', {}).get('line_speed', {}) or {}
     ramp = float(cfg.get('ramp_time', 1.0))
     moving = lambda t: truly_moving(t, intervals)  # noqa: E731
     steady = [(a + ramp + STEADY_MARGIN_S, b, b) for a, b, _ in intervals]
     steady_fn = lambda t: truly_moving(t, steady)  # noqa: E731
 
+    def rmse(t, value, mask_fn=moving):
+        return windowed_rmse(t, value, log, direction, mask_fn, t0)
+
+    est_along = log.line_est_v @ direction if len(log.line_est_t) else np.zeros(0)
+    raw_along = log.line_raw_v @ direction if len(log.line_raw_t) else np.zeros(0)
+    t_opt, idx_opt, opt_along = optic_absolute_along(log, direction)
+    per_sensor = [rmse(t_opt[idx_opt == i], opt_along[idx_opt == i]) for i in np.unique(idx_opt)]
+    per_sensor = [v for v in per_sensor if math.isfinite(v)]
+    return {
+        'rmse_on_mps': rmse(log.line_est_t, est_along),
+        'rmse_on_steady_mps': rmse(log.line_est_t, est_along, steady_fn),
+        'raw_rmse_on_mps': rmse(log.line_raw_t, raw_along),
+        'optic_rmse_on_mps': float(np.mean(per_sensor)) if per_sensor else math.nan,
+        'encoder_rmse_on_mps': rmse(log.encoder_t, log.encoder_speed),
+        'output_rmse_on_mps': rmse(log.est_t, output_along(log, direction)),
+    }
+
+
+def _worst(values):
+    return float(max(values)) if values else math.nan
+
+
+def detection_metrics(log, intervals, t0):
+    """The on/off detector's latencies and false detections from ``t0`` on."""
     t_flag, flag = detector_flag(log)
     m = t_flag >= t0
     t_flag, flag = t_flag[m], flag[m]
@@ -282,37 +318,9 @@ def evaluate(log, scenario):
     else:
         on_lat, off_lat, off_sw = [], [], []
     false_det, false_rest, rest_time, longest = edge_counts(t_flag, flag, intervals, t0)
-
-    est_along = log.line_est_v @ direction if len(log.line_est_t) else np.zeros(0)
-    raw_along = log.line_raw_v @ direction if len(log.line_raw_t) else np.zeros(0)
-    t_opt, idx_opt, opt_along = optic_absolute_along(log, direction)
-    per_sensor = [windowed_rmse(t_opt[idx_opt == i], opt_along[idx_opt == i], log, direction,
-                                moving, t0) for i in np.unique(idx_opt)]
-    per_sensor = [v for v in per_sensor if math.isfinite(v)]
-    lag_p50, lag_p99, lag_max = chain_lag(log)
-    gaps, crc = px4flow_counts(log)
-    stale = np.asarray(log.est_stale, dtype=bool)
-    stale_m = (log.est_t >= t0) if len(log.est_t) else np.zeros(0, dtype=bool)
-    span = float(log.est_t[stale_m][-1] - log.est_t[stale_m][0]) if stale_m.sum() > 1 else 0.0
-    optic_rate = (float(np.count_nonzero(log.optic_t >= t0)) / max(len(log.optic_sensors), 1)
-                  / span) if span > 0 else math.nan
-    hold_metrics = hold.evaluate(log, scenario) if 'path_follower' in scenario else {}
-
-    def worst(values):
-        return float(max(values)) if values else math.nan
-
     return {
-        'rmse_on_mps': windowed_rmse(log.line_est_t, est_along, log, direction, moving, t0),
-        'rmse_on_steady_mps': windowed_rmse(log.line_est_t, est_along, log, direction,
-                                            steady_fn, t0),
-        'raw_rmse_on_mps': windowed_rmse(log.line_raw_t, raw_along, log, direction, moving, t0),
-        'optic_rmse_on_mps': float(np.mean(per_sensor)) if per_sensor else math.nan,
-        'encoder_rmse_on_mps': windowed_rmse(log.encoder_t, log.encoder_speed, log, direction,
-                                             moving, t0),
-        'output_rmse_on_mps': windowed_rmse(log.est_t, output_along(log, direction), log,
-                                            direction, moving, t0),
-        'on_detect_latency_s': worst(on_lat),
-        'off_detect_latency_s': worst(off_lat),
+        'on_detect_latency_s': _worst(on_lat),
+        'off_detect_latency_s': _worst(off_lat),
         'on_detect_latencies_s': on_lat,
         'off_detect_latencies_s': off_lat,
         'off_detect_from_switch_s': off_sw,
@@ -321,6 +329,19 @@ def evaluate(log, scenario):
         'false_rest_detections': false_rest,
         'rest_observed_s': rest_time,
         'longest_rest_s': longest,
+    }
+
+
+def chain_health(log, t0):
+    """Stale outputs, wheels on the line, PX4Flow counters, twist rate and chain lag."""
+    lag_p50, lag_p99, lag_max = chain_lag(log)
+    gaps, crc = px4flow_counts(log)
+    stale = np.asarray(log.est_stale, dtype=bool)
+    stale_m = (log.est_t >= t0) if len(log.est_t) else np.zeros(0, dtype=bool)
+    span = float(log.est_t[stale_m][-1] - log.est_t[stale_m][0]) if stale_m.sum() > 1 else 0.0
+    optic_rate = (float(np.count_nonzero(log.optic_t >= t0)) / max(len(log.optic_sensors), 1)
+                  / span) if span > 0 else math.nan
+    return {
         'stale_outputs': int(np.count_nonzero(stale[stale_m].any(axis=1))) if len(stale) else 0,
         'outputs': int(np.count_nonzero(stale_m)),
         'wheels_on_line_fraction': (float(np.mean(np.asarray(log.est_on_line, bool)[stale_m]))
@@ -331,8 +352,6 @@ def evaluate(log, scenario):
         'chain_lag_median_s': lag_p50,
         'chain_lag_p99_s': lag_p99,
         'chain_lag_max_s': lag_max,
-        'max_drift_m': hold_metrics.get('max_drift_m', math.nan),
-        'max_heading_drift_deg': hold_metrics.get('max_heading_drift_deg', math.nan),
     }
 
 
@@ -347,92 +366,119 @@ def _shade_flag(ax, t, flag, label):
 
 
 def plot(logs, scenario, world, out_dir):
-    plt = plotting.plt
+    """Per log: Fig. 4 over the first motion evaluated (flow_vs_truth.png) and the detector over
+    the whole run (line_state.png); the hold's plots when the scenario holds a pose."""
     out = []
     intervals = motion_intervals(scenario)
     t0 = start_time(scenario)
     direction = world.line.direction
     for name in [n for n in plotting.ORDER if n in logs]:
         log = logs[name]
-        t_flag, flag = detector_flag(log)
-        t_opt, idx_opt, opt_along = optic_absolute_along(log, direction)
+        detector = detector_flag(log)
+        optic = optic_absolute_along(log, direction)
         shown = [iv for iv in intervals if iv[0] >= t0 and len(log.t) and iv[0] < log.t[-1]]
-        # Fig. 4: one motion, start to stop
         if shown:
-            t_on, t_off, t_rest = shown[0]
-            t_end = min(t_rest if math.isfinite(t_rest) else log.t[-1], log.t[-1])
-            lo, hi = t_on - 2.0, t_end + 3.0
-            fig, axes = plt.subplots(2, 1, figsize=(10.0, 7.0), sharex=True,
-                                     gridspec_kw={'height_ratios': [3, 1.3]})
-            ax = axes[0]
-            _shade_flag(ax, t_flag, flag, 'line_moving (detector)')
-            for i, sensor in enumerate(log.optic_sensors):
-                m = (idx_opt == i) & (t_opt >= lo) & (t_opt <= hi)
-                ax.plot(t_opt[m], opt_along[m], '.', ms=1.5, alpha=0.35,
-                        label=f'{sensor} raw (absolute)')
-            m = (log.line_raw_t >= lo) & (log.line_raw_t <= hi)
-            if m.any():
-                ax.plot(log.line_raw_t[m], log.line_raw_v[m] @ direction, color='0.55',
-                        lw=0.6, label='fused raw (line_velocity_raw)')
-            m = (log.line_est_t >= lo) & (log.line_est_t <= hi)
-            if m.any():
-                ax.plot(log.line_est_t[m], log.line_est_v[m] @ direction, color='tab:blue',
-                        lw=1.4, label='filtered (line_velocity)')
-            m = (log.line_t >= lo) & (log.line_t <= hi)
-            ax.plot(log.line_t[m], log.line_v[m] @ direction, 'k-', lw=2.0,
-                    label='ground truth (line_sim)')
-            m = (log.encoder_t >= lo) & (log.encoder_t <= hi)
-            if m.any():   # on top of the truth, which it follows to about 1 mm/s
-                ax.plot(log.encoder_t[m], log.encoder_speed[m], color='tab:orange', lw=1.0,
-                        ls='--', label='treadmill encoder')
-            top = ax.get_ylim()[1]
-            for k, (ts, text) in enumerate(((t_on, 'on'), (t_off, 'off'), (t_rest, 'at rest'))):
-                if math.isfinite(ts) and lo <= ts <= hi:
-                    ax.axvline(ts, color='k', ls=':', lw=0.8)
-                    ax.text(ts, top * (0.97 - 0.07 * k), f' {text}', va='top', fontsize=8)
-            ax.set_ylabel('belt speed along the line (m/s)')
-            ax.set_title('optic-flow surface sensing against ground truth (cf. paper Fig. 4)')
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc='lower center', ncol=3, markerscale=6)
-            ax = axes[1]
-            m = (log.line_est_t >= lo) & (log.line_est_t <= hi)
-            if m.any():
-                err = log.line_est_v[m] @ direction - true_speed_at(log, log.line_est_t[m],
-                                                                    direction)
-                ax.plot(log.line_est_t[m], 100 * err, color='tab:blue', lw=1.0,
-                        label='filtered - truth')
-            targets = scenario.get('experiment', {}).get('targets', {})
-            if targets.get('rmse_on_mps'):
-                for sign in (-1, 1):
-                    ax.axhline(sign * 100 * targets['rmse_on_mps'], color='k', ls='--', lw=0.7,
-                               label='rmse_on_mps target (an RMS bound)' if sign > 0 else None)
-            ax.set_ylabel('error (cm/s)')
-            ax.set_xlabel('sim time (s)')
-            ax.set_xlim(lo, hi)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8, loc='upper right')
-            out.append(plotting.save(fig, os.path.join(out_dir, 'flow_vs_truth.png')))
-
-        # the whole run: truth against the detector, with the false detections marked
-        fig, ax = plt.subplots(1, 1, figsize=(10.0, 3.6))
-        ax.plot(log.line_t, log.line_v @ direction, 'k-', lw=0.8, label='ground truth speed')
-        if len(t_flag):
-            level = float(np.nanmax(np.abs(log.line_v @ direction))) if len(log.line_t) else 0.2
-            ax.step(t_flag, flag * max(level, 0.05), where='post', color='tab:green', lw=0.8,
-                    label='line_moving (scaled)')
-            m = t_flag >= t0
-            tf, ff = t_flag[m], flag[m]
-            rising = ff & ~np.r_[False, ff[:-1]]
-            bad = rising & ~truly_moving(tf, intervals)
-            if bad.any():
-                ax.plot(tf[bad], np.full(bad.sum(), level), 'rx', ms=8,
-                        label=f'false detections ({int(bad.sum())})')
-        ax.set_xlabel('sim time (s)')
-        ax.set_ylabel('m/s')
-        ax.set_title('line on/off detection over the whole run')
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc='upper left')
-        out.append(plotting.save(fig, os.path.join(out_dir, 'line_state.png')))
+            out.append(plot_motion(log, scenario, shown[0], direction, detector, optic,
+                                   os.path.join(out_dir, 'flow_vs_truth.png')))
+        out.append(plot_line_state(log, intervals, t0, direction, detector,
+                                   os.path.join(out_dir, 'line_state.png')))
     if 'path_follower' in scenario:
         out += hold.plot(logs, scenario, world, out_dir)
     return out
+
+
+def plot_motion(log, scenario, motion, direction, detector, optic, path):
+    """Fig. 4: one motion (t_on, t_off, t_rest), start to stop: the belt speed seen by each
+    source against the truth, and below it the filtered estimate's error."""
+    t_on, _, t_rest = motion
+    t_end = min(t_rest if math.isfinite(t_rest) else log.t[-1], log.t[-1])
+    lo, hi = t_on - 2.0, t_end + 3.0
+    fig, axes = plotting.plt.subplots(2, 1, figsize=(10.0, 7.0), sharex=True,
+                                      gridspec_kw={'height_ratios': [3, 1.3]})
+    ax = axes[0]
+    _shade_flag(ax, *detector, 'line_moving (detector)')
+    _draw_speeds(ax, log, direction, optic, lo, hi)
+    _mark_switches(ax, motion, lo, hi)
+    ax.set_ylabel('belt speed along the line (m/s)')
+    ax.set_title('optic-flow surface sensing against ground truth (cf. paper Fig. 4)')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc='lower center', ncol=3, markerscale=6)
+    target = scenario.get('experiment', {}).get('targets', {}).get('rmse_on_mps')
+    _draw_error(axes[1], log, direction, target, lo, hi)
+    return plotting.save(fig, path)
+
+
+def _draw_speeds(ax, log, direction, optic, lo, hi):
+    """Each sensor's absolute twists, the fused raw and filtered estimates, the truth and the
+    encoder, on [lo, hi]."""
+    t_opt, idx_opt, opt_along = optic
+    for i, sensor in enumerate(log.optic_sensors):
+        m = (idx_opt == i) & (t_opt >= lo) & (t_opt <= hi)
+        ax.plot(t_opt[m], opt_along[m], '.', ms=1.5, alpha=0.35,
+                label=f'{sensor} raw (absolute)')
+    m = (log.line_raw_t >= lo) & (log.line_raw_t <= hi)
+    if m.any():
+        ax.plot(log.line_raw_t[m], log.line_raw_v[m] @ direction, color='0.55',
+                lw=0.6, label='fused raw (line_velocity_raw)')
+    m = (log.line_est_t >= lo) & (log.line_est_t <= hi)
+    if m.any():
+        ax.plot(log.line_est_t[m], log.line_est_v[m] @ direction, color='tab:blue',
+                lw=1.4, label='filtered (line_velocity)')
+    m = (log.line_t >= lo) & (log.line_t <= hi)
+    ax.plot(log.line_t[m], log.line_v[m] @ direction, 'k-', lw=2.0,
+            label='ground truth (line_sim)')
+    m = (log.encoder_t >= lo) & (log.encoder_t <= hi)
+    if m.any():   # on top of the truth, which it follows to about 1 mm/s
+        ax.plot(log.encoder_t[m], log.encoder_speed[m], color='tab:orange', lw=1.0,
+                ls='--', label='treadmill encoder')
+
+
+def _mark_switches(ax, motion, lo, hi):
+    """Dotted lines at the motion's switch on, switch off and rest, where they are in view."""
+    top = ax.get_ylim()[1]
+    for k, (ts, text) in enumerate(zip(motion, ('on', 'off', 'at rest'))):
+        if math.isfinite(ts) and lo <= ts <= hi:
+            ax.axvline(ts, color='k', ls=':', lw=0.8)
+            ax.text(ts, top * (0.97 - 0.07 * k), f' {text}', va='top', fontsize=8)
+
+
+def _draw_error(ax, log, direction, target, lo, hi):
+    """The filtered estimate minus the truth on [lo, hi] (cm/s), with the RMSE target."""
+    m = (log.line_est_t >= lo) & (log.line_est_t <= hi)
+    if m.any():
+        err = log.line_est_v[m] @ direction - true_speed_at(log, log.line_est_t[m], direction)
+        ax.plot(log.line_est_t[m], 100 * err, color='tab:blue', lw=1.0,
+                label='filtered - truth')
+    if target:
+        for sign in (-1, 1):
+            ax.axhline(sign * 100 * target, color='k', ls='--', lw=0.7,
+                       label='rmse_on_mps target (an RMS bound)' if sign > 0 else None)
+    ax.set_ylabel('error (cm/s)')
+    ax.set_xlabel('sim time (s)')
+    ax.set_xlim(lo, hi)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc='upper right')
+
+
+def plot_line_state(log, intervals, t0, direction, detector, path):
+    """The whole run: the true speed against the detector, the false detections marked."""
+    t_flag, flag = detector
+    fig, ax = plotting.plt.subplots(1, 1, figsize=(10.0, 3.6))
+    ax.plot(log.line_t, log.line_v @ direction, 'k-', lw=0.8, label='ground truth speed')
+    if len(t_flag):
+        level = float(np.nanmax(np.abs(log.line_v @ direction))) if len(log.line_t) else 0.2
+        ax.step(t_flag, flag * max(level, 0.05), where='post', color='tab:green', lw=0.8,
+                label='line_moving (scaled)')
+        m = t_flag >= t0
+        tf, ff = t_flag[m], flag[m]
+        rising = ff & ~np.r_[False, ff[:-1]]
+        bad = rising & ~truly_moving(tf, intervals)
+        if bad.any():
+            ax.plot(tf[bad], np.full(bad.sum(), level), 'rx', ms=8,
+                    label=f'false detections ({int(bad.sum())})')
+    ax.set_xlabel('sim time (s)')
+    ax.set_ylabel('m/s')
+    ax.set_title('line on/off detection over the whole run')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc='upper left')
+    return plotting.save(fig, path)
