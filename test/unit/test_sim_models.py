@@ -6,7 +6,6 @@ import tempfile
 import unittest
 
 import numpy as np
-import pytest
 import yaml
 
 from assembly_line_nav.common.package_paths import SOURCE_DIR
@@ -36,14 +35,14 @@ class ModelsTest(unittest.TestCase):
         p, v = enc.measure(np.full(20000, math.pi - 0.001), np.full(20000, 2.0))
         assert np.all((p >= -math.pi) & (p < math.pi))
         unwrapped = np.unwrap(np.concatenate([[math.pi - 0.001], p]))[1:]
-        assert np.std(unwrapped) == pytest.approx(0.01, rel=0.05)
-        assert np.mean(v) == pytest.approx(2.0, abs=2e-3)
-        assert np.std(v) == pytest.approx(0.05, rel=0.05)
+        self.assertAlmostEqual(np.std(unwrapped), 0.01, delta=0.01 * 0.05)
+        self.assertAlmostEqual(np.mean(v), 2.0, delta=2e-3)
+        self.assertAlmostEqual(np.std(v), 0.05, delta=0.05 * 0.05)
 
 
     def test_rate_quantization_and_bad_specs(self):
         np.testing.assert_allclose(quantize([0.26, -0.26, 0.24], 0.5), [0.5, -0.5, 0.0])
-        with pytest.raises(ValueError):
+        with self.assertRaises(ValueError):
             EncoderModel(EncoderSpec(position_noise=-1.0), np.random.default_rng(0))
 
 
@@ -65,7 +64,7 @@ class ModelsTest(unittest.TestCase):
         bank.set_targets(['a', 'b'], [1.0, 2.0])
         for names, rates in ((['a', 'b'], [float('nan'), 0.0]), (['a', 'x'], [0.0, 0.0]),
                              (['a'], [0.0, 1.0])):
-            with pytest.raises(MotorCommandError):
+            with self.assertRaises(MotorCommandError):
                 bank.set_targets(names, rates)
             np.testing.assert_array_equal(bank.targets, [1.0, 2.0])
 
@@ -86,7 +85,7 @@ class SettingsTest(unittest.TestCase):
     def test_defaults_and_overrides(self):
         s = self.settings(start_pose=[1.0, 2.0, 90.0], motors={'drive_kv': 50.0},
                           scan={'rate': 12.5}, line_speed={'on_speed': 0.2})
-        self.assertEqual(s.start_pose, pytest.approx((1.0, 2.0, math.pi / 2)))
+        np.testing.assert_allclose(s.start_pose, (1.0, 2.0, math.pi / 2), rtol=1e-6)
         self.assertTrue(s.sim.model.drive_kv == 50.0 and s.sim.model.steer_kv == 30.0)
         self.assertTrue(s.sim.scan.rate == 12.5 and s.sim.scan.beams == 541)
         self.assertTrue(s.real_time_factor == 1.0 and s.lockstep)
