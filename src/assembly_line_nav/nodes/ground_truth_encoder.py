@@ -43,80 +43,38 @@ loop ends, the port is closed, then rospy shuts down.
 
 from __future__ import annotations
 
-import time
-
-import diagnostic_updater
 import rospy
 from geometry_msgs.msg import TwistStamped
 
-from assembly_line_nav.ros.node import node_main, spin_until_stopped
+from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.serial_node import SerialDriverNode
 from assembly_line_nav.sensing.driver_config import EncoderConfig, read_encoder_config
 from assembly_line_nav.sensing.encoder_driver import EncoderDriver
-from assembly_line_nav.sensing.serial_link import (
-    LinkMonitor,
-    ReconnectingSerialReader,
-    pyserial_opener,
-)
 from assembly_line_nav.sensing.stop_request import StopRequest
 
 NAME = "ground_truth_encoder"
 
 
-class GroundTruthEncoderNode:
+class GroundTruthEncoderNode(SerialDriverNode):
     def __init__(self, cfg: EncoderConfig):
+        super().__init__(NAME, cfg.link, EncoderDriver(cfg.estimator(), cfg.stamp_at_centre),
+                         f"ground-truth encoder on {cfg.link.port}", "ground truth encoder")
         self.cfg = cfg
-        link = cfg.link
-        self.reader = ReconnectingSerialReader(
-            pyserial_opener(link.port, link.baud), backoff_min_s=link.backoff_min_s,
-            backoff_max_s=link.backoff_max_s, silence_timeout_s=link.silence_timeout_s)
-        self.driver = EncoderDriver(cfg.estimator(), cfg.stamp_at_centre)
-        self.monitor = LinkMonitor()
         self.pub = rospy.Publisher("surface_speed", TwistStamped, queue_size=10)
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID(f"ground-truth encoder on {link.port}")
-        self.updater.add("ground truth encoder", self.diagnose)
 
-    def spin(self, stop: StopRequest):
-        """Read until a stop request or a ROS shutdown, then close the port."""
-        spin_until_stopped(self.step, self.reader.close, stop)
-
-    def step(self):
-        data = self.reader.read()
-        self._log_link()
-        if data:
-            for speed in self.driver.feed(data, rospy.Time.now().to_sec(), time.monotonic()):
-                out = TwistStamped()
-                out.header.frame_id = self.cfg.frame_id
-                out.header.stamp = rospy.Time.from_sec(speed.stamp_s)
-                out.twist.linear.x = speed.speed_mps
-                self.pub.publish(out)
-            for version in self.driver.boot_versions:
-                rospy.loginfo("%s: device booted (protocol %d)", NAME, version)
-            self.driver.boot_versions.clear()
-        self.updater.update()
-
-    def _log_link(self):
-        port = self.cfg.link.port
-        for event in self.monitor.events(self.reader):
-            if event == "opened":
-                self.driver.reset()
-                rospy.loginfo("%s: opened %s", NAME, port)
-            elif event == "lost":
-                rospy.logwarn("%s: link to %s lost (%s); reconnecting", NAME, port,
-                              self.reader.stats.last_error)
-            else:
-                rospy.logwarn_throttle(10.0, f"{NAME}: cannot open {port} "
-                                             f"({self.reader.stats.last_error}); retrying")
-
-    def diagnose(self, stat):
-        level, message, values = self.driver.status(rospy.Time.now().to_sec(), time.monotonic(),
-                                                    self.reader.stats)
-        stat.summary(level, message)
-        stat.add("port", self.cfg.link.port)
-        for key, value in values:
-            stat.add(key, value)
-        return stat
+    def handle(self, data, wall):
+        if not data:
+            return
+        for speed in self.driver.feed(data, rospy.Time.now().to_sec(), wall):
+            out = TwistStamped()
+            out.header.frame_id = self.cfg.frame_id
+            out.header.stamp = rospy.Time.from_sec(speed.stamp_s)
+            out.twist.linear.x = speed.speed_mps
+            self.pub.publish(out)
+        for version in self.driver.boot_versions:
+            rospy.loginfo("%s: device booted (protocol %d)", NAME, version)
+        self.driver.boot_versions.clear()
 
 
 @node_main

@@ -66,21 +66,16 @@ from __future__ import annotations
 
 import time
 
-import diagnostic_updater
 import rospy
 from geometry_msgs.msg import TwistWithCovarianceStamped
 
 from assembly_line_nav.msg import OpticalFlowRaw
-from assembly_line_nav.ros.node import node_main, spin_until_stopped
+from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.serial_node import SerialDriverNode
 from assembly_line_nav.sensing.driver_config import Px4FlowConfig, read_px4flow_config
 from assembly_line_nav.sensing.optical_flow_velocity import twist_covariance
 from assembly_line_nav.sensing.px4flow_driver import FlowSample, Px4FlowDriver
-from assembly_line_nav.sensing.serial_link import (
-    LinkMonitor,
-    ReconnectingSerialReader,
-    pyserial_opener,
-)
 from assembly_line_nav.sensing.stop_request import StopRequest
 
 
@@ -92,29 +87,16 @@ def read_config() -> Px4FlowConfig:
     return read_px4flow_config(ParamReader.from_ros(), ns_tail, description)
 
 
-class Px4FlowNode:
+class Px4FlowNode(SerialDriverNode):
     def __init__(self, cfg: Px4FlowConfig):
+        super().__init__(cfg.frame_id, cfg.link,
+                         Px4FlowDriver(cfg.flow, cfg.accept_v2, cfg.stale_timeout_s),
+                         f"PX4Flow on {cfg.link.port}", "PX4Flow " + cfg.frame_id)
         self.cfg = cfg
-        self.driver = Px4FlowDriver(cfg.flow, cfg.accept_v2, cfg.stale_timeout_s)
-        link = cfg.link
-        self.reader = ReconnectingSerialReader(
-            pyserial_opener(link.port, link.baud), backoff_min_s=link.backoff_min_s,
-            backoff_max_s=link.backoff_max_s, silence_timeout_s=link.silence_timeout_s)
-        self.monitor = LinkMonitor()
         self.twist_pub = rospy.Publisher("twist", TwistWithCovarianceStamped, queue_size=10)
         self.raw_pub = rospy.Publisher("opt_flow", OpticalFlowRaw, queue_size=50)
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID(f"PX4Flow on {link.port}")
-        self.updater.add("PX4Flow " + cfg.frame_id, self.diagnose)
 
-    def spin(self, stop: StopRequest):
-        """Read until a stop request or a ROS shutdown, then close the port."""
-        spin_until_stopped(self.step, self.reader.close, stop)
-
-    def step(self):
-        data = self.reader.read()
-        self._log_link()
-        wall = time.monotonic()
+    def handle(self, data, wall):
         if data:
             samples = self.driver.feed(data, rospy.Time.now().to_sec(), wall)
         elif self.reader.connected:
@@ -123,21 +105,6 @@ class Px4FlowNode:
             samples = []
         for sample in samples:
             self.publish(sample)
-        self.updater.update()
-
-    def _log_link(self):
-        port, name = self.cfg.link.port, self.cfg.frame_id
-        for event in self.monitor.events(self.reader):
-            if event == "opened":
-                self.driver.reset()
-                rospy.loginfo("%s: opened %s", name, port)
-            elif event == "lost":
-                rospy.logwarn("%s: link to %s lost (%s); reconnecting", name, port,
-                              self.reader.stats.last_error)
-                self.updater.force_update()
-            else:
-                rospy.logwarn_throttle(10.0, f"{name}: cannot open {port} "
-                                             f"({self.reader.stats.last_error}); retrying")
 
     def publish(self, sample: FlowSample):
         if not sample.publish_raw:

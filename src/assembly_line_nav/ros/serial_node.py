@@ -1,0 +1,72 @@
+"""What the two serial driver nodes (px4flow_node, ground_truth_encoder) share.
+
+A :class:`SerialDriverNode` owns the reconnecting reader of its configured link, logs the link's
+events, publishes the driver's status on ``/diagnostics`` and runs the stop-aware read loop. A
+driver node subclasses it and implements :meth:`handle` (bytes in, messages out). Threads: the
+read loop is the only thread that touches the reader and the driver; the diagnostics are built
+in that loop too (``Updater.update``), so nothing here needs a lock.
+"""
+import time
+
+import diagnostic_updater
+import rospy
+
+from assembly_line_nav.ros.node import spin_until_stopped
+from assembly_line_nav.sensing.serial_link import (
+    LinkMonitor,
+    ReconnectingSerialReader,
+    pyserial_opener,
+)
+
+
+class SerialDriverNode:
+    def __init__(self, name, link, driver, hardware_id, status_name):
+        """``link``: the config's port, baud and reconnect timing; ``driver``: the core, with
+        ``reset()`` and ``status(now_s, wall_s, link_stats) -> (level, message, values)``."""
+        self.name = name
+        self.link = link
+        self.driver = driver
+        self.reader = ReconnectingSerialReader(
+            pyserial_opener(link.port, link.baud), backoff_min_s=link.backoff_min_s,
+            backoff_max_s=link.backoff_max_s, silence_timeout_s=link.silence_timeout_s)
+        self.monitor = LinkMonitor()
+        self.updater = diagnostic_updater.Updater()
+        self.updater.setHardwareID(hardware_id)
+        self.updater.add(status_name, self.diagnose)
+
+    def handle(self, data, wall):
+        """Turn the bytes of one read (maybe none) into messages; ``wall`` is time.monotonic()."""
+        raise NotImplementedError
+
+    def spin(self, stop):
+        """Read until a stop request or a ROS shutdown, then close the port."""
+        spin_until_stopped(self.step, self.reader.close, stop)
+
+    def step(self):
+        data = self.reader.read()
+        self._log_link()
+        self.handle(data, time.monotonic())
+        self.updater.update()
+
+    def _log_link(self):
+        port = self.link.port
+        for event in self.monitor.events(self.reader):
+            if event == "opened":
+                self.driver.reset()
+                rospy.loginfo("%s: opened %s", self.name, port)
+            elif event == "lost":
+                rospy.logwarn("%s: link to %s lost (%s); reconnecting", self.name, port,
+                              self.reader.stats.last_error)
+                self.updater.force_update()
+            else:
+                rospy.logwarn_throttle(10.0, f"{self.name}: cannot open {port} "
+                                             f"({self.reader.stats.last_error}); retrying")
+
+    def diagnose(self, stat):
+        level, message, values = self.driver.status(rospy.Time.now().to_sec(), time.monotonic(),
+                                                    self.reader.stats)
+        stat.summary(level, message)
+        stat.add("port", self.link.port)
+        for key, value in values:
+            stat.add(key, value)
+        return stat
