@@ -35,9 +35,9 @@ limits:
   twist_deadband: 0.0001      # m/s, rad/s
   max_surface_speed: 1.0      # m/s, a surface velocity faster than this at any wheel is refused
                               # (5x the fastest line, 0.20 m/s): the last plausible one is kept
-                              # until surface_timeout, then the wheels brake as for stale data
+                              # until surface_timeout_s, then the wheels brake as for stale data
 
 safety:
-  cmd_timeout: 0.5            # s, no twist for this long -> zero twist (hold position)
-  surface_timeout: 0.25       # s, surface velocity older than this -> brake
-  joint_state_timeout: 0.2    # s, no joint states for this long -> zero wheel commands
+  cmd_timeout_s: 0.5            # s, no twist for this long -> zero twist (hold position)
+  surface_timeout_s: 0.25       # s, surface velocity older than this -> brake
+  joint_state_timeout_s: 0.2    # s, no joint states for this long -> zero wheel commands

@@ -30,20 +30,20 @@ class TestReadConfig(unittest.TestCase):
         config = read_config(ParamReader({}))
         self.assertEqual(config.controller, ControllerConfig())
         self.assertTrue(config.compensate)
-        self.assertEqual(config.joint_state_timeout, 0.2)
+        self.assertEqual(config.joint_state_timeout_s, 0.2)
         self.assertFalse(config.lockstep.command or config.lockstep.surface)
         self.assertEqual(config.lockstep.timeout, 0.3)
 
     def test_values_are_read_from_their_groups(self):
         config = read_config(ParamReader({
             'compensate': False, 'steer_ctrl': {'spring': 9.5}, 'limits': {'max_linear_speed': 0.3},
-            'safety': {'joint_state_timeout': 0.5, 'max_dt': 0.2},
+            'safety': {'joint_state_timeout_s': 0.5, 'max_dt': 0.2},
             'lockstep': {'command': True, 'timeout': 1}}))
         self.assertFalse(config.compensate)
         self.assertEqual(config.controller.spring, 9.5)
         self.assertEqual(config.controller.max_linear_speed, 0.3)
         self.assertEqual(config.controller.max_dt, 0.2)
-        self.assertEqual(config.joint_state_timeout, 0.5)
+        self.assertEqual(config.joint_state_timeout_s, 0.5)
         self.assertTrue(config.lockstep.command)
         self.assertEqual(config.lockstep.timeout, 1.0)
 
@@ -60,16 +60,16 @@ class TestReadConfig(unittest.TestCase):
         self.assert_refused({'compensate': 1}, '~compensate')
         self.assert_refused({'limits': {'max_linear_speed': 'fast'}},
                            '~limits/max_linear_speed', 'm/s', "'fast'")
-        self.assert_refused({'safety': {'joint_state_timeout': 'abc'}},
-                           '~safety/joint_state_timeout', "'abc'")
+        self.assert_refused({'safety': {'joint_state_timeout_s': 'abc'}},
+                           '~safety/joint_state_timeout_s', "'abc'")
         self.assert_refused({'steer_ctrl': {'spring': True}}, '~steer_ctrl/spring')
         self.assert_refused({'lockstep': {'surface': 'yes'}}, '~lockstep/surface')
 
     def test_bounds_are_named(self):
         self.assert_refused({'steer_ctrl': {'spring': -1.0}}, '~steer_ctrl/spring', '> 0')
-        self.assert_refused({'safety': {'joint_state_timeout': 0.0}},
-                           '~safety/joint_state_timeout', '> 0.0 s')
-        self.assert_refused({'safety': {'cmd_timeout': float('nan')}}, '~safety/cmd_timeout')
+        self.assert_refused({'safety': {'joint_state_timeout_s': 0.0}},
+                           '~safety/joint_state_timeout_s', '> 0.0 s')
+        self.assert_refused({'safety': {'cmd_timeout_s': float('nan')}}, '~safety/cmd_timeout_s')
         self.assert_refused({'limits': {'max_angular_speed': float('inf')}},
                            '~limits/max_angular_speed')
         self.assert_refused({'limits': {'wheel_deadband': -0.1}}, '~limits/wheel_deadband')

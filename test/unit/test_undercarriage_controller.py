@@ -227,7 +227,7 @@ class TestSafety(unittest.TestCase):
         self.assertEqual(ctrl.refused_surface, 1)
 
     def test_command_timeout_stops_the_robot(self):
-        ctrl = make_controller(compensate=False, cmd_timeout=0.5)
+        ctrl = make_controller(compensate=False, cmd_timeout_s=0.5)
         steering = IdealSteering()
         t = 0.0
         for _ in range(100):
@@ -247,7 +247,7 @@ class TestSafety(unittest.TestCase):
         self.assertEqual(ctrl.timeouts, 1)
 
     def test_stale_surface_brakes(self):
-        ctrl = make_controller(surface_timeout=0.25)
+        ctrl = make_controller(surface_timeout_s=0.25)
         v_s = np.tile([0.2, 0.0], (4, 1))
         out, steering, t = run(ctrl, 1.0, twist=(0, 0, 0), surface=v_s)
         self.assertGreater(np.abs(out.drive_velocity).min(), 1.0)
@@ -273,7 +273,7 @@ class TestSafety(unittest.TestCase):
                                                    [True, True, False, False]))
 
     def test_implausible_glitch_keeps_the_last_velocity_then_brakes(self):
-        ctrl = make_controller(max_surface_speed=1.0, surface_timeout=0.25)
+        ctrl = make_controller(max_surface_speed=1.0, surface_timeout_s=0.25)
         v_s = np.tile([0.2, 0.0], (4, 1))
         out, steering, t = run(ctrl, 1.0, twist=(0, 0, 0), surface=v_s)
         for _ in range(5):                        # 0.1 s of a broken sensor

@@ -37,8 +37,8 @@ CONTROLLER_PARAMS = {
     'align_zero_speed_error': ('limits', 'rad', {'low': 0.0, 'high': math.pi}),
     'wheel_deadband': ('limits', 'm/s', _NON_NEGATIVE),
     'twist_deadband': ('limits', 'm/s or rad/s', _NON_NEGATIVE),
-    'cmd_timeout': ('safety', 's', _POSITIVE),
-    'surface_timeout': ('safety', 's', _POSITIVE),
+    'cmd_timeout_s': ('safety', 's', _POSITIVE),
+    'surface_timeout_s': ('safety', 's', _POSITIVE),
     'max_dt': ('safety', 's', _POSITIVE),
 }
 
@@ -52,7 +52,7 @@ class ControllerNodeConfig:
 
     controller: ControllerConfig
     compensate: bool
-    joint_state_timeout: float          # s
+    joint_state_timeout_s: float          # s
     lockstep: LockstepConfig
 
 
@@ -93,7 +93,7 @@ def read_config(params):
     config = ControllerNodeConfig(
         controller=_read_controller(params),
         compensate=params.get('compensate', True, bool),
-        joint_state_timeout=params.get('safety/joint_state_timeout',
+        joint_state_timeout_s=params.get('safety/joint_state_timeout_s',
                                        DEFAULT_JOINT_STATE_TIMEOUT, float, unit='s',
                                        **_POSITIVE),
         lockstep=_read_lockstep(params))

@@ -32,7 +32,7 @@ class HaltPolicy:
                 raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
         self.stop_threshold = float(stop_threshold)
         self.stop_timeout = float(stop_timeout_s)
-        self.surface_timeout = float(surface_timeout_s)
+        self.surface_timeout_s = float(surface_timeout_s)
         self.retry = float(retry_s)
         self.halted = False
         self._halted_at = None
@@ -61,7 +61,7 @@ class HaltPolicy:
 
     def _quiet_since(self, now):
         """Since when the robot has been quiet on a known static floor (None: it is not)."""
-        if self._last_surface is None or now - self._last_surface > self.surface_timeout:
+        if self._last_surface is None or now - self._last_surface > self.surface_timeout_s:
             return None
         since = self._start
         for t in (self._last_motion, self._last_not_static):

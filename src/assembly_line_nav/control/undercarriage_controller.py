@@ -16,9 +16,9 @@ Safety: non-finite commands are refused; a command timeout brings the twist to z
 surface data (or a wheel on the line flagged stale) brakes every wheel relative to its floor.
 A surface velocity message that is non-finite or implausible (faster than
 ``max_surface_speed`` at any wheel) is refused as a whole and counted: the last plausible one
-stays in use until it is ``surface_timeout`` old, then the controller brakes as for stale data.
+stays in use until it is ``surface_timeout_s`` old, then the controller brakes as for stale data.
 So one glitch changes nothing, a broken sensor stops the robot relative to the floor under each
-wheel within ``surface_timeout``, and no refused value ever reaches the wheels.
+wheel within ``surface_timeout_s``, and no refused value ever reaches the wheels.
 
 The class is pure: time is passed in, nothing here imports rospy.
 """
@@ -66,8 +66,8 @@ class ControllerConfig:
     wheel_deadband: float = 0.002        # m/s, below it a wheel holds its angle and stops
     twist_deadband: float = 1e-4         # m/s or rad/s, twists below it count as zero
     # Safety.
-    cmd_timeout: float = 0.5             # s, no command for this long -> zero twist
-    surface_timeout: float = 0.25        # s, surface velocity older than this is stale
+    cmd_timeout_s: float = 0.5             # s, no command for this long -> zero twist
+    surface_timeout_s: float = 0.25        # s, surface velocity older than this is stale
     max_dt: float = 0.1                  # s, longer gaps between cycles reset the loop state
     # A surface faster than this at any wheel is a broken sensor or estimate, not a line
     # (the scenarios' fastest line is 0.20 m/s; the robot's maximum is 1.2 m/s).
@@ -79,7 +79,7 @@ class ControllerConfig:
     def validate(self):
         positive = ('spring', 'damp', 'virt_mass', 'd_phi_max', 'dd_phi_max', 'max_linear_speed',
                     'max_angular_speed', 'max_linear_accel', 'max_angular_accel',
-                    'max_wheel_accel', 'cmd_timeout', 'surface_timeout', 'max_dt',
+                    'max_wheel_accel', 'cmd_timeout_s', 'surface_timeout_s', 'max_dt',
                     'max_surface_speed')
         for name in positive:
             value = getattr(self, name)
@@ -257,7 +257,7 @@ class UndercarriageController:
     def _target_twist(self, now):
         """(twist, status, message): the command, or zero after the command timeout (the base
         then holds its position, still compensating if the surface is known)."""
-        if self._cmd_time is None or now - self._cmd_time > self.config.cmd_timeout:
+        if self._cmd_time is None or now - self._cmd_time > self.config.cmd_timeout_s:
             if self._cmd_time is not None and not self._timed_out:
                 self.timeouts += 1
                 self._timed_out = True
@@ -269,7 +269,7 @@ class UndercarriageController:
         if not self.compensate:
             return np.zeros((self.n, 2)), None
         fresh = (self._surface_time is not None
-                 and now - self._surface_time <= self.config.surface_timeout)
+                 and now - self._surface_time <= self.config.surface_timeout_s)
         if not fresh:
             return None, 'surface velocity stale or missing: braking'
         if np.any(self._surface_on_line & self._surface_stale):

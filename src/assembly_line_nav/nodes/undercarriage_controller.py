@@ -17,8 +17,8 @@ to run, and two runs of one scenario differ.
   ``~compensate`` (bool, true): Algorithm 1; false = nominal controller, surface not subscribed.
   ``~steer_ctrl/{spring,damp,virt_mass,d_phi_max,dd_phi_max,steer_feedforward_max,
   flip_weight_measured,flip_weight_previous}``: steering loop.
-  ``~limits/*``: twist and wheel limits; ``~safety/cmd_timeout`` (s, 0.5),
-  ``~safety/surface_timeout`` (s, 0.25), ``~safety/joint_state_timeout`` (s, 0.2),
+  ``~limits/*``: twist and wheel limits; ``~safety/cmd_timeout_s`` (s, 0.5),
+  ``~safety/surface_timeout_s`` (s, 0.25), ``~safety/joint_state_timeout_s`` (s, 0.2),
   ``~safety/max_dt`` (s, 0.1).
   ``robot_description`` (str, required, searched upwards): the URDF, source of the geometry
   and of the motor limits.
@@ -93,7 +93,7 @@ class UndercarriageControllerNode:
             geometry.steer_axes_xy, geometry.wheel_radius, geometry.steer_rate_limit,
             geometry.drive_rate_limit, node_config.controller, compensate=self.compensate)
         self.gate = LockstepGate(node_config.lockstep, self.compensate)
-        self.watchdog = JointStateWatchdog(node_config.joint_state_timeout)
+        self.watchdog = JointStateWatchdog(node_config.joint_state_timeout_s)
         # no joint states for a while: wall time, or sim time when lock-stepped
         self.watchdog_clock = rospy.get_time if self.gate.active else time.monotonic
         self.steering_angles = SteeringAngles(geometry.steer_joints)
