@@ -13,9 +13,9 @@ publish_rate_hz: 50.0
 # --- staleness: the controller stops the robot when a wheel on the line is stale
 # A wheel on the line is stale when the newest accepted measurement from a sensor over the line
 # is older than this, s. Defaults to 0.3.
-max_age_s: 0.3
+measurement_timeout_s: 0.3
 # Robot pose/velocity older than this makes every wheel stale, s. Defaults to 0.2.
-max_odom_age_s: 0.2
+odom_timeout_s: 0.2
 # Add the odometry's twist covariance (mapped to each sensor) to the measurement covariance.
 use_odom_covariance: true
 
@@ -29,11 +29,13 @@ measurement_sigma_mps: 0.03
 default_measurement_sigma_mps: 0.03
 # [ADVANCED] Covariance floor: no sensor is trusted better than this, m/s.
 min_measurement_sigma_mps: 0.005
-# [ADVANCED] Quality (0..255, from <sensor>/opt_flow): below min_quality a measurement is
-# rejected; between min_quality and full_quality it is down-weighted. 0 / 0 = off, because
-# px4flow_node already gates on quality and inflates the covariance with it.
-min_quality: 0
-full_quality: 0
+# [ADVANCED] A weight from each frame's quality (0..255, from <sensor>/opt_flow): 0 (the
+# measurement is rejected) below quality_weight_zero_below, rising from 0.1 to 1 up to
+# quality_weight_full_at, 1 from there. 0 / 0 = off (opt_flow is then not read), because
+# px4flow_node already gates on quality (its own ~min_quality, config/px4flow.yaml) and
+# inflates the covariance with it.
+quality_weight_zero_below: 0
+quality_weight_full_at: 0
 # [ADVANCED] Reject a measurement whose velocity across the belt (which cannot move sideways)
 # is more than this many sigma off zero.
 cross_gate_sigma: 5.0

@@ -41,7 +41,7 @@ class Defaults(unittest.TestCase):
                   encoding='utf-8') as f:
             values = yaml.safe_load(f)
         cfg = read(**values)
-        self.assertEqual(cfg.estimator.max_age_s, 0.3)
+        self.assertEqual(cfg.estimator.measurement_timeout_s, 0.3)
 
     def test_a_separate_velocity_topic_switches_eq_2b_to_it(self):
         self.assertFalse(read(velocity_topic='/scan_matcher/velocity')
@@ -59,15 +59,26 @@ class Refusals(unittest.TestCase):
         return message
 
     def test_unknown_top_level_keys(self):
-        message = self.assert_refused('~max_agee_s', max_agee_s=0.3)
+        message = self.assert_refused('~measurement_timout_s', measurement_timout_s=0.3)
         self.assertIn('unknown', message)
         self.assert_refused('~filter/process_sigma_mps', filter={'process_sigma_mps': 0.01})
 
+    def test_the_former_names_are_unknown(self):
+        # renamed: the timeouts as every node's *_timeout_s, the quality ramp apart from
+        # px4flow_node's ~min_quality gate; a file still using an old name stops the node
+        for old in ('max_age_s', 'max_odom_age_s', 'max_velocity_age_s', 'min_quality',
+                    'full_quality'):
+            with self.subTest(name=old):
+                self.assertIn('unknown', self.assert_refused(f'~{old}', **{old: 1}))
+
     def test_wrong_types_nan_and_bounds(self):
-        for name, value in (('max_age_s', True), ('max_age_s', 'abc'), ('max_age_s', math.nan),
-                            ('max_age_s', 0.0), ('max_odom_age_s', -1.0),
+        for name, value in (('measurement_timeout_s', True), ('measurement_timeout_s', 'abc'),
+                            ('measurement_timeout_s', math.nan),
+                            ('measurement_timeout_s', 0.0), ('odom_timeout_s', -1.0),
+                            ('velocity_timeout_s', 0.0),
                             ('sensor_margin_m', -0.01), ('detect_threshold', math.inf),
-                            ('min_quality', 300), ('full_quality', 1.5), ('min_quality', True),
+                            ('quality_weight_zero_below', 300),
+                            ('quality_weight_full_at', 1.5), ('quality_weight_zero_below', True),
                             ('bidirectional', 'false'), ('bidirectional', 1),
                             ('process_sigma_mps', 0.0), ('measurement_sigma_mps', 'x'),
                             ('publish_rate_hz', 0.0), ('publish_rate_hz', 5000.0),

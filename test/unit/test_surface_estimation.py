@@ -220,7 +220,7 @@ class TestSurfaceEstimation(unittest.TestCase):
 
     # ---------------------------------------------------------------------------- bad input, stale
     def test_wheel_on_the_line_goes_stale_when_its_sensors_go_quiet(self):
-        est = make_estimator(max_age_s=0.3)
+        est = make_estimator(measurement_timeout_s=0.3)
         rng = np.random.default_rng(6)
         pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         out = run(est, 0.0, 2.0, pose, twist, lambda t: 0.2, rng)
@@ -245,7 +245,7 @@ class TestSurfaceEstimation(unittest.TestCase):
         assert not est.update(t + 0.02).stale.any()
 
     def test_low_quality_only_sensors_leave_the_wheel_stale(self):
-        est = make_estimator(min_quality=100)
+        est = make_estimator(quality_weight_zero_below=100)
         pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         for k in range(1, 50):
             t = 0.02 * k
@@ -258,7 +258,7 @@ class TestSurfaceEstimation(unittest.TestCase):
         assert est.sensors['optic_fl'].rejected[LOW_QUALITY] == 49
 
     def test_stale_odometry_makes_every_wheel_stale(self):
-        est = make_estimator(max_odom_age_s=0.2)
+        est = make_estimator(odom_timeout_s=0.2)
         pose = (0.0, 5.0, 0.0)            # well off the line: no wheel on it
         est.add_robot_state(0.0, pose, (0.0, 0.0, 0.0))
         e = est.update(0.1)
@@ -312,7 +312,7 @@ class TestSurfaceEstimation(unittest.TestCase):
         assert math.isclose(x, 0.005) and math.isclose(y, 0.01)
         assert math.isclose(abs(yaw), math.pi, abs_tol=1e-9)       # across the wrap, not through 0
         assert math.isclose(vx, 0.2) and math.isclose(wz, 0.1)
-        # briefly extrapolated past the newest sample, refused beyond max_odom_age_s
+        # briefly extrapolated past the newest sample, refused beyond odom_timeout_s
         x, y, yaw, *_ = est.robot_state_at(1.15)
         assert math.isclose(x, 0.01 + math.cos(-3.1) * 0.3 * 0.05)
         assert math.isclose(y, 0.02 + math.sin(-3.1) * 0.3 * 0.05)
@@ -320,8 +320,8 @@ class TestSurfaceEstimation(unittest.TestCase):
         assert est.robot_state_at(1.5) is None
 
     def test_config_is_validated(self):
-        for kwargs in ({'max_age_s': 0.0}, {'detect_speed_mps': math.nan},
-                       {'min_quality': 300}, {'sensor_margin_m': -0.1}):
+        for kwargs in ({'measurement_timeout_s': 0.0}, {'detect_speed_mps': math.nan},
+                       {'quality_weight_zero_below': 300}, {'sensor_margin_m': -0.1}):
             try:
                 EstimatorConfig(**kwargs)
             except ValueError:
@@ -373,7 +373,7 @@ class TestSurfaceEstimation(unittest.TestCase):
         assert results[False].on_line.all() and not results[False].stale.any()
 
     def test_separate_velocity_is_interpolated_and_held_only_up_to_its_age_limit(self):
-        est = make_estimator(velocity_from_odom=False, max_velocity_age_s=0.3, max_odom_age_s=1.0)
+        est = make_estimator(velocity_from_odom=False, velocity_timeout_s=0.3, odom_timeout_s=1.0)
         pose = (0.0, 5.0, 0.0)
         est.add_robot_state(1.0, pose, (9.0, 9.0, 9.0))       # its twist is never used for eq. 2b
         assert est.robot_state_at(1.0) is None                # no separate velocity yet
@@ -416,7 +416,7 @@ class TestSurfaceEstimation(unittest.TestCase):
         assert abs(e.line_speed - 0.2) < 0.01 and not e.stale.any()
 
     def test_waiting_flow_is_lost_and_the_wheels_stale_when_the_velocity_source_stops(self):
-        est = make_estimator(velocity_from_odom=False, max_velocity_age_s=0.3)
+        est = make_estimator(velocity_from_odom=False, velocity_timeout_s=0.3)
         pose = (0.0, 0.0, 0.0)
         for k in range(1, 101):                     # 1 s with velocity, then it stops
             t = k / 100.0

@@ -18,8 +18,8 @@ stops).
     ``robot_description`` (str, required): URDF, for the optic mounts and the wheel contact
     points; every ``~sensors`` name must be a link of it below ``~base_frame``.
     ``~sensors`` (list of str, default [optic_fl, optic_bl, optic_br, optic_fr]): sensor frames;
-    each is read from ``<name>/twist`` (and, when ``~min_quality`` or ``~full_quality`` is set,
-    ``<name>/opt_flow`` for its quality).
+    each is read from ``<name>/twist`` (and, when ``~quality_weight_zero_below`` or
+    ``~quality_weight_full_at`` is set, ``<name>/opt_flow`` for its quality).
     ``~odom_topic`` (str, default ``/localization/odom``, the on-board fusion): nav_msgs/Odometry
     with the pose in map and the absolute twist in ``~base_frame``. Simulation sets
     ``/ground_truth/odom`` (launch/surface_sensing_sim.launch).
@@ -29,13 +29,13 @@ stops).
     ``~odom_topic`` carries the rectified odometry's twist (``/localization/odom``): that twist
     is computed from this node's output, and eq. 2b on it cannot see its own error. Empty with
     ground truth (simulation).
-    ``~max_velocity_age_s`` (float, default 0.4): a ``~velocity_topic`` sample is held for at
+    ``~velocity_timeout_s`` (float, default 0.4): a ``~velocity_topic`` sample is held for at
     most this long (the scan matcher's smoothed velocity is stamped about 0.16 s back), s.
     ``~base_frame`` (str, default ``base_footprint``): frame of the output and the twist.
     ``~publish_rate_hz`` (float, default 50): output rate, Hz (rospy.Timer on ROS time).
-    ``~max_age_s`` (float, default 0.3): a wheel on the line is stale when the newest accepted
-    over-line measurement is older than this, s.
-    ``~max_odom_age_s`` (float, default 0.2): older robot state makes every wheel stale, s.
+    ``~measurement_timeout_s`` (float, default 0.3): a wheel on the line is stale when the
+    newest accepted over-line measurement is older than this, s.
+    ``~odom_timeout_s`` (float, default 0.2): older robot state makes every wheel stale, s.
     ``~process_sigma_mps`` (float, default 0.00333): process noise (1 sigma) per
     ``~process_period_s`` (float, default 0.01), m/s and s: the paper's 3 sigma = 1 cm/s.
     ``~measurement_sigma_mps`` (float, default 0.03): nominal measurement noise, m/s (sets the
@@ -43,9 +43,10 @@ stops).
     ``~default_measurement_sigma_mps`` (float, default 0.03): used when a twist has no
     covariance (all zeros or negative), m/s.
     ``~min_measurement_sigma_mps`` (float, default 0.005): covariance floor, m/s.
-    ``~min_quality`` (int, default 0) / ``~full_quality`` (int, default 0): quality gate and
-    extra down-weighting from ``opt_flow`` quality (0 / 0: off; px4flow_node already gates and
-    inflates the covariance with quality).
+    ``~quality_weight_zero_below`` (int 0..255, default 0) / ``~quality_weight_full_at`` (int
+    0..255, default 0): a measurement weight from its ``opt_flow`` quality: 0 (rejected) below
+    the first, rising from 0.1 to 1 up to the second (0 / 0: off; px4flow_node already gates on
+    quality with its own ``~min_quality`` and inflates the covariance with it).
     ``~detect_speed_mps`` (float, default 0.05): smallest belt speed the on/off CUSUM detects.
     ``~detect_threshold`` (float, default 16): CUSUM threshold, nats.
     ``~bidirectional`` (bool, default true): also detect motion against the line's direction.
@@ -131,7 +132,7 @@ class SurfaceVelocityEstimatorNode:
         # the quality gate off (px4flow_node gates and weights already): opt_flow is not read,
         # which spares deserialising 100 messages a second per sensor
         est = cfg.estimator
-        self.uses_quality = est.min_quality > 0 or est.full_quality > 0
+        self.uses_quality = est.quality_weight_zero_below > 0 or est.quality_weight_full_at > 0
         self._wrong_frame = dict.fromkeys(self.sensors, 0)
         self._odom_rejected = 0
         self._last_t = None
@@ -339,7 +340,7 @@ class SurfaceVelocityEstimatorNode:
         stat.add('wrong frame', str(wrong_frame))
         stat.add('consistency (NIS, ~1 healthy)', f'{s.consistency:.2f}')
         nominal = cfg.filter.measurement_sigma_mps
-        if age > cfg.max_age_s:
+        if age > cfg.measurement_timeout_s:
             stat.summary(DiagnosticStatus.WARN, f'dropped out: no measurement for {age:.2f} s')
         elif s.last_status in REJECT_REASONS:
             stat.summary(DiagnosticStatus.WARN, f'last measurement rejected: {s.last_status}')

@@ -32,9 +32,9 @@ _QUALITY = {'low': 0, 'high': 255}
 
 #: EstimatorConfig field -> (type, checks, unit) of its ``~`` parameter (same name).
 ESTIMATOR_PARAMS = {
-    'max_age_s': (float, _POSITIVE, 's'),
-    'max_odom_age_s': (float, _POSITIVE, 's'),
-    'max_velocity_age_s': (float, _POSITIVE, 's'),
+    'measurement_timeout_s': (float, _POSITIVE, 's'),
+    'odom_timeout_s': (float, _POSITIVE, 's'),
+    'velocity_timeout_s': (float, _POSITIVE, 's'),
     'default_measurement_sigma_mps': (float, _POSITIVE, 'm/s'),
     'min_measurement_sigma_mps': (float, _POSITIVE, 'm/s'),
     'detect_speed_mps': (float, _POSITIVE, 'm/s'),
@@ -48,8 +48,8 @@ ESTIMATOR_PARAMS = {
     'bidirectional': (bool, {}, ''),
     'reset_on_change': (bool, {}, ''),
     'gate_output_by_line_state': (bool, {}, ''),
-    'min_quality': (int, _QUALITY, ''),
-    'full_quality': (int, _QUALITY, ''),
+    'quality_weight_zero_below': (int, _QUALITY, ''),
+    'quality_weight_full_at': (int, _QUALITY, ''),
 }
 #: SurfaceFilterConfig field -> (type, checks, unit).
 FILTER_PARAMS = {

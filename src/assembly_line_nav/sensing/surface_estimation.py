@@ -28,8 +28,8 @@ so that the on/off steps of the line do not wait for the low pass. Each wheel wh
 point (its steering axis) lies over the line, with hysteresis, gets the belt velocity (zero
 while the line is at rest), the others zero with a small covariance. A wheel on the line is
 ``stale`` when no accepted measurement from a sensor over the line is younger than
-``max_age_s``, or when the robot's pose/velocity source is older than ``max_odom_age_s`` (then
-every wheel is stale): the controller then stops the robot.
+``measurement_timeout_s``, or when the robot's pose/velocity source is older than
+``odom_timeout_s`` (then every wheel is stale): the controller then stops the robot.
 
 The robot's velocity in eq. 2b normally comes with its pose (:meth:`add_robot_state`). With
 ``velocity_from_odom=False`` it comes from its own source instead (:meth:`add_robot_velocity`,
@@ -43,7 +43,7 @@ is stamped about 0.16 s back), so a measurement newer than the newest velocity w
 velocity interpolated at its own stamp. Holding the old velocity instead would pair the flow
 of one instant with the robot velocity of another: when the compensated controller changes the
 robot's velocity, that mismatch reads as a change of the belt, which the controller answers,
-and the loop oscillates. A measurement still waiting after ``max_velocity_age_s`` is lost
+and the loop oscillates. A measurement still waiting after ``velocity_timeout_s`` is lost
 (``NO_ROBOT_STATE``).
 """
 import bisect
@@ -69,7 +69,7 @@ EDGE = 'edge'                     # too close to the line's edge to tell: ignore
 OVER_LINE = 'over_line'           # classify_over_line: inside the line, away from its edge
 NO_TRANSFORM = 'no_transform'     # the sensor's mounting pose is not known yet
 NOT_FINITE = 'not_finite'         # NaN/inf velocity or covariance
-LOW_QUALITY = 'low_quality'       # quality below min_quality
+LOW_QUALITY = 'low_quality'       # quality below quality_weight_zero_below
 NO_ROBOT_STATE = 'no_robot_state'  # no robot pose/velocity near the measurement's stamp
 DEFERRED = 'deferred'             # waits for the separate velocity source to reach its stamp
 INCONSISTENT = 'inconsistent'     # the belt cannot move sideways: cross component too large
@@ -93,12 +93,12 @@ class EstimatorConfig:
     detect_speed_mps: float = 0.05
     detect_threshold: float = 16.0
     bidirectional: bool = True
-    max_age_s: float = 0.3
-    max_odom_age_s: float = 0.2
+    measurement_timeout_s: float = 0.3
+    odom_timeout_s: float = 0.2
     default_measurement_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS   # one home: 0.03
     min_measurement_sigma_mps: float = 0.005
-    min_quality: int = 0
-    full_quality: int = 0
+    quality_weight_zero_below: int = 0
+    quality_weight_full_at: int = 0
     wheel_hysteresis_m: float = 0.02
     sensor_margin_m: float = 0.02
     cross_gate_sigma: float = 5.0
@@ -108,12 +108,12 @@ class EstimatorConfig:
     reset_on_change: bool = True
     odom_history: int = 100
     velocity_from_odom: bool = True
-    max_velocity_age_s: float = 0.4
+    velocity_timeout_s: float = 0.4
     max_plausible_speed_mps: float = DEFAULT_MAX_PLAUSIBLE_SPEED_MPS
 
     def __post_init__(self):
-        positive = ('detect_speed_mps', 'detect_threshold', 'max_age_s', 'max_odom_age_s',
-                    'max_velocity_age_s', 'max_plausible_speed_mps',
+        positive = ('detect_speed_mps', 'detect_threshold', 'measurement_timeout_s',
+                    'odom_timeout_s', 'velocity_timeout_s', 'max_plausible_speed_mps',
                     'default_measurement_sigma_mps', 'min_measurement_sigma_mps',
                     'cross_gate_sigma', 'cross_line_sigma_mps', 'off_line_sigma_mps')
         for name in positive:
@@ -124,8 +124,10 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f'{name} must be >= 0, got {value!r}')
-        if not 0 <= self.min_quality <= 255 or not 0 <= self.full_quality <= 255:
-            raise ValueError('min_quality and full_quality must lie in 0..255')
+        if not (0 <= self.quality_weight_zero_below <= 255
+                and 0 <= self.quality_weight_full_at <= 255):
+            raise ValueError('quality_weight_zero_below and quality_weight_full_at must lie in '
+                             '0..255')
         if self.odom_history < 2:
             raise ValueError('odom_history must be >= 2')
 
@@ -182,7 +184,7 @@ class SurfaceEstimate:
     raw_speed_var: float
     line_direction: np.ndarray  # (2,) unit direction of the belt in base_footprint (nan if
     odom_fresh: bool            # no robot pose)
-    line_fresh: bool            # an accepted over-line measurement is younger than max_age_s
+    line_fresh: bool            # an accepted over-line measurement within measurement_timeout_s
     line_age_s: float           # age of the newest accepted over-line measurement (inf: never)
 
 
@@ -437,14 +439,14 @@ class SurfaceVelocityEstimator:
 
     def _velocity_at(self, t):
         """Separate-source twist interpolated at t (held, not extrapolated, beyond the ends
-        for up to max_velocity_age_s): ``(vx, vy, wz, twist_cov)`` or None."""
+        for up to velocity_timeout_s): ``(vx, vy, wz, twist_cov)`` or None."""
         stamps, samples = self._vel_t, self._vel
         if not stamps:
             return None
         i = bisect.bisect_left(stamps, t)
         if i == len(stamps) or i == 0 or stamps[i] == t:
             j = min(i, len(stamps) - 1)
-            return samples[j] if abs(t - stamps[j]) <= self.config.max_velocity_age_s else None
+            return samples[j] if abs(t - stamps[j]) <= self.config.velocity_timeout_s else None
         t0, t1 = stamps[i - 1], stamps[i]
         a = (t - t0) / (t1 - t0)
         s0, s1 = samples[i - 1], samples[i]
@@ -455,8 +457,8 @@ class SurfaceVelocityEstimator:
         """Interpolated (or briefly extrapolated) robot state at t, or None.
 
         :return: ``(x, y, yaw, vx, vy, wz, twist_cov)`` or None when no pose lies within
-            ``max_odom_age_s`` of t (or, with ``velocity_from_odom=False``, no separate
-            velocity within ``max_velocity_age_s``).
+            ``odom_timeout_s`` of t (or, with ``velocity_from_odom=False``, no separate
+            velocity within ``velocity_timeout_s``).
         """
         state = self._odom_state_at(t)
         if state is None or self.config.velocity_from_odom:
@@ -468,7 +470,7 @@ class SurfaceVelocityEstimator:
         """Odometry state (pose and its twist) interpolated or briefly extrapolated at t."""
         if not self._odom_t:
             return None
-        max_age = self.config.max_odom_age_s
+        max_age = self.config.odom_timeout_s
         i = bisect.bisect_left(self._odom_t, t)
         if i == len(self._odom_t):
             t0 = self._odom_t[-1]
@@ -575,7 +577,8 @@ class SurfaceVelocityEstimator:
         ux, uy = float(v_rel[0]), float(v_rel[1])
         if not (math.isfinite(t) and math.isfinite(ux) and math.isfinite(uy)):
             return NOT_FINITE
-        weight = quality_weight(quality, cfg.min_quality, cfg.full_quality)
+        weight = quality_weight(quality, cfg.quality_weight_zero_below,
+                                cfg.quality_weight_full_at)
         if weight <= 0.0:
             return LOW_QUALITY
         cov_sensor = reading_covariance(cov, cfg.default_measurement_sigma_mps)
@@ -628,10 +631,10 @@ class SurfaceVelocityEstimator:
         moving = self.detector.moving
         speed = self.filter.speed if (moving or not cfg.gate_output_by_line_state) else 0.0
         # measurements wait for the separate velocity: their age counts from its newest stamp
-        # (whose own age robot_state_at bounds by max_velocity_age_s)
+        # (whose own age robot_state_at bounds by velocity_timeout_s)
         ref_t = t if cfg.velocity_from_odom or not self._vel_t else min(t, self._vel_t[-1])
         line_age = math.inf if self._last_used_t is None else ref_t - self._last_used_t
-        line_fresh = line_age <= cfg.max_age_s
+        line_fresh = line_age <= cfg.measurement_timeout_s
         robot = self.robot_state_at(t)
         velocity, covariance, direction = self._wheel_output(robot, speed, speed_var)
         if robot is None:
@@ -647,10 +650,10 @@ class SurfaceVelocityEstimator:
             odom_fresh=robot is not None, line_fresh=line_fresh, line_age_s=line_age)
 
     def _expire_deferred(self, t):
-        """Measurements that waited longer than max_velocity_age_s are lost (NO_ROBOT_STATE)."""
+        """Measurements that waited longer than velocity_timeout_s are lost (NO_ROBOT_STATE)."""
         if not self._deferred:
             return
-        oldest = t - self.config.max_velocity_age_s
+        oldest = t - self.config.velocity_timeout_s
         for name, stamp, *_ in self._deferred:
             if stamp < oldest:
                 self._reject(self.sensors[name], NO_ROBOT_STATE)

@@ -64,21 +64,22 @@ def steady_state_gain(q_step, r):
     return p / (p + r)
 
 
-def quality_weight(quality, min_quality, full_quality):
-    """Weight in [0, 1] of a measurement from the sensor's quality (0..255).
+def quality_weight(quality, zero_below, full_at):
+    """Weight in [0, 1] of a measurement from the sensor's quality (0..255): the estimator's
+    ``quality_weight_zero_below`` / ``quality_weight_full_at`` ramp.
 
-    ``quality < min_quality`` gives 0 (reject). Between ``min_quality`` and ``full_quality`` the
-    weight rises linearly from a tenth to 1; at or above ``full_quality`` it is 1. With
-    ``full_quality <= min_quality`` quality only gates (weight 1 above the gate). An unknown
-    quality (None) counts as full.
+    ``quality < zero_below`` gives 0 (reject). Between ``zero_below`` and ``full_at`` the weight
+    rises linearly from a tenth to 1; at or above ``full_at`` it is 1. With
+    ``full_at <= zero_below`` quality only gates (weight 1 above the gate). An unknown quality
+    (None) counts as full.
     """
     if quality is None:
         return 1.0
-    if quality < min_quality:
+    if quality < zero_below:
         return 0.0
-    if full_quality <= min_quality or quality >= full_quality:
+    if full_at <= zero_below or quality >= full_at:
         return 1.0
-    frac = (quality - min_quality) / float(full_quality - min_quality)
+    frac = (quality - zero_below) / float(full_at - zero_below)
     return 0.1 + 0.9 * frac
 
 
