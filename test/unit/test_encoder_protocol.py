@@ -86,6 +86,15 @@ class LineParserTest(unittest.TestCase):
             parser.feed(format_sample_line(seq, seq, 0))
         self.assertEqual(parser.stats.seq_gaps, 2)
 
+    def test_duplicated_line_is_a_repeat_not_65535_lost(self):
+        # found by the fault suite (test/fault): a duplicate counted (seq - seq - 1) % 65536
+        parser = EncoderLineParser()
+        for seq in (7, 8, 8, 9):
+            parser.feed(format_sample_line(seq, 1000 * seq, 0))
+        self.assertEqual(parser.stats.lines_ok, 4)
+        self.assertEqual(parser.stats.seq_gaps, 0)
+        self.assertEqual(parser.stats.seq_repeats, 1)
+
 
 class SpeedTest(unittest.TestCase):
     def make(self, **kw):

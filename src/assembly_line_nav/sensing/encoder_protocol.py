@@ -79,13 +79,15 @@ class LineStats:
     overlong_lines: int = 0
     garbage_bytes: int = 0
     seq_gaps: int = 0
+    seq_repeats: int = 0
 
 
 class EncoderLineParser:
     """Bytes in, :class:`EncoderSample` / :class:`EncoderBoot` out; never raises on bad input.
 
     Bytes before a ``$`` are garbage; a line longer than :data:`MAX_LINE_LEN` is dropped; a line
-    with a bad checksum or bad fields is counted and dropped. Sequence gaps are counted.
+    with a bad checksum or bad fields is counted and dropped. Sequence gaps are counted; a
+    repeated sequence number (a duplicated line) is counted as a repeat, not as a gap.
     """
 
     def __init__(self):
@@ -163,7 +165,9 @@ class EncoderLineParser:
         except ValueError:
             self.stats.malformed_lines += 1
             return None
-        if self._last_seq is not None:
+        if self._last_seq is not None and seq == self._last_seq:
+            self.stats.seq_repeats += 1   # a duplicated line loses nothing (not 65535 lines)
+        elif self._last_seq is not None:
             self.stats.seq_gaps += (seq - self._last_seq - 1) % SEQ_MODULUS
         self._last_seq = seq
         self.stats.lines_ok += 1
