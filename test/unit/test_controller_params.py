@@ -7,7 +7,9 @@ import yaml
 from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.control.controller_params import CONTROLLER_PARAMS, read_config
 from assembly_line_nav.control.undercarriage_controller import ControllerConfig
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ParamReader
+
+from . import refusals
 
 
 def shipped_config():
@@ -18,12 +20,8 @@ def shipped_config():
 
 class TestReadConfig(unittest.TestCase):
     def assert_refused(self, values, *fragments):
-        with self.assertRaises(ConfigError) as ctx:
-            read_config(ParamReader(values))
-        message = str(ctx.exception)
-        self.assertNotIn('\n', message)
-        for fragment in fragments:
-            self.assertIn(fragment, message)
+        return refusals.assert_refused(self, lambda: read_config(ParamReader(values)),
+                                       *fragments)
 
     def test_defaults_and_shipped_file_agree(self):
         self.assertEqual(read_config(ParamReader({})), read_config(ParamReader(shipped_config())))

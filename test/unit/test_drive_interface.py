@@ -1,4 +1,5 @@
 """WheelCommands -> joint-group vector, matched by name."""
+import functools
 import unittest
 
 import numpy as np
@@ -10,7 +11,9 @@ from assembly_line_nav.control.drive_interface import (
     joint_order,
 )
 from assembly_line_nav.nodes.wheel_command_bridge import read_config
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ParamReader
+
+from . import refusals
 
 
 class TestGroupVector(unittest.TestCase):
@@ -60,10 +63,11 @@ class TestBridgeConfig(unittest.TestCase):
                  ({'joints': self.JOINTS, 'timeout_s': 'abc'}, '~timeout_s'),
                  ({'joints': self.JOINTS, 'timout_s': 0.2}, '~timout_s')]
         for values, fragment in cases:
-            with self.assertRaisesRegex(ConfigError, fragment.replace('(', r'\(')):
-                self.read(values)
-        with self.assertRaisesRegex(ConfigError, '/d/joints must be a non-empty list'):
-            self.read({'joints_param': '/d/joints'}, {'/d/joints': 'fl'})
+            with self.subTest(values=values):
+                refusals.assert_refused(self, functools.partial(self.read, values), fragment)
+        refusals.assert_refused(
+            self, lambda: self.read({'joints_param': '/d/joints'}, {'/d/joints': 'fl'}),
+            '/d/joints must be a non-empty list')
         self.assertEqual(joint_order(['a', 'b'], '~joints'), ['a', 'b'])
 
 

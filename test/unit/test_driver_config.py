@@ -4,12 +4,14 @@ import math
 import unittest
 
 from assembly_line_nav.common.robot_geometry import default_urdf_path
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ParamReader
 from assembly_line_nav.sensing.driver_config import (
     mount_height_from_description,
     read_encoder_config,
     read_px4flow_config,
 )
+
+from . import refusals
 
 with open(default_urdf_path(), encoding="utf-8") as _f:
     URDF = _f.read()
@@ -25,13 +27,7 @@ def encoder(**params):
 
 class Px4FlowConfigTest(unittest.TestCase):
     def refused(self, name, value, *words):
-        with self.assertRaises(ConfigError) as ctx:
-            px4flow(**{name: value})
-        text = str(ctx.exception)
-        self.assertIn(name, text)
-        for word in words:
-            self.assertIn(word, text)
-        return text
+        return refusals.assert_refused(self, lambda: px4flow(**{name: value}), name, *words)
 
     def test_defaults_and_the_height_from_the_robot_description(self):
         cfg = px4flow()
@@ -51,12 +47,12 @@ class Px4FlowConfigTest(unittest.TestCase):
                                              None).flow.mount_height_m, 0.2)
 
     def test_no_description_and_no_override_is_an_error(self):
-        with self.assertRaises(ConfigError) as ctx:
-            read_px4flow_config(ParamReader({}), "optic_fl", None)
-        self.assertIn("robot_description", str(ctx.exception))
-        with self.assertRaises(ConfigError) as ctx:
-            read_px4flow_config(ParamReader({"frame_id": "optic_xx"}), "optic_fl", URDF)
-        self.assertIn("optic_xx", str(ctx.exception))
+        refusals.assert_refused(
+            self, lambda: read_px4flow_config(ParamReader({}), "optic_fl", None),
+            "robot_description")
+        refusals.assert_refused(
+            self, lambda: read_px4flow_config(ParamReader({"frame_id": "optic_xx"}), "optic_fl",
+                                              URDF), "optic_xx")
 
     def test_the_issue_10_holes_are_refused(self):
         self.refused("mount_height_m", True, "True")            # was 1.0 m: velocity x5.4
@@ -81,16 +77,17 @@ class Px4FlowConfigTest(unittest.TestCase):
     def test_focal_length_forms(self):
         self.assertAlmostEqual(px4flow(focal_length_mm=12.0,
                                        pixel_size_um=24.0).flow.focal_length_px, 500.0)
-        with self.assertRaises(ConfigError):
-            px4flow(focal_length_mm=12.0)
-        with self.assertRaises(ConfigError):
-            px4flow(focal_length_px=500.0, focal_length_mm=12.0, pixel_size_um=24.0)
+        refusals.assert_refused(self, lambda: px4flow(focal_length_mm=12.0),
+                                "~focal_length_mm", "~pixel_size_um", "together")
+        refusals.assert_refused(
+            self, lambda: px4flow(focal_length_px=500.0, focal_length_mm=12.0,
+                                  pixel_size_um=24.0), "~focal_length_px", "not both")
 
     def test_unknown_names_are_refused(self):
         text = self.refused("mount_hieght_m", 0.2, "unknown")
         self.assertIn("mount_height_m", text)   # the known names are listed
-        with self.assertRaises(ConfigError):
-            px4flow(link={"baud": 9600})
+        refusals.assert_refused(self, lambda: px4flow(link={"baud": 9600}), "unknown",
+                                "~link/baud")
 
     def test_the_shipped_config_file_is_accepted(self):
         import os
@@ -107,12 +104,7 @@ class Px4FlowConfigTest(unittest.TestCase):
 
 class EncoderConfigTest(unittest.TestCase):
     def refused(self, name, value, *words):
-        with self.assertRaises(ConfigError) as ctx:
-            encoder(**{name: value})
-        text = str(ctx.exception)
-        self.assertIn(name, text)
-        for word in words:
-            self.assertIn(word, text)
+        return refusals.assert_refused(self, lambda: encoder(**{name: value}), name, *words)
 
     def test_defaults(self):
         cfg = encoder()

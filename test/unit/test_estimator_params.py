@@ -6,7 +6,7 @@ import unittest
 
 from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, default_urdf_path
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ParamReader
 from assembly_line_nav.sensing.estimator_params import (
     DEFAULT_ODOM_TOPIC,
     DEFAULT_VELOCITY_TOPIC,
@@ -14,6 +14,8 @@ from assembly_line_nav.sensing.estimator_params import (
 )
 from assembly_line_nav.sensing.surface_estimation import EstimatorConfig
 from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
+
+from . import refusals
 
 HALL = os.path.join(SOURCE_DIR, 'config', 'worlds', 'assembly_hall.yaml')
 with open(default_urdf_path(), encoding='utf-8') as _f:
@@ -51,12 +53,7 @@ class Defaults(unittest.TestCase):
 
 class Refusals(unittest.TestCase):
     def assert_refused(self, name, urdf=URDF, **values):
-        with self.assertRaises(ConfigError) as ctx:
-            read(urdf=urdf, **values)
-        message = str(ctx.exception)
-        self.assertIn(name, message)
-        self.assertNotIn('\n', message)
-        return message
+        return refusals.assert_refused(self, lambda: read(urdf=urdf, **values), name)
 
     def test_unknown_top_level_keys(self):
         message = self.assert_refused('~measurement_timout_s', measurement_timout_s=0.3)
@@ -95,9 +92,7 @@ class Refusals(unittest.TestCase):
         self.assertIn("'optic_xx'", self.assert_refused('~sensors', sensors=['optic_xx']))
 
     def test_world_file_missing_unreadable_not_yaml_or_not_a_world(self):
-        with self.assertRaises(ConfigError) as ctx:
-            read_config(ParamReader({}), URDF)
-        self.assertIn('~world_file', str(ctx.exception))
+        refusals.assert_refused(self, lambda: read_config(ParamReader({}), URDF), '~world_file')
         tmp = tempfile.mkdtemp()
         contents = {'broken.yaml': b'line: {center: [0, 0]\n  length: [40\n',
                     'binary.yaml': bytes(range(256)),

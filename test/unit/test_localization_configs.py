@@ -14,17 +14,14 @@ from assembly_line_nav.localization.scan_matcher_config import read_config as re
 from assembly_line_nav.localization.scan_matching import MatcherConfig
 from assembly_line_nav.localization.startup_files import load_saved_map, load_world
 from assembly_line_nav.nodes import localization_fusion, localization_recorder, odometry
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ParamReader
+
+from . import refusals
 
 
 class RefusalCase(unittest.TestCase):
     def assert_refused(self, read, values, *words):
-        with self.assertRaises(ConfigError) as ctx:
-            read(ParamReader(values))
-        message = str(ctx.exception)
-        self.assertNotIn('\n', message)
-        for word in words:
-            self.assertIn(word, message)
+        return refusals.assert_refused(self, lambda: read(ParamReader(values)), *words)
 
 
 class TestOdometryConfig(RefusalCase):

@@ -1,23 +1,31 @@
 """Start-up configuration of the small nodes: read from a plain dict, no master needed."""
+import functools
 import unittest
 
 from assembly_line_nav.nodes import experiment_recorder, preflight, rviz_markers
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ParamReader
+
+from . import refusals
+
+
+def refused(test, read, values, *fragments):
+    """``read(ParamReader(values))`` is refused with one line naming the parameter."""
+    return refusals.assert_refused(test, functools.partial(read, ParamReader(values)),
+                                   *fragments)
 
 
 class TestRvizMarkersConfig(unittest.TestCase):
     def test_defaults_and_required(self):
         self.assertEqual(rviz_markers.read_config(ParamReader({'world_file': 'w.yaml'})),
                          ('w.yaml', 3.0))
-        with self.assertRaises(ConfigError):
-            rviz_markers.read_config(ParamReader({}))
+        refused(self, rviz_markers.read_config, {}, '~world_file', 'required')
 
     def test_bad_values_and_unknown_keys(self):
-        for bad in ({'world_file': 'w.yaml', 'arrow_scale_s': -1.0},
-                    {'world_file': 'w.yaml', 'arrow_scale_s': True},
-                    {'world_file': 'w.yaml', 'arow_scale_s': 2.0}):
-            with self.assertRaises(ConfigError):
-                rviz_markers.read_config(ParamReader(bad))
+        for bad, words in (({'arrow_scale_s': -1.0}, ('~arrow_scale_s', '> 0')),
+                           ({'arrow_scale_s': True}, ('~arrow_scale_s', 'True')),
+                           ({'arow_scale_s': 2.0}, ('unknown', '~arow_scale_s'))):
+            with self.subTest(bad=bad):
+                refused(self, rviz_markers.read_config, dict(bad, world_file='w.yaml'), *words)
 
 
 class TestPreflightConfig(unittest.TestCase):
@@ -30,11 +38,14 @@ class TestPreflightConfig(unittest.TestCase):
         self.assertEqual(len(frames), 1)
 
     def test_refusals(self):
-        for bad in ({'duration_s': 0.0, 'joint_states_topic': ''},
-                    {'duration_s': float('nan'), 'joint_states_topic': ''},
-                    {'duration': 3.0, 'joint_states_topic': ''}):
-            with self.assertRaises(ConfigError):
-                preflight.read_config(ParamReader(bad), '')
+        def read(params):
+            return preflight.read_config(params, '')
+
+        for bad, words in (({'duration_s': 0.0}, ('~duration_s', '> 0')),
+                           ({'duration_s': float('nan')}, ('~duration_s', 'nan')),
+                           ({'duration': 3.0}, ('unknown', '~duration '))):
+            with self.subTest(bad=bad):
+                refused(self, read, dict(bad, joint_states_topic=''), *words)
 
 
 class TestRecorderConfig(unittest.TestCase):
@@ -47,12 +58,14 @@ class TestRecorderConfig(unittest.TestCase):
         self.assertEqual(cfg['optic_sensors'], ['optic_fl'])
 
     def test_refusals(self):
-        for bad in ({'output': '/tmp/x.npz'},
-                    {'duration': -1, 'output': '/tmp/x.npz'},
-                    {'duration': 6, 'output': '/tmp/x.npz', 'optic_sensors': ['/optic_fl']},
-                    {'duration': 6, 'output': '/tmp/x.npz', 'wall_timout': 3}):
-            with self.assertRaises(ConfigError):
-                experiment_recorder.read_config(ParamReader(bad))
+        for bad, words in (({}, ('~duration', 'required')),
+                           ({'duration': -1}, ('~duration', '> 0')),
+                           ({'duration': 6, 'optic_sensors': ['/optic_fl']},
+                            ('~optic_sensors', 'leading slash')),
+                           ({'duration': 6, 'wall_timout': 3}, ('unknown', '~wall_timout'))):
+            with self.subTest(bad=bad):
+                refused(self, experiment_recorder.read_config, dict(bad, output='/tmp/x.npz'),
+                        *words)
 
 
 if __name__ == '__main__':

@@ -17,7 +17,9 @@ from assembly_line_nav.control.path_following import (
     PathError,
     PathFollower,
 )
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ParamReader
+
+from . import refusals
 
 
 def integrate(follower, pose, t_end, dt=0.02, disturbance=(0.0, 0.0)):
@@ -177,11 +179,7 @@ class TestFollowerParams(unittest.TestCase):
         return read_config(ParamReader(values, ignore=IGNORED))
 
     def assert_refused(self, values, *fragments):
-        with self.assertRaises(ConfigError) as ctx:
-            self.read(values)
-        for fragment in fragments:
-            self.assertIn(fragment, str(ctx.exception))
-        self.assertNotIn('\n', str(ctx.exception))
+        return refusals.assert_refused(self, lambda: self.read(values), *fragments)
 
     def test_shipped_file_and_defaults(self):
         with open(os.path.join(SOURCE_DIR, 'config', 'path_follower.yaml'),

@@ -11,6 +11,8 @@ from assembly_line_nav.ros.preflight import (
     single_parent_result,
 )
 
+from . import refusals
+
 CHECK = ControllerCheck('/base', ('joint_state_controller', 'wheel_velocity_controller'),
                         ('twist_controller', 'odometry_controller'))
 
@@ -65,9 +67,10 @@ class TestConfig(unittest.TestCase):
         duration, topics, frames, joints_topic, joints = config
         self.assertEqual(config.single_parent, ('base_footprint',))
         self.assertEqual(config.controllers.namespace, '/base')
-        with self.assertRaisesRegex(ConfigError, 'controlers'):
-            read_config(ParamReader({'joint_states_topic': '',
-                                     'controlers': {'namespace': '/base'}}), '')
+        refusals.assert_refused(
+            self, lambda: read_config(ParamReader({'joint_states_topic': '',
+                                                   'controlers': {'namespace': '/base'}}), ''),
+            'unknown', '~controlers/namespace')
         with self.assertRaises(PreflightConfigError):
             read_config(ParamReader({'joint_states_topic': '',
                                      'single_parent_frames': ['/base_footprint']}), '')

@@ -16,7 +16,9 @@ from assembly_line_nav.common.se2 import (
     yaw_from_quaternion,
 )
 from assembly_line_nav.ros.conversions import diagnostic_array, quaternion_msg, rotation_of, yaw_of
-from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, coerce
+from assembly_line_nav.ros.params import REQUIRED, ParamReader, coerce
+
+from . import refusals
 
 
 def rospy_time(seconds):
@@ -65,11 +67,8 @@ class TestSE2(unittest.TestCase):
 
 class TestCoerce(unittest.TestCase):
     def assert_refused(self, value, kind, **checks):
-        with self.assertRaises(ConfigError) as ctx:
-            coerce('group/name', value, kind, **checks)
-        self.assertIn('~group/name', str(ctx.exception))
-        self.assertNotIn('\n', str(ctx.exception))
-        return str(ctx.exception)
+        return refusals.assert_refused(self, lambda: coerce('group/name', value, kind, **checks),
+                                       '~group/name')
 
     def test_bool_is_strict(self):
         self.assertIs(coerce('b', False, bool), False)
@@ -108,18 +107,14 @@ class TestParamReader(unittest.TestCase):
         self.assertEqual(p.get('limits/max_linear_speed', 1.2, float), 0.3)
         self.assertEqual(p.get('limits/max_angular_speed', 1.5, float), 1.5)
         self.assertIs(p.get('compensate', True, bool), True)
-        with self.assertRaises(ConfigError) as ctx:
-            p.get('port', REQUIRED, str)
-        self.assertIn('~port is required', str(ctx.exception))
+        refusals.assert_refused(self, lambda: p.get('port', REQUIRED, str), '~port is required')
         p.check_unknown()
 
     def test_mistyped_group_is_unknown(self):
         p = ParamReader({'limts': {'max_linear_speed': 0.3}, 'compensate': True})
         p.get('limits/max_linear_speed', 1.2, float)
         p.get('compensate', True, bool)
-        with self.assertRaises(ConfigError) as ctx:
-            p.check_unknown()
-        self.assertIn('~limts/max_linear_speed', str(ctx.exception))
+        refusals.assert_refused(self, p.check_unknown, 'unknown', '~limts/max_linear_speed')
 
     def test_a_group_read_whole_covers_its_keys(self):
         p = ParamReader({'faults': {'a': 1, 'b': {'c': 2}}, 'empty': {}}, ignore=('extra',))
@@ -127,8 +122,7 @@ class TestParamReader(unittest.TestCase):
         p.check_unknown()
 
     def test_not_a_mapping(self):
-        with self.assertRaises(ConfigError):
-            ParamReader(5)
+        refusals.assert_refused(self, lambda: ParamReader(5), 'mapping', '5')
 
 
 if __name__ == '__main__':

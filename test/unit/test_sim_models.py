@@ -1,4 +1,5 @@
 """line_sim's encoder and motor models and its parameter checking."""
+import functools
 import math
 import os
 import shutil
@@ -9,12 +10,13 @@ import numpy as np
 import yaml
 
 from assembly_line_nav.common.package_paths import SOURCE_DIR
-from assembly_line_nav.ros.params import ConfigError
 from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 from assembly_line_nav.sim.encoder_model import EncoderModel, EncoderSpec, quantize
 from assembly_line_nav.sim.line_simulation import DRIVE_COUNTS_PER_REV
 from assembly_line_nav.sim.motor_models import MotorCommandError, VelocityServoBank
 from assembly_line_nav.sim.sim_params import settings_from_params
+
+from . import refusals
 
 
 class ModelsTest(unittest.TestCase):
@@ -117,19 +119,17 @@ class SettingsTest(unittest.TestCase):
     def test_bad_settings_say_what_to_fix(self):
         for params, fragment in BAD_SETTINGS:
             with self.subTest(params=params):
-                with self.assertRaises(ConfigError) as caught:
-                    self.settings(**params)
-                message = str(caught.exception)
-                self.assertIn(fragment, message)
-                self.assertEqual(len(message.splitlines()), 1, message)
+                refusals.assert_refused(self, functools.partial(self.settings, **params),
+                                        fragment)
 
     def test_inline_world_keys_are_checked(self):
         world = {'line': {'center': [0, 0], 'length': 10, 'width': 1}, 'walls': []}
         s = settings_from_params({'world': world})
         self.assertEqual(s.world, world)
-        with self.assertRaisesRegex(ConfigError, r'~world/line/lenght'):
-            settings_from_params({'world': {'line': {'center': [0, 0], 'lenght': 10,
-                                                     'width': 1}}})
+        refusals.assert_refused(
+            self, lambda: settings_from_params({'world': {'line': {'center': [0, 0],
+                                                                   'lenght': 10, 'width': 1}}}),
+            '~world/line/lenght')
 
 
 BAD_SETTINGS = [
