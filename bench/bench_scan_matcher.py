@@ -30,7 +30,7 @@ from assembly_line_nav.localization.velocity_filter import VelocityFilter
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
 BEAMS = (-math.radians(135), math.radians(0.5), 541)
-PAIRS = 400
+PAIRS = int(os.environ.get("PAIRS", 400))
 
 
 def stats(name, samples):

@@ -28,7 +28,8 @@ class TestInterpolation(unittest.TestCase):
         centres = lvl.cell_centers(rows, cols)
         m, _, valid = lvl.interpolate(centres)
         self.assertTrue(valid.all())
-        np.testing.assert_allclose(m, lvl.snapshot.prob[rows, cols], atol=1e-12)
+        # the interpolation table is float32: M to ~1e-7
+        np.testing.assert_allclose(m, lvl.snapshot.prob[rows, cols], atol=1e-6)
 
     def test_gradient_matches_finite_differences(self):
         for smoothing in (0.0, 1.0):
@@ -59,7 +60,7 @@ class TestInterpolation(unittest.TestCase):
         _, grad, _ = lvl.interpolate(p)
         prob = lvl.snapshot.prob
         expected_dx = (prob[10, 11] - prob[10, 10]) / 0.1   # y factor 1 on row 10
-        self.assertAlmostEqual(grad[0, 0], expected_dx, places=9)
+        self.assertAlmostEqual(grad[0, 0], expected_dx, places=5)   # float32 table
 
     def test_outside_is_invalid(self):
         lvl = random_grid().finest

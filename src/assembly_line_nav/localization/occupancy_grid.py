@@ -69,6 +69,38 @@ class LevelSnapshot:
     known_free: np.ndarray   # (rows, cols) bool: observed free and clear of occupied cells
     version: int
     prob_smooth: np.ndarray = None   # M blurred for the degeneracy analysis (None: not kept)
+    table: np.ndarray = None         # bilinear_table(prob), what interpolation reads
+    table_smooth: np.ndarray = None  # bilinear_table(prob_smooth)
+
+
+#: Columns of a :func:`bilinear_table` row: M = a + b fx + c fy + d fx fy inside a square of
+#: four cell centres, and 1 for a square inside the grid (0 for the neutral border ring).
+TABLE_COLUMNS = ('a', 'b', 'c', 'd', 'inside')
+
+
+def bilinear_table(field):
+    """Bilinear coefficients of every square of four neighbouring cell centres of ``field``
+    (rows, cols), with a ring of neutral squares around (M = 0.5, gradient 0, not inside).
+
+    Row ``(i + 1) * (cols + 1) + (j + 1)`` of the (rows + 1) * (cols + 1) x 5 result belongs to
+    the square whose lower-left centre is cell (row i, col j); one gather per point then gives
+    all four corners (interpolation is the matcher's inner loop). float32: the probabilities
+    need no more, and the table stays about 20 bytes per cell.
+    """
+    rows, cols = field.shape
+    m00, m10 = field[:-1, :-1], field[:-1, 1:]
+    m01, m11 = field[1:, :-1], field[1:, 1:]
+    table = np.zeros((rows + 1, cols + 1, len(TABLE_COLUMNS)), dtype=np.float32)
+    table[..., 0] = 0.5
+    inner = table[1:rows, 1:cols]
+    inner[..., 0] = m00
+    inner[..., 1] = m10 - m00
+    inner[..., 2] = m01 - m00
+    inner[..., 3] = m11 - m10 - m01 + m00
+    inner[..., 4] = 1.0
+    table = table.reshape(-1, len(TABLE_COLUMNS))
+    table.setflags(write=False)
+    return table
 
 
 class GridLevel:
@@ -83,6 +115,10 @@ class GridLevel:
         self.smoothing_sigma_cells = float(smoothing_sigma_cells)
         self.analysis_sigma_cells = float(analysis_sigma_cells)
         self.log_odds = np.zeros(self.shape, dtype=np.float32)
+        # interpolation constants (cell_coordinates, interpolate_cells)
+        self._inv_resolution = 1.0 / self.resolution
+        self._table_offset = (self.origin / self.resolution - 0.5).tolist()
+        self._table_bounds = np.array([[self.shape[1]], [self.shape[0]]], dtype=float)
         self._version = 0
         self.snapshot = None
         self.refresh()
@@ -104,29 +140,45 @@ class GridLevel:
         ``smooth`` reads the blurred copy kept for the degeneracy analysis (if any).
         Returns ``(values (N,), gradient (N, 2), valid (N,) bool)``.
         """
+        p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        values, gu, gv, valid = self.interpolate_cells(self.cell_coordinates(p.T), snapshot,
+                                                       smooth)
+        return values, np.stack([gu, gv], axis=-1) / self.resolution, valid
+
+    def cell_coordinates(self, xy, shift_xy=(0.0, 0.0)):
+        """Continuous table coordinates (2, N) of map points ``xy + shift_xy`` (``xy`` (2, N)):
+        the integer part is the :func:`bilinear_table` square (border ring included), the rest
+        the fraction."""
+        uv = xy * self._inv_resolution
+        uv[0] += shift_xy[0] * self._inv_resolution - self._table_offset[0]
+        uv[1] += shift_xy[1] * self._inv_resolution - self._table_offset[1]
+        return uv
+
+    def interpolate_cells(self, uv, snapshot=None, smooth=False, need_valid=True):
+        """Bilinear M at table coordinates ``uv`` (2, N) (:meth:`cell_coordinates`; modified
+        in place), with its gradient per *cell* (dM/du, dM/dv: divide by the resolution for
+        per metre) and the validity mask (None unless ``need_valid``). One gather from the
+        snapshot's :func:`bilinear_table`; ufuncs in place: the matcher's inner loop."""
         snap = snapshot or self.snapshot
-        field = snap.prob_smooth if smooth and snap.prob_smooth is not None else snap.prob
-        uv = self.world_to_cell(points_xy)
-        rows, cols = self.shape
-        i0 = np.floor(uv).astype(np.int64)
-        valid = ((i0[:, 0] >= 0) & (i0[:, 0] < cols - 1)
-                 & (i0[:, 1] >= 0) & (i0[:, 1] < rows - 1))
-        i0c = np.where(valid[:, None], i0, 0)
-        fx = np.where(valid, uv[:, 0] - i0c[:, 0], 0.0)
-        fy = np.where(valid, uv[:, 1] - i0c[:, 1], 0.0)
-        flat = field.reshape(-1)
-        base = i0c[:, 1] * cols + i0c[:, 0]
-        m00 = flat[base]
-        m10 = flat[base + 1]
-        m01 = flat[base + cols]
-        m11 = flat[base + cols + 1]
-        gx, gy = 1.0 - fx, 1.0 - fy
-        values = gy * (gx * m00 + fx * m10) + fy * (gx * m01 + fx * m11)
-        dmdx = (gy * (m10 - m00) + fy * (m11 - m01)) / self.resolution
-        dmdy = (gx * (m01 - m00) + fx * (m11 - m10)) / self.resolution
-        values = np.where(valid, values, 0.5)
-        grad = np.stack([np.where(valid, dmdx, 0.0), np.where(valid, dmdy, 0.0)], axis=-1)
-        return values, grad, valid
+        table = snap.table_smooth if smooth and snap.table_smooth is not None else snap.table
+        cols = self.shape[1]
+        square = np.floor(uv)
+        np.maximum(square, 0.0, out=square)
+        np.minimum(square, self._table_bounds, out=square)
+        uv -= square                                   # now the fractions (fx, fy)
+        fx, fy = uv
+        index = square[1] * (cols + 1)
+        index += square[0]
+        coef = table.take(index.astype(np.intp), axis=0).T
+        a, b, c, d = coef[0], coef[1], coef[2], coef[3]
+        dv = d * fx
+        dv += c                                        # dM/dv = c + d fx
+        values = b * fx
+        values += a
+        values += dv * fy
+        du = d * fy
+        du += b                                        # dM/du = b + d fy
+        return values, du, dv, (coef[4] > 0) if need_valid else None
 
     def cell_indices(self, points_xy):
         """Integer (row, col) of the cells holding map points (N, 2) and an inside mask."""
@@ -164,8 +216,10 @@ class GridLevel:
         if self.analysis_sigma_cells > 0:
             smooth = ndimage.gaussian_filter(prob, self.analysis_sigma_cells, mode='nearest')
         self._version += 1
-        self.snapshot = LevelSnapshot(prob=prob, known_free=known_free, version=self._version,
-                                      prob_smooth=smooth)
+        self.snapshot = LevelSnapshot(
+            prob=prob, known_free=known_free, version=self._version, prob_smooth=smooth,
+            table=bilinear_table(prob),
+            table_smooth=None if smooth is None else bilinear_table(smooth))
 
     def update(self, origins_xy, endpoints_xy, ray_origin_index, refresh=True):
         """Integrate rays: cells traversed get the free update, end cells the occupied one.

@@ -59,6 +59,11 @@ class MatcherConfig:
     poor_inlier_ratio: float = 0.5
     poor_match_std_m: float = 0.5
     poor_match_std_rad: float = 0.26
+    # tracking: while the prior is the velocity filter's prediction (at most tracking_max_gap_s
+    # old) from a good match, match on the finest tracking_levels levels only; a failed or
+    # poor result is matched again on the whole pyramid (0: always the whole pyramid)
+    tracking_levels: int = 1
+    tracking_max_gap_s: float = 0.1
 
     def __post_init__(self):
         if not self.iterations or any(int(n) < 1 for n in self.iterations):
@@ -80,6 +85,13 @@ class MatcherConfig:
             raise MatcherConfigError('poor_inlier_ratio must be in [0, 1)')
         if not (self.poor_match_std_m > 0 and self.poor_match_std_rad > 0):
             raise MatcherConfigError('poor_match_std_m and poor_match_std_rad must be > 0')
+        if isinstance(self.tracking_levels, bool) or not isinstance(self.tracking_levels, int) \
+                or self.tracking_levels < 0:
+            raise MatcherConfigError(f'tracking_levels must be an integer >= 0, got '
+                                     f'{self.tracking_levels!r}')
+        if not self.tracking_max_gap_s > 0:
+            raise MatcherConfigError(f'tracking_max_gap_s must be > 0, got '
+                                     f'{self.tracking_max_gap_s}')
 
     @classmethod
     def from_dict(cls, cfg):
@@ -124,9 +136,12 @@ class MatchResult:
 
 def robust_weights(residual, loss, scale):
     """IRLS weights of the robust loss for residuals (N,)."""
-    r = np.abs(residual)
     if loss == 'cauchy':
-        return 1.0 / (1.0 + (r / scale) ** 2)
+        w = residual * (1.0 / scale)
+        w *= w
+        w += 1.0
+        return np.reciprocal(w, out=w)
+    r = np.abs(residual)
     if loss == 'huber':
         return np.where(r <= scale, 1.0, scale / np.maximum(r, 1e-12))
     return np.ones_like(r)
@@ -190,15 +205,36 @@ def analyse_information(hessian, length_scale, ratio):
     return lam, vec, strong
 
 
-def _normal_equations(level, snap, pose, pts, base_w, cfg, smooth=False):
-    s = transform_points(pose, pts)
-    m, g, valid = level.interpolate(s, snap, smooth=smooth)
+def _normal_equations(level, snap, pose, pts, base_w, cfg, smooth=False, need_valid=False):
+    """Gauss-Newton normal equations (H, g) at ``pose`` on one level of the points ``pts``
+    ((2, N) x and y rows, base_footprint), with the residuals, the weights (0 where invalid
+    only if ``need_valid``) and the validity mask (None unless ``need_valid``). The Jacobian is
+    taken per cell and scaled to metres on the 3 x 3 result (fewer array operations)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    rot = np.dot(((c, -s), (s, c)), pts)      # the points rotated into map, before the shift
+    uv = level.cell_coordinates(rot, pose[:2])
+    m, gu, gv, valid = level.interpolate_cells(uv, snap, smooth, need_valid)
     r = 1.0 - m
-    w = base_w * valid * robust_weights(r, cfg.robust_loss, cfg.robust_scale)
-    j3 = -g[:, 0] * (s[:, 1] - pose[1]) + g[:, 1] * (s[:, 0] - pose[0])
-    jac = np.stack([g[:, 0], g[:, 1], j3], axis=-1)
-    jw = jac * w[:, None]
-    return jw.T @ jac, jw.T @ r, r, w, valid
+    w = robust_weights(r, cfg.robust_loss, cfg.robust_scale)
+    w *= base_w
+    if need_valid:
+        w *= valid
+    jac = np.empty((3, len(r)))
+    jac[0] = gu
+    jac[1] = gv
+    np.multiply(gv, rot[0], out=jac[2])       # dM/dyaw = gv * rx - gu * ry (per cell)
+    jac[2] -= gu * rot[1]
+    jw = jac * w
+    h, g = jw @ jac.T, jw @ r
+    inv = 1.0 / level.resolution              # the Jacobian per cell -> per metre
+    h *= inv * inv
+    g *= inv
+    return h, g, r, w, valid
+
+
+def _rows(points):
+    """Points (N, 2) as contiguous (2, N) x and y rows (what :func:`_normal_equations` takes)."""
+    return np.ascontiguousarray(np.reshape(points, (-1, 2)).T)
 
 
 def _scales(length):
@@ -215,28 +251,37 @@ def _remove_weak(delta, weak, length):
     return ds * d
 
 
-def _constrained_step(hessian, gradient, cfg, length, weak):
-    lam, vec, strong = analyse_information(hessian, length, cfg.degeneracy_ratio)
-    if lam[-1] <= 0:
-        return np.zeros(3)
-    d = _scales(length)
-    bs = gradient * d
-    coeff = np.where(strong, (vec.T @ bs) / np.where(strong, lam, 1.0), 0.0)
-    step = _remove_weak(d * (vec @ coeff), weak, length)
+def _constrained_step(hessian, gradient, cfg, length, weak, well_posed=False):
+    """The clamped Gauss-Newton step and whether every direction was strong (no weak ones
+    given, none of H's below ``degeneracy_ratio``). ``well_posed`` (the level's first step
+    found it so) skips the eigen-analysis: then the step is ``H^-1 g`` itself, which is what
+    the analysis gives when every direction is strong."""
+    if well_posed:
+        step, strong_all = np.linalg.solve(hessian, gradient), True
+    else:
+        lam, vec, strong = analyse_information(hessian, length, cfg.degeneracy_ratio)
+        if lam[-1] <= 0:
+            return np.zeros(3), False
+        d = _scales(length)
+        bs = gradient * d
+        coeff = np.where(strong, (vec.T @ bs) / np.where(strong, lam, 1.0), 0.0)
+        step = _remove_weak(d * (vec @ coeff), weak, length)
+        strong_all = bool(strong.all()) and weak.shape[1] == 0
     trans = math.hypot(step[0], step[1])
     scale = 1.0
     if trans > cfg.max_step_m:
         scale = cfg.max_step_m / trans
     if abs(step[2]) * scale > cfg.max_step_rad:
         scale = cfg.max_step_rad / abs(step[2])
-    return step * scale
+    return step * scale, strong_all
 
 
-def weak_directions(grid, pts, pose, base_w, cfg, length):
+def weak_directions(grid, rows, pose, base_w, cfg, length):
     """Directions (scaled, columns (3, K)) the scan constrains poorly at ``pose``, judged on the
-    finest level's blurred copy, and the eigenvalues of that analysis."""
+    finest level's blurred copy, and the eigenvalues of that analysis. ``rows``: the points as
+    (2, N) x and y rows (:func:`_rows`)."""
     level = grid.finest
-    h = _normal_equations(level, level.snapshot, pose, pts, base_w, cfg, smooth=True)[0]
+    h = _normal_equations(level, level.snapshot, pose, rows, base_w, cfg, smooth=True)[0]
     lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
     return vec[:, ~strong], lam
 
@@ -258,12 +303,16 @@ def reject_points(points_map, grid, cfg, zones=()):
     return w, over_line, free
 
 
-def match_points(grid, points, prior_pose, cfg=None, zones=()):
+def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None):
     """Match endpoints ``points`` (N, 2, base_footprint at the match stamp) against ``grid``.
 
     :param prior_pose: (x, y, yaw) start estimate in map.
     :param zones: objects with ``contains(points_xy, margin)`` (the line): points over them are
         rejected.
+    :param levels: match on the finest this many levels only (None: all, coarse to fine). A
+        prior within a cell of the pose needs no coarse level: those only bring a far prior
+        into the finest level's reach, and their blocky maps pull a near one off by
+        millimetres that the finest level then walks back.
     :return: :class:`MatchResult`; ``map_mask`` marks the points that may be written into the
         map (matched or new, never over the line or in known free space). Along weak
         directions the result keeps the prior.
@@ -274,25 +323,28 @@ def match_points(grid, points, prior_pose, cfg=None, zones=()):
     pose = prior.copy()
     base_w, over_line, free = reject_points(transform_points(pose, pts), grid, cfg, zones)
     length = lever_arm(pts, base_w)
-    weak, _ = weak_directions(grid, pts, pose, base_w, cfg, length)
+    rows = _rows(pts)
+    weak, _ = weak_directions(grid, rows, pose, base_w, cfg, length)
     n_levels = len(grid.levels)
     iters = list(cfg.iterations)[-n_levels:]
     iters = [iters[0]] * (n_levels - len(iters)) + iters
     total_iter = 0
-    for level_index in range(n_levels - 1, -1, -1):
+    first = n_levels if levels is None else max(1, min(int(levels), n_levels))
+    for level_index in range(first - 1, -1, -1):
         level = grid.levels[level_index]
         snap = level.snapshot
+        well_posed = False          # the level's first step analyses H; later ones reuse it
         for _ in range(iters[n_levels - 1 - level_index]):
-            h, b, _, _, _ = _normal_equations(level, snap, pose, pts, base_w, cfg)
+            h, b = _normal_equations(level, snap, pose, rows, base_w, cfg)[:2]
             total_iter += 1
             if h[0, 0] <= 0 or h[1, 1] <= 0:
                 break
-            step = _constrained_step(h, b, cfg, length, weak)
+            step, well_posed = _constrained_step(h, b, cfg, length, weak, well_posed)
             pose = pose + step
             pose[2] = wrap(pose[2])
             if math.hypot(step[0], step[1]) < cfg.converge_m and abs(step[2]) < cfg.converge_rad:
                 break
-    weak, lam_analysis = weak_directions(grid, pts, pose, base_w, cfg, length)
+    weak, lam_analysis = weak_directions(grid, rows, pose, base_w, cfg, length)
     if weak.shape[1]:
         delta = pose - prior
         delta[2] = wrap(delta[2])
@@ -305,7 +357,8 @@ def match_points(grid, points, prior_pose, cfg=None, zones=()):
 def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones, length,
             weak, lam_analysis):
     level = grid.finest
-    h, b, r, w, valid = _normal_equations(level, level.snapshot, pose, pts, base_w, cfg)
+    h, b, r, w, valid = _normal_equations(level, level.snapshot, pose, _rows(pts), base_w, cfg,
+                                          need_valid=True)
     inlier = valid & (base_w > 0) & (r < cfg.inlier_residual)
     n_matched = int(inlier.sum())
     lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
@@ -455,6 +508,9 @@ class ScanLocalizer:
         self._last_search_stamp = None
         self.searches = 0
         self.recoveries = 0
+        self._tracking = False            # the last match was good: the next may track
+        self.tracked = 0                  # matches on the finest tracking_levels only
+        self.retracked = 0                # of those, matched again on the whole pyramid
 
     @property
     def initialised(self):
@@ -467,6 +523,7 @@ class ScanLocalizer:
         self.pose = np.asarray(pose, dtype=float).copy()
         self.stamp = float(stamp)
         self.vf.reset(self.pose, stamp, covariance)
+        self._tracking = False
         rc = self.recovery
         self._search_window = ((rc.initialpose_window_m, rc.initialpose_window_rad)
                                if initialpose else (rc.window_m, rc.window_rad))
@@ -518,6 +575,18 @@ class ScanLocalizer:
                          f' (was {100 * result.inlier_ratio:.0f} %)')
         return found
 
+    def _match(self, pts, prior, tracking):
+        """Match from ``prior``: on the finest ``tracking_levels`` levels when ``tracking``
+        (again on the whole pyramid if that fails or is poor), else on the whole pyramid."""
+        if tracking:
+            self.tracked += 1
+            result = match_points(self.grid, pts, prior, self._match_cfg, self.zones,
+                                  levels=self.cfg.tracking_levels)
+            if result.ok and not result.poor:
+                return result
+            self.retracked += 1
+        return match_points(self.grid, pts, prior, self._match_cfg, self.zones)
+
     def _map_due(self, pose, stamp):
         if self.mode != MODE_MAPPING:
             return False
@@ -531,6 +600,7 @@ class ScanLocalizer:
     def _accept(self, result, prior, stamp):
         """The match's pose into the velocity filter (a recovered one restarts it there, a
         jump its gate would refuse, with its twist); a failed match keeps the prior."""
+        self._tracking = result.ok and not result.poor
         if result.ok:
             self.matches += 1
             if result.recovered:
@@ -557,11 +627,14 @@ class ScanLocalizer:
             raise RuntimeError('ScanLocalizer.process before set_pose')
         stamp = float(stamp)
         stale = not self.vf.initialised or stamp - self.vf.stamp > max_prediction_s
+        tracking = False
         if odom_prior is not None and stale:
             prior = np.asarray(odom_prior, dtype=float).copy()
             twist = self.vf.velocity_body()[0] if self.vf.initialised else np.zeros(3)
             self.vf.reset(prior, stamp, velocity_body=twist)
         elif self.vf.initialised and stamp >= self.vf.stamp:
+            tracking = (self._tracking and self.cfg.tracking_levels > 0
+                        and stamp - self.vf.stamp <= self.cfg.tracking_max_gap_s)
             prior, _ = self.vf.predict_pose(stamp)
             twist, _ = self.vf.velocity_body()
         else:
@@ -584,7 +657,7 @@ class ScanLocalizer:
             result.covariance = np.diag([1e-4, 1e-4, 1e-4])
             result.poor, result.message = False, ''     # nothing to match against yet
         else:
-            result = match_points(self.grid, pts, prior, self._match_cfg, self.zones)
+            result = self._match(pts, prior, tracking)
             result = self._recover(result, pts, prior, stamp)
         self._accept(result, prior, stamp)
         velocity_stamp, velocity, vcov = self.vf.smoothed_velocity()
