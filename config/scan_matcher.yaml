@@ -54,6 +54,10 @@ matcher:
                                  # locked 0.5 m / 15 deg off ~0.05); WARN, covariance grown by:
   poor_match_std_m: 0.5
   poor_match_std_rad: 0.26
+  tracking_levels: 1             # while the prior is a fresh prediction from a good match, match
+                                 # on the finest this many levels only (a failed or poor result
+                                 # is matched again on all); 0 = always all levels, coarse to fine
+  tracking_max_gap_s: 0.1        # s, an older prediction is matched on all levels
 
 recovery:                        # localization mode: a lost matcher searches for its pose
   enabled: true                  # at start-up, after /initialpose, after a failed or poor match
