@@ -143,6 +143,7 @@ class VelocityFilter:
         self.x = np.zeros(DIM)
         self.P = np.eye(DIM)
         self._noise_cache = {}
+        self._prediction = None       # (dt, x, P, F) of the last _predict of this state
         # one entry per step since the last (re)start: (stamp, F into it, prior x, prior P,
         # posterior x, posterior P); the first entry has no F
         self._history = []
@@ -178,15 +179,26 @@ class VelocityFilter:
         self.x, self.P = x, p
         self.stamp = stamp
         self.rejections = 0
-        self._history = [(self.stamp, None, None, None, self.x.copy(), p.copy())]
+        self._prediction = None
+        self._history = [(self.stamp, None, None, None, self.x.copy(), p.copy(), None)]
 
-    def _noise_blocks(self, dt):
+    def _body_noise(self, dt):
+        """Process noise Q (9, 9) of a step of ``dt`` with the position block in the body
+        frame at the step's mid-heading (:meth:`_matrices` rotates it into map); cached per dt
+        (the scans come at a few fixed periods)."""
         key = round(dt, 6)
         if key not in self._noise_cache:
             if len(self._noise_cache) > 64:
                 self._noise_cache.clear()
-            self._noise_cache[key] = (_axis_noise(self.alpha, self.sigma_lin, dt),
-                                      _axis_noise(self.alpha, self.sigma_ang, dt))
+            b = _axis_noise(self.alpha, self.sigma_lin, dt)
+            ba = _axis_noise(self.alpha, self.sigma_ang, dt)
+            q = np.zeros((DIM, DIM))
+            for i in range(3):                 # (position, twist, rate) of each axis
+                for j in range(3):
+                    q[3 * i, 3 * j] = q[3 * i + 1, 3 * j + 1] = b[i, j]     # x and y
+                    q[3 * i + 2, 3 * j + 2] = ba[i, j]                      # yaw
+            q.setflags(write=False)
+            self._noise_cache[key] = q
         return self._noise_cache[key]
 
     def _matrices(self, dt):
@@ -208,25 +220,23 @@ class VelocityFilter:
         f[2, 5], f[2, 8] = dt, g2
         f[3, 6] = f[4, 7] = f[5, 8] = g1
         f[6, 6] = f[7, 7] = f[8, 8] = e
-        b, ba = self._noise_blocks(dt)
-        q = np.zeros((DIM, DIM))
-        # position is in map, velocity and rate in the body: rotate the cross terms
-        q[0:2, 0:2] = np.eye(2) * b[0, 0]
-        q[0:2, 3:5] = rot * b[0, 1]
-        q[0:2, 6:8] = rot * b[0, 2]
-        q[3:5, 3:5] = np.eye(2) * b[1, 1]
-        q[3:5, 6:8] = np.eye(2) * b[1, 2]
-        q[6:8, 6:8] = np.eye(2) * b[2, 2]
-        q[3:5, 0:2] = q[0:2, 3:5].T
-        q[6:8, 0:2] = q[0:2, 6:8].T
-        q[6:8, 3:5] = q[3:5, 6:8].T
-        yaw_idx = (2, 5, 8)
-        q[np.ix_(yaw_idx, yaw_idx)] = ba
+        # position is in map, velocity and rate in the body: rotate the position rows and
+        # columns (its own block is isotropic, the cross terms turn with the heading)
+        q = self._body_noise(dt).copy()
+        q[0:2] = rot @ q[0:2]
+        q[:, 0:2] = q[:, 0:2] @ rot.T
         return f, q
 
     def _predict(self, dt):
+        """(x, P, F) predicted ``dt`` ahead of the state; the last one is kept, since a match
+        asks for its prior and then updates at the same stamp."""
+        cached = self._prediction
+        if cached is not None and cached[0] == dt:
+            return cached[1].copy(), cached[2].copy(), cached[3]
         f, q = self._matrices(dt)
-        return _move(self.x, dt, self.alpha), f @ self.P @ f.T + q, f
+        x, p = _move(self.x, dt, self.alpha), f @ self.P @ f.T + q
+        self._prediction = (dt, x, p, f)
+        return x.copy(), p.copy(), f
 
     def predict_pose(self, stamp):
         """(pose (3,), covariance (3, 3)) predicted at ``stamp``, without changing the state."""
@@ -286,8 +296,11 @@ class VelocityFilter:
                 return True
             x_post, p_post = x.copy(), p.copy()
         x[2] = _wrap(x[2])
-        self._history.append((self.stamp, f, x, p, x_post, p_post))
+        # the smoother's gain into this step, P_post(k-1) F^T P_prior(k)^-1, fixed from now on
+        gain = np.linalg.solve(p, f @ self._history[-1][5]).T
+        self._history.append((self.stamp, f, x, p, x_post, p_post, gain))
         self.x, self.P = x_post, p_post
+        self._prediction = None
         self._trim_history()
         return used
 
@@ -317,9 +330,8 @@ class VelocityFilter:
         hist = self._history
         xs, ps = hist[-1][4], hist[-1][5]
         for k in range(len(hist) - 1, 0, -1):
-            _, f, x_prior, p_prior, _, _ = hist[k]
+            _, _, x_prior, p_prior, _, _, gain = hist[k]
             x_post, p_post = hist[k - 1][4], hist[k - 1][5]
-            gain = np.linalg.solve(p_prior, f @ p_post).T        # P_post F^T P_prior^-1
             d = xs - x_prior
             d[2] = _wrap(d[2])
             xs = x_post + gain @ d
