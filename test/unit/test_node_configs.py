@@ -1,5 +1,7 @@
 """Start-up configuration of the small nodes: read from a plain dict, no master needed."""
 import functools
+import os
+import tempfile
 import unittest
 
 from assembly_line_nav.nodes import experiment_recorder, preflight, rviz_markers
@@ -19,6 +21,20 @@ class TestRvizMarkersConfig(unittest.TestCase):
         self.assertEqual(rviz_markers.read_config(ParamReader({'world_file': 'w.yaml'})),
                          ('w.yaml', 3.0))
         refused(self, rviz_markers.read_config, {}, '~world_file', 'required')
+
+    def test_unreadable_world_file_names_the_parameter(self):
+        # found by the fault suite (test/fault): a non-YAML ~world_file was a traceback (exit
+        # 1) and a missing one a bare OSError message that did not name the parameter
+        with tempfile.TemporaryDirectory() as tmp:
+            not_yaml = os.path.join(tmp, 'not_yaml.yaml')
+            with open(not_yaml, 'w') as f:
+                f.write('line: [unclosed, {flow\n')
+            for path, words in ((not_yaml, ('~world_file', 'not valid YAML')),
+                                (os.path.join(tmp, 'missing.yaml'),
+                                 ('~world_file', 'cannot read'))):
+                with self.subTest(path=path):
+                    refusals.assert_refused(
+                        self, functools.partial(rviz_markers.RvizMarkers, path, 3.0), *words)
 
     def test_bad_values_and_unknown_keys(self):
         for bad, words in (({'arrow_scale_s': -1.0}, ('~arrow_scale_s', '> 0')),

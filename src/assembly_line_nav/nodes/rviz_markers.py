@@ -16,8 +16,9 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from assembly_line_nav.common.line_world import World, WorldConfigError
+from assembly_line_nav.common.line_world import WorldConfigError
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.localization.startup_files import load_world
 from assembly_line_nav.msg import SurfaceVelocityArray
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
@@ -62,7 +63,7 @@ def read_config(params):
 
 class RvizMarkers:
     def __init__(self, world_file, scale):
-        self.world = World.load(world_file)
+        self.world = load_world('world_file', world_file)   # ConfigError naming ~world_file
         key = rospy.search_param('robot_description')
         if key is None:
             raise GeometryError('robot_description is not set')
