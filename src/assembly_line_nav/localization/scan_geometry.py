@@ -88,8 +88,11 @@ def transform_points(pose, points_xy):
     """Apply a planar pose (x, y, yaw) to points (N, 2)."""
     x, y, yaw = pose
     c, s = math.cos(yaw), math.sin(yaw)
-    p = np.asarray(points_xy, dtype=float)
-    return np.stack([c * p[:, 0] - s * p[:, 1] + x, s * p[:, 0] + c * p[:, 1] + y], axis=-1)
+    p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    out = p @ np.array([[c, s], [-s, c]])
+    out[:, 0] += x
+    out[:, 1] += y
+    return out
 
 
 def box_segments(center, size, yaw):

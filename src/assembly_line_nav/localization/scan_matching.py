@@ -179,7 +179,7 @@ def compensate_motion(points, origin, stamp, ref_stamp, body_twist):
     robot is assumed to move with the constant body twist between the two stamps.
     """
     rel = se2_exp(body_twist, stamp - ref_stamp)
-    return transform_points(rel, points), transform_points(rel, np.reshape(origin, (1, 2)))[0]
+    return transform_points(rel, points), se2_compose(rel, (origin[0], origin[1], 0.0))[:2]
 
 
 def lever_arm(points, weights):
