@@ -159,17 +159,28 @@ class TestRecovery(unittest.TestCase):
         self.assertFalse(np.allclose(full.covariance, full.hessian))
 
 
-class TestDegeneracy(unittest.TestCase):
-    def test_corridor_gives_large_variance_along_it(self):
+CORRIDOR_RANGE_M = 8.0
+
+
+def corridor_map():
+    """A 40 m corridor 2 m wide, scanned to 8 m (cached): nothing fixes x."""
+    if 'corridor' not in _ROOM_CACHE:
         walls = [[0.0, 1.0, 40.0, 0.2, 0.0], [0.0, -1.0, 40.0, 0.2, 0.0]]
         caster = RayCaster2D.from_boxes(
             [(np.array(w[:2]), np.array(w[2:4]), 0.0) for w in walls])
         grid = MultiResolutionGrid((-22.0, -3.0), (44.0, 6.0), 0.05, levels=3)
-        range_max = 8.0
-        rng = np.random.default_rng(0)
         poses = [(x, 0.0, 0.0) for x in np.arange(-12.0, 12.1, 2.0)]
-        map_io.map_with_known_poses(grid, caster, poses, LASERS, BEAMS, range_max, 0.01, rng,
-                                    FOOTPRINT)
+        map_io.map_with_known_poses(grid, caster, poses, LASERS, BEAMS, CORRIDOR_RANGE_M, 0.01,
+                                    np.random.default_rng(0), FOOTPRINT)
+        _ROOM_CACHE['corridor'] = grid, caster
+    return _ROOM_CACHE['corridor']
+
+
+class TestDegeneracy(unittest.TestCase):
+    def test_corridor_gives_large_variance_along_it(self):
+        grid, caster = corridor_map()
+        range_max = CORRIDOR_RANGE_M
+        rng = np.random.default_rng(0)
         truth = np.array([1.3, 0.1, 0.05])
         pts = scan_points(caster, truth, rng, range_max=range_max)
         prior = truth + np.array([0.3, -0.05, 0.02])
@@ -185,6 +196,46 @@ class TestDegeneracy(unittest.TestCase):
         self.assertLess(abs(result.pose[1] - truth[1]), 0.01)
         self.assertLess(abs(result.pose[2] - truth[2]), math.radians(0.3))
         self.assertLess(abs(result.pose[0] - prior[0]), 0.02)
+
+    def test_along_the_corridor_the_result_keeps_the_odometry(self):
+        grid, caster = corridor_map()
+        rng = np.random.default_rng(3)
+        truth = np.array([-2.0, -0.1, -0.04])
+        pts = scan_points(caster, truth, rng, range_max=CORRIDOR_RANGE_M)
+        prior = truth + np.array([-0.25, 0.04, 0.02])
+        odom = truth + np.array([0.004, 0.03, -0.01])
+        result = match_points(grid, pts, prior, weak_prior=odom)
+        self.assertTrue(result.degenerate)
+        self.assertLess(abs(result.pose[0] - odom[0]), 0.01)        # x from the odometry
+        self.assertLess(abs(result.pose[1] - truth[1]), 0.01)       # y and yaw from the scans
+        self.assertLess(abs(result.pose[2] - truth[2]), math.radians(0.3))
+
+    def test_carried_along_a_corridor_the_odometry_keeps_the_pose(self):
+        """A robot carried along the corridor at 0.2 m/s from a standing start: the filter
+        cannot learn the speed from poses that carry no information along it; with the
+        odometry's prior it stays within 1 cm, without it falls behind (checks the check)."""
+        grid, caster = corridor_map()
+        errors = {}
+        for with_odom in (True, False):
+            rng = np.random.default_rng(4)
+            loc = ScanLocalizer(grid, VelocityFilter(), MODE_LOCALIZATION)
+            truth = np.array([-4.0, 0.05, 0.02])
+            loc.set_pose(truth, 0.0)
+            worst = 0.0
+            for k in range(1, 76):                 # 3 s
+                t = 0.04 * k
+                truth = truth + np.array([0.2 * 0.04, 0.0, 0.0])
+                odom = truth + rng.normal(0.0, 0.001, 3) if with_odom else None
+                scans = [project_scan(simulate_scan(caster, truth, tf, *BEAMS,
+                                                    CORRIDOR_RANGE_M, 0.01, rng),
+                                      *BEAMS[:2], 0.05, CORRIDOR_RANGE_M, tf, stamp=t,
+                                      footprint=FOOTPRINT) for tf in LASERS]
+                out = loc.process(scans, t, odom_prior=odom)
+                self.assertTrue(out.result.degenerate)
+                worst = max(worst, pose_error(out.result.pose, truth)[0])
+            errors[with_odom] = worst
+        self.assertLess(errors[True], 0.01)
+        self.assertGreater(errors[False], 0.3)
 
     def test_room_is_not_degenerate(self):
         grid, _, caster = room_map()

@@ -303,7 +303,7 @@ def reject_points(points_map, grid, cfg, zones=()):
     return w, over_line, free
 
 
-def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None):
+def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak_prior=None):
     """Match endpoints ``points`` (N, 2, base_footprint at the match stamp) against ``grid``.
 
     :param prior_pose: (x, y, yaw) start estimate in map.
@@ -313,9 +313,12 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None):
         prior within a cell of the pose needs no coarse level: those only bring a far prior
         into the finest level's reach, and their blocky maps pull a near one off by
         millimetres that the finest level then walks back.
+    :param weak_prior: the pose whose components the result keeps along the directions the
+        scan cannot fix (default ``prior_pose``): the odometry's prediction, which keeps
+        counting where the scans see a corridor.
     :return: :class:`MatchResult`; ``map_mask`` marks the points that may be written into the
         map (matched or new, never over the line or in known free space). Along weak
-        directions the result keeps the prior.
+        directions the result keeps ``weak_prior``.
     """
     cfg = cfg or MatcherConfig()
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -346,9 +349,10 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None):
                 break
     weak, lam_analysis = weak_directions(grid, rows, pose, base_w, cfg, length)
     if weak.shape[1]:
-        delta = pose - prior
+        anchor = prior if weak_prior is None else np.asarray(weak_prior, dtype=float)
+        delta = pose - anchor
         delta[2] = wrap(delta[2])
-        pose = prior + _remove_weak(delta, weak, length)
+        pose = anchor + _remove_weak(delta, weak, length)
         pose[2] = wrap(pose[2])
     return _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones,
                    length, weak, lam_analysis)
@@ -509,6 +513,7 @@ class ScanLocalizer:
         self.searches = 0
         self.recoveries = 0
         self._tracking = False            # the last match was good: the next may track
+        self._degenerate = False          # the last match was degenerate: odometry leads
         self.tracked = 0                  # matches on the finest tracking_levels only
         self.retracked = 0                # of those, matched again on the whole pyramid
 
@@ -523,7 +528,7 @@ class ScanLocalizer:
         self.pose = np.asarray(pose, dtype=float).copy()
         self.stamp = float(stamp)
         self.vf.reset(self.pose, stamp, covariance)
-        self._tracking = False
+        self._tracking = self._degenerate = False
         rc = self.recovery
         self._search_window = ((rc.initialpose_window_m, rc.initialpose_window_rad)
                                if initialpose else (rc.window_m, rc.window_rad))
@@ -575,17 +580,19 @@ class ScanLocalizer:
                          f' (was {100 * result.inlier_ratio:.0f} %)')
         return found
 
-    def _match(self, pts, prior, tracking):
+    def _match(self, pts, prior, tracking, weak_prior=None):
         """Match from ``prior``: on the finest ``tracking_levels`` levels when ``tracking``
-        (again on the whole pyramid if that fails or is poor), else on the whole pyramid."""
+        (again on the whole pyramid if that fails or is poor), else on the whole pyramid;
+        along weak directions the result keeps ``weak_prior`` (default ``prior``)."""
         if tracking:
             self.tracked += 1
             result = match_points(self.grid, pts, prior, self._match_cfg, self.zones,
-                                  levels=self.cfg.tracking_levels)
+                                  levels=self.cfg.tracking_levels, weak_prior=weak_prior)
             if result.ok and not result.poor:
                 return result
             self.retracked += 1
-        return match_points(self.grid, pts, prior, self._match_cfg, self.zones)
+        return match_points(self.grid, pts, prior, self._match_cfg, self.zones,
+                            weak_prior=weak_prior)
 
     def _map_due(self, pose, stamp):
         if self.mode != MODE_MAPPING:
@@ -601,6 +608,7 @@ class ScanLocalizer:
         """The match's pose into the velocity filter (a recovered one restarts it there, a
         jump its gate would refuse, with its twist); a failed match keeps the prior."""
         self._tracking = result.ok and not result.poor
+        self._degenerate = result.ok and result.degenerate
         if result.ok:
             self.matches += 1
             if result.recovered:
@@ -618,10 +626,13 @@ class ScanLocalizer:
         """Match scans (list of :class:`scan_geometry.ProjectedScan` in base_footprint, each
         with its own stamp and origin) jointly at ``stamp``. Requires :meth:`set_pose` first.
 
-        The start estimate is the velocity filter's prediction; when that is older than
-        ``max_prediction_s`` (scans were missed) and ``odom_prior`` (the pose predicted by the
-        odometry, e.g. last map -> odom times odom -> base at ``stamp``) is given, that is used.
-        Returns a :class:`LocalizerOutput`; ``map_job`` is set when the map should be updated.
+        The start estimate is the velocity filter's prediction. ``odom_prior`` (the pose the
+        odometry predicts, last map -> odom times odom -> base at ``stamp``), when given, is
+        used instead when that prediction is older than ``max_prediction_s`` (scans were
+        missed) or the last match was degenerate (the filter cannot follow along a corridor:
+        its poses there carry no information along it), and along the directions a degenerate
+        match cannot fix. Returns a :class:`LocalizerOutput`; ``map_job`` is set when the map
+        should be updated.
         """
         if not self.initialised:
             raise RuntimeError('ScanLocalizer.process before set_pose')
@@ -636,6 +647,8 @@ class ScanLocalizer:
             tracking = (self._tracking and self.cfg.tracking_levels > 0
                         and stamp - self.vf.stamp <= self.cfg.tracking_max_gap_s)
             prior, _ = self.vf.predict_pose(stamp)
+            if odom_prior is not None and self._degenerate:
+                prior = np.asarray(odom_prior, dtype=float).copy()
             twist, _ = self.vf.velocity_body()
         else:
             prior, twist = self.pose.copy(), np.zeros(3)
@@ -657,7 +670,7 @@ class ScanLocalizer:
             result.covariance = np.diag([1e-4, 1e-4, 1e-4])
             result.poor, result.message = False, ''     # nothing to match against yet
         else:
-            result = self._match(pts, prior, tracking)
+            result = self._match(pts, prior, tracking, odom_prior)
             result = self._recover(result, pts, prior, stamp)
         self._accept(result, prior, stamp)
         velocity_stamp, velocity, vcov = self.vf.smoothed_velocity()
