@@ -22,6 +22,8 @@ from assembly_line_nav.localization.correlative_search import (
 from assembly_line_nav.localization.occupancy_grid import MultiResolutionGrid
 from assembly_line_nav.localization.scan_geometry import (
     RayCaster2D,
+    beam_table,
+    points_in_convex_polygon,
     project_scan,
     simulate_scan,
 )
@@ -278,6 +280,29 @@ class TestRejection(unittest.TestCase):
         kept_map = kept_map @ np.array([[c, s], [-s, c]]) + result.pose[:2]
         near = np.all(np.abs(kept_map - intruder[0]) < 0.35, axis=1)
         self.assertFalse(near.any())
+
+
+class TestSelfFilter(unittest.TestCase):
+    def test_per_beam_intervals_drop_exactly_the_points_inside_the_footprint(self):
+        """The cached per-beam self intervals against the polygon test of every point, for
+        both mounts (upside down), several margins, NaN and Inf readings."""
+        rng = np.random.default_rng(5)
+        table = beam_table(*BEAMS)
+        for laser in LASERS:
+            for margin in (0.0, 0.05, 0.3):
+                footprint = _GEOMETRY.footprint_polygon(margin)
+                for _ in range(50):
+                    ranges = rng.uniform(0.0, 2.0, BEAMS[2])
+                    ranges[rng.random(BEAMS[2]) < 0.05] = np.nan
+                    ranges[rng.random(BEAMS[2]) < 0.02] = np.inf
+                    scan = project_scan(ranges, *BEAMS[:2], 0.05, 29.0, laser, 0.0, footprint)
+                    ok = np.flatnonzero((ranges >= 0.05) & (ranges <= 29.0))
+                    pts = (table[ok] * ranges[ok, None]) @ laser[:2, :2].T + laser[:2, 3]
+                    inside = points_in_convex_polygon(pts, footprint)
+                    self.assertGreater(inside.sum(), 0)
+                    np.testing.assert_array_equal(scan.beam_index, ok[~inside])
+                    self.assertEqual(scan.rejected_self, int(inside.sum()))
+                    self.assertEqual(scan.rejected_invalid, BEAMS[2] - len(ok))
 
 
 class TestPipeline(unittest.TestCase):

@@ -23,10 +23,10 @@ def beam_table(angle_min, angle_increment, count):
 
 
 def valid_ranges(ranges, range_min, range_max):
-    """REP 117: a reading is usable iff range_min <= r <= range_max (rejects NaN and +-Inf)."""
+    """REP 117: a reading is usable iff range_min <= r <= range_max (rejects NaN and +-Inf;
+    comparisons with NaN are False without a warning)."""
     r = np.asarray(ranges, dtype=float)
-    with np.errstate(invalid='ignore'):
-        return (r >= range_min) & (r <= range_max)
+    return (r >= range_min) & (r <= range_max)
 
 
 @dataclass(frozen=True)
@@ -41,28 +41,67 @@ class ProjectedScan:
     rejected_self: int      # beams dropped by the footprint filter
 
 
+_SELF_INTERVALS = {}
+
+
+def self_intervals(table, transform, polygon):
+    """Per beam, the range interval ``[t_in, t_out]`` (m) over which the beam's endpoint lies
+    inside the convex ``polygon`` (K, 2, CCW, target frame), for beams ``table`` (N, 2, laser
+    frame) of a scanner at ``transform`` (4x4 T_target_laser); ``t_in > t_out`` where it never
+    does. A fixed mount's endpoints are then self-filtered by two comparisons per beam
+    (Cyrus-Beck clipping of each beam against the polygon's edges)."""
+    t = np.asarray(transform, dtype=float)
+    poly = np.asarray(polygon, dtype=float)
+    origin, dirs = t[:2, 3], table @ t[:2, :2].T
+    t_in, t_out = np.zeros(len(dirs)), np.full(len(dirs), np.inf)
+    for k in range(len(poly)):
+        edge = poly[(k + 1) % len(poly)] - poly[k]
+        normal = np.array([-edge[1], edge[0]])          # inward for a CCW polygon
+        num = float(normal @ (origin - poly[k]))        # >= 0: the origin is inside this edge
+        den = dirs @ normal
+        with np.errstate(divide='ignore'):
+            cross = -num / den
+        t_in = np.where(den > 0, np.maximum(t_in, cross), t_in)
+        t_out = np.where(den < 0, np.minimum(t_out, cross), t_out)
+        if num < 0:                                     # parallel beams outside this edge
+            t_out = np.where(den == 0, -np.inf, t_out)
+    return t_in, t_out
+
+
+def _cached_self_intervals(table, transform, polygon):
+    key = (id(table), np.asarray(transform, dtype=float).tobytes(),
+           np.asarray(polygon, dtype=float).tobytes())
+    if key not in _SELF_INTERVALS:
+        if len(_SELF_INTERVALS) >= 16:
+            _SELF_INTERVALS.clear()
+        _SELF_INTERVALS[key] = self_intervals(table, transform, polygon)
+    return _SELF_INTERVALS[key]
+
+
 def project_scan(ranges, angle_min, angle_increment, range_min, range_max, transform,
                  stamp=0.0, footprint=None):
     """Project a LaserScan's ranges into the target frame of ``transform`` (4x4 T_target_laser).
 
-    Points inside the convex ``footprint`` polygon (K, 2, in the target frame), if given, are
-    dropped (the robot's own body). Returns a :class:`ProjectedScan`.
+    Points inside the convex ``footprint`` polygon (K, 2, in the target frame, CCW), if given,
+    are dropped (the robot's own body; through :func:`self_intervals`, cached per mount).
+    Returns a :class:`ProjectedScan`.
     """
     ranges = np.asarray(ranges, dtype=float)
     table = beam_table(float(angle_min), float(angle_increment), len(ranges))
     ok = valid_ranges(ranges, range_min, range_max)
-    idx = np.flatnonzero(ok)
-    local = table[idx] * ranges[idx, None]
-    t = np.asarray(transform, dtype=float)
-    pts = local @ t[:2, :2].T + t[:2, 3]
+    n_ok = int(np.count_nonzero(ok))
     n_self = 0
-    if footprint is not None and len(pts):
-        inside = points_in_convex_polygon(pts, footprint)
-        n_self = int(inside.sum())
-        pts, idx = pts[~inside], idx[~inside]
+    if footprint is not None and n_ok:
+        t_in, t_out = _cached_self_intervals(table, transform, footprint)
+        own = ok & (ranges >= t_in) & (ranges <= t_out)
+        n_self = int(np.count_nonzero(own))
+        if n_self:
+            ok &= ~own
+    idx = np.flatnonzero(ok)
+    t = np.asarray(transform, dtype=float)
+    pts = (table[idx] * ranges[idx, None]) @ t[:2, :2].T + t[:2, 3]
     return ProjectedScan(points=pts, origin=t[:2, 3].copy(), beam_index=idx, stamp=float(stamp),
-                         rejected_invalid=int(len(ranges) - len(np.flatnonzero(ok))),
-                         rejected_self=n_self)
+                         rejected_invalid=len(ranges) - n_ok, rejected_self=n_self)
 
 
 def points_in_convex_polygon(points_xy, polygon):
