@@ -13,6 +13,10 @@
   <arg name="seed" default="0"/>
   <arg name="wall_timeout" default="30" doc="s wall, the recorder gives up if sim time stalls"/>
   <arg name="extra_launch" default="" doc="optional launch file to include (estimators, ...)"/>
+  <arg name="scan_listeners" default="0"
+       doc="time also stands still until each laser scan has this many subscribers (1 with the
+            scan matcher: it subscribes once its map is loaded, so that its start-up, seconds at
+            real time, is not a start-up delay; scenarios delay it with ~start_after_s)"/>
   <arg name="lockstep_command" default="true"
        doc="the controller's cycle at t waits for the follower's twist from the pose at t; false
             when the follower does not answer each cycle's ground truth (with line_sim's
@@ -30,7 +34,8 @@
        value="$(eval 2 if compensate and sensing == 'ideal' else 1)"/>
   <rosparam param="/line_sim/wait_for_subscribers" subst_value="true">
     [[ground_truth/odom, 2], [ground_truth/line_velocity, 1], [ground_truth/wheel_effort, 1],
-     [ground_truth/surface_velocity, $(arg surface_listeners)]]
+     [ground_truth/surface_velocity, $(arg surface_listeners)],
+     [base_laser_front/scan, $(arg scan_listeners)], [base_laser_rear/scan, $(arg scan_listeners)]]
   </rosparam>
   <!-- each cycle the follower answers that cycle's pose before joint_states go out, and the
        controller's cycle waits for that twist and (ideal sensing) that cycle's surface velocity:

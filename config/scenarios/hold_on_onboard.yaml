@@ -15,6 +15,7 @@ experiment:
   launch_args:
     sensing: estimated
     extra_launch: $(find assembly_line_nav)/experiments/onboard_sim.launch
+    scan_listeners: 1              # time waits for the scan matcher (its map loaded)
     lockstep_command: false        # nor does the controller wait for each cycle's twist
 
 line_sim:

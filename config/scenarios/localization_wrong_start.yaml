@@ -21,6 +21,7 @@ experiment:
   launch_args:
     sensing: ideal
     extra_launch: $(find assembly_line_nav)/experiments/localization_sim.launch
+    scan_listeners: 1              # time waits for the scan matcher (its map loaded)
     lockstep_command: false        # nor does the controller wait for each cycle's twist
 
 line_sim:
