@@ -241,6 +241,16 @@ def _scales(length):
     return np.array([1.0, 1.0, 1.0 / length])
 
 
+def _scaled_directions(directions, length):
+    """Orthonormal columns (3, K) in scaled coordinates (x, y, L yaw) spanning directions
+    (K, 3) given in (x, y, yaw)."""
+    u = np.reshape(np.asarray(directions, dtype=float), (-1, 3))
+    if len(u) == 0:
+        return np.zeros((3, 0))
+    q, _ = np.linalg.qr((u / _scales(length)).T)
+    return q
+
+
 def _remove_weak(delta, weak, length):
     """Drop the components of a pose change along weak (scaled) directions."""
     if weak.shape[1] == 0:
@@ -303,7 +313,8 @@ def reject_points(points_map, grid, cfg, zones=()):
     return w, over_line, free
 
 
-def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak_prior=None):
+def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak_prior=None,
+                 weak_hint=None):
     """Match endpoints ``points`` (N, 2, base_footprint at the match stamp) against ``grid``.
 
     :param prior_pose: (x, y, yaw) start estimate in map.
@@ -316,6 +327,10 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
     :param weak_prior: the pose whose components the result keeps along the directions the
         scan cannot fix (default ``prior_pose``): the odometry's prediction, which keeps
         counting where the scans see a corridor.
+    :param weak_hint: the weak directions to hold during the iterations ((K, 3) unit vectors
+        in (x, y, yaw), as :attr:`MatchResult.weak_directions`), instead of analysing the scan
+        at the prior: while tracking, the last match's (a few millimetres away). The result's
+        own are analysed at its pose either way.
     :return: :class:`MatchResult`; ``map_mask`` marks the points that may be written into the
         map (matched or new, never over the line or in known free space). Along weak
         directions the result keeps ``weak_prior``.
@@ -327,7 +342,10 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
     base_w, over_line, free = reject_points(transform_points(pose, pts), grid, cfg, zones)
     length = lever_arm(pts, base_w)
     rows = _rows(pts)
-    weak, _ = weak_directions(grid, rows, pose, base_w, cfg, length)
+    if weak_hint is None:
+        weak, _ = weak_directions(grid, rows, pose, base_w, cfg, length)
+    else:
+        weak = _scaled_directions(weak_hint, length)
     n_levels = len(grid.levels)
     iters = list(cfg.iterations)[-n_levels:]
     iters = [iters[0]] * (n_levels - len(iters)) + iters
@@ -514,6 +532,7 @@ class ScanLocalizer:
         self.recoveries = 0
         self._tracking = False            # the last match was good: the next may track
         self._degenerate = False          # the last match was degenerate: odometry leads
+        self._last_weak = None            # its weak directions (x, y, yaw), held while tracking
         self.tracked = 0                  # matches on the finest tracking_levels only
         self.retracked = 0                # of those, matched again on the whole pyramid
 
@@ -587,7 +606,8 @@ class ScanLocalizer:
         if tracking:
             self.tracked += 1
             result = match_points(self.grid, pts, prior, self._match_cfg, self.zones,
-                                  levels=self.cfg.tracking_levels, weak_prior=weak_prior)
+                                  levels=self.cfg.tracking_levels, weak_prior=weak_prior,
+                                  weak_hint=self._last_weak)
             if result.ok and not result.poor:
                 return result
             self.retracked += 1
@@ -609,6 +629,7 @@ class ScanLocalizer:
         jump its gate would refuse, with its twist); a failed match keeps the prior."""
         self._tracking = result.ok and not result.poor
         self._degenerate = result.ok and result.degenerate
+        self._last_weak = result.weak_directions if result.ok else None
         if result.ok:
             self.matches += 1
             if result.recovered:
