@@ -55,6 +55,13 @@ and the service copy the map under it and convert and write the copy outside. Lo
 worker replaces whole (occupancy_grid.LevelSnapshot), so matching never waits for a map update.
 Every buffer is bounded: one pending scan per scanner, one queued map job, 500 match and 200
 update timings, pending transforms for 1 s, at most 8 scanner mounts.
+CPU accounting: each part's CPU time (``time.thread_time`` of the thread that ran it, so the
+other threads do not count) is summed over the run: the projection with its scanner mount
+lookups, the core match, publishing (topics and the map -> odom flush), the rest of the scan
+callbacks (``scan_other``: odom prior, counters, hand-over), the tf timer and diagnostics under
+``lock``; the map updates and the map timer under ``map_lock``. They are on ``/diagnostics`` as
+``cpu_<part>_ms_per_pair`` (per matched pair of scans) and in the shutdown log line; what the
+process spends beyond them is rospy (deserialization), the tf listener and other threads.
 
 :ROS Subscribers:
   ``~scan_topics`` (sensor_msgs/LaserScan), ``initialpose``
@@ -65,7 +72,8 @@ update timings, pending transforms for 1 s, at most 8 scanner mounts.
   ``~matcher/poor_inlier_ratio`` of the points matched, has its covariance grown and is a WARN
   on ``/diagnostics``), ``~velocity``
   (geometry_msgs/TwistWithCovarianceStamped, base_frame), ``~map`` (nav_msgs/OccupancyGrid,
-  latched), ``~degenerate`` (std_msgs/Bool), ``/tf`` (map -> odom), ``/diagnostics``.
+  latched; built only while it has a subscriber, who gets it within 0.1 s), ``~degenerate``
+  (std_msgs/Bool), ``/tf`` (map -> odom), ``/diagnostics``.
 :ROS Services:
   ``~save_map`` (std_srvs/Trigger): write the current map to ``~save_map_path`` (pgm + yaml).
 """
@@ -114,6 +122,11 @@ from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_confi
 
 #: Scanner mounts looked up and cached at most (a stream of new frame ids is refused).
 MAX_LASER_FRAMES = 8
+#: CPU parts under ``lock`` (scan_callback: whole scan callbacks; map_inline: the first map
+#: update, run in a scan callback) and under ``map_lock``.
+CPU_PARTS = ('projection', 'match', 'publish', 'scan_callback', 'map_inline', 'tf_timer',
+             'diagnostics')
+MAP_CPU_PARTS = ('map_update', 'map_timer')
 
 
 def transform_to_matrix(tf):
@@ -183,6 +196,8 @@ class ScanMatcherNode:
                              map_updates_dropped=0, self_filtered=0, rejected_line=0,
                              rejected_free=0, map_odom_failures=0)
         self.match_times = []
+        self.cpu = dict.fromkeys(CPU_PARTS, 0.0)          # s thread CPU, under lock
+        self.map_cpu = dict.fromkeys(MAP_CPU_PARTS, 0.0)  # s thread CPU, under map_lock
         self.last_result = None
         self.last_tf_stamp = None
         self.last_map_odom = None
@@ -252,25 +267,32 @@ class ScanMatcherNode:
                             msg.header.stamp.to_sec(), self.footprint)
 
     def on_scan(self, msg, index):
+        start = time.thread_time()
         self.count('scans')
         if msg.header.stamp.to_sec() < self.cfg.start_after_s:
             self.count('too_early')
             return
         scan = self.project(msg, index)
-        if scan is None:
-            return
+        projected = time.thread_time()
         with self.lock:
-            self.counters['self_filtered'] += scan.rejected_self
-            if self.pending[index] is not None:
-                # a second scan from this scanner before the others: match what is pending
-                self.match(self.take_pending())
-            self.pending[index] = scan
-            if self.first_pending_wall is None:
-                self.first_pending_wall = time.monotonic()
-            ready = all(p is not None for p in self.pending)
-            waited = time.monotonic() - self.first_pending_wall > self.cfg.scan_wait_s
-            if ready or waited:
-                self.match(self.take_pending())
+            self.cpu['projection'] += projected - start
+            if scan is not None:
+                self.take_scan(scan, index)
+            self.cpu['scan_callback'] += time.thread_time() - start
+
+    def take_scan(self, scan, index):
+        """Queue a projected scan; match when every scanner has one (under self.lock)."""
+        self.counters['self_filtered'] += scan.rejected_self
+        if self.pending[index] is not None:
+            # a second scan from this scanner before the others: match what is pending
+            self.match(self.take_pending())
+        self.pending[index] = scan
+        if self.first_pending_wall is None:
+            self.first_pending_wall = time.monotonic()
+        ready = all(p is not None for p in self.pending)
+        waited = time.monotonic() - self.first_pending_wall > self.cfg.scan_wait_s
+        if ready or waited:
+            self.match(self.take_pending())
 
     def take_pending(self):
         scans = [p for p in self.pending if p is not None]
@@ -301,10 +323,13 @@ class ScanMatcherNode:
             self.core.set_pose(self.cfg.initial_pose, stamp)
         if self.core.stamp is not None and stamp < self.core.stamp:
             return            # older than the last match (time jumped back or a late scan)
-        start = time.process_time()
-        out = self.core.process(scans, stamp, odom_prior=self.odom_prior(stamp))
-        self.match_times.append(time.process_time() - start)
+        prior = self.odom_prior(stamp)
+        start = time.thread_time()
+        out = self.core.process(scans, stamp, odom_prior=prior)
+        elapsed = time.thread_time() - start
+        self.match_times.append(elapsed)
         del self.match_times[:-500]
+        self.cpu['match'] += elapsed
         r = out.result
         self.last_result = r
         self.counters['matches' if r.ok else 'failed'] += 1
@@ -322,16 +347,22 @@ class ScanMatcherNode:
             rospy.logwarn_throttle(2.0, f'scan matcher: {r.message}; covariance inflated')
         if out.map_job is not None:
             self.hand_over_map_job(out.map_job)
+        start = time.thread_time()
         self.publish(out, rospy.Time.from_sec(stamp))
+        self.cpu['publish'] += time.thread_time() - start
 
     def hand_over_map_job(self, job):
         """The first map update here, before the next match; later ones to the worker (never
         waits for it: a job that finds the queue full is dropped and counted)."""
         if not self.first_map_done:
+            start = time.thread_time()
             with self.map_lock:
                 self.grid.update(job.origins, job.endpoints, job.origin_index)
                 self.map_updates += 1
                 self.map_dirty = True
+                elapsed = time.thread_time() - start
+                self.map_cpu['map_update'] += elapsed
+            self.cpu['map_inline'] += elapsed
             self.first_map_done = True
             return
         try:
@@ -380,9 +411,11 @@ class ScanMatcherNode:
         return None if ob is None else se2_compose(self.last_map_odom, ob)
 
     def on_tf_timer(self, _event):
+        start = time.thread_time()
         with self.lock:
             if self.pending_tf:
                 self.flush_map_odom()
+            self.cpu['tf_timer'] += time.thread_time() - start
 
     def flush_map_odom(self):
         """Publish map -> odom for every matched pose whose odom -> base is now in tf."""
@@ -422,22 +455,31 @@ class ScanMatcherNode:
             except queue.Empty:
                 continue
             with self.map_lock:
-                start = time.process_time()
+                start = time.thread_time()
                 self.grid.update(job.origins, job.endpoints, job.origin_index)
-                self.update_times.append(time.process_time() - start)
+                elapsed = time.thread_time() - start
+                self.update_times.append(elapsed)
                 del self.update_times[:-200]
+                self.map_cpu['map_update'] += elapsed
                 self.map_updates += 1
                 self.map_dirty = True
 
     def on_map_timer(self, _event):
+        start = time.thread_time()
         now = time.monotonic()
         with self.map_lock:
-            if not (self.map_dirty and now - self.last_map_pub >= self.cfg.map_publish_period_s):
-                return
-            self.map_dirty = False
-            self.last_map_pub = now
-            data = self.grid.occupancy_values(0)
-        self.map_pub.publish(self.occupancy_msg(data))
+            # a message of the whole grid is built only for a subscriber (the map stays dirty
+            # until one connects): tens of ms every period in mapping mode otherwise
+            due = (self.map_dirty and now - self.last_map_pub >= self.cfg.map_publish_period_s
+                   and self.map_pub.get_num_connections() > 0)
+            if due:
+                self.map_dirty = False
+                self.last_map_pub = now
+                data = self.grid.occupancy_values(0)
+        if due:
+            self.map_pub.publish(self.occupancy_msg(data))
+        with self.map_lock:
+            self.map_cpu['map_timer'] += time.thread_time() - start
 
     def occupancy_msg(self, data):
         level = self.grid.finest          # geometry only: fixed at start-up
@@ -466,6 +508,21 @@ class ScanMatcherNode:
         return TriggerResponse(success=True, message=path)
 
     # -- health ------------------------------------------------------------------------------------
+    def cpu_per_pair(self):
+        """{part: ms of thread CPU per matched pair of scans} over the run so far, copied under
+        each lock in turn; ``scan_other`` is the scan callbacks beyond projection, match,
+        publishing and the first map update."""
+        with self.lock:
+            cpu = dict(self.cpu)
+            pairs = self.counters['matches'] + self.counters['failed']
+        with self.map_lock:
+            cpu.update(self.map_cpu)
+        cpu['scan_other'] = (cpu.pop('scan_callback') - cpu['projection'] - cpu['match']
+                             - cpu['publish'] - cpu.pop('map_inline'))
+        order = ('projection', 'match', 'publish', 'scan_other', 'map_update', 'map_timer',
+                 'tf_timer', 'diagnostics')
+        return {k: 1e3 * cpu[k] / max(pairs, 1) for k in order}
+
     def health_values(self):
         """(last result, diagnostic values) copied under each lock in turn (never holding
         ``lock`` while waiting for a map update)."""
@@ -480,6 +537,8 @@ class ScanMatcherNode:
             if samples:
                 values[f'{name}_median_ms'] = f'{1e3 * float(np.median(samples)):.2f}'
                 values[f'{name}_p95_ms'] = f'{1e3 * float(np.percentile(samples, 95)):.2f}'
+        for part, ms in self.cpu_per_pair().items():
+            values[f'cpu_{part}_ms_per_pair'] = f'{ms:.3f}'
         if r is not None:
             values.update(matched_points=r.n_matched, points=r.n_points,
                           iterations=r.iterations, residual_rms=f'{r.residual_rms:.3f}',
@@ -487,6 +546,7 @@ class ScanMatcherNode:
         return r, values
 
     def publish_diagnostics(self, _event):
+        start = time.thread_time()
         r, values = self.health_values()
         if r is None:
             level, message = DiagnosticStatus.WARN, 'no scans matched yet'
@@ -500,11 +560,15 @@ class ScanMatcherNode:
             level, message = DiagnosticStatus.OK, f'tracking ({self.mode})'
         self.diag_pub.publish(diagnostic_array('scan_matcher', 'base_lasers', level, message,
                                                values, rospy.Time.now()))
+        with self.lock:
+            self.cpu['diagnostics'] += time.thread_time() - start
 
     def on_shutdown(self):
         with self.lock:
             matches, failed = self.counters['matches'], self.counters['failed']
-        rospy.loginfo('scan_matcher: %d matches, %d failed', matches, failed)
+        cpu = ' '.join(f'{part}={ms:.3f}' for part, ms in self.cpu_per_pair().items())
+        rospy.loginfo('scan_matcher: %d matches, %d failed; cpu ms per pair (thread time): %s',
+                      matches, failed, cpu)
 
 
 @node_main
