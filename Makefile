@@ -115,8 +115,11 @@ localization: setup $(HALL_MAP)
 onboard: setup $(HALL_MAP)
 	@$(WSRUN) $(PY) experiments/run_experiment.py --scenario onboard
 
-bench: setup
-	@$(WSRUN) for b in bench/*.py; do echo "== $$b"; taskset -c 0 $(PY) $$b; done
+# The in-process benchmarks on one core; the scan matcher node's (roscore, rosbag play and the
+# node, on a recorded run: bench/bench_scan_matcher_node.py) unpinned, as the robot runs it.
+bench: setup $(HALL_MAP)
+	@$(WSRUN) for b in bench/*.py; do [ $$b = bench/bench_scan_matcher_node.py ] && continue; echo "== $$b"; taskset -c 0 $(PY) $$b; done
+	echo "== bench/bench_scan_matcher_node.py"; $(PY) bench/bench_scan_matcher_node.py --mode both
 
 screenshot: setup
 	@( $(STEP) view "rviz and Xvfb (Debian packages)"
