@@ -1,7 +1,7 @@
 """Evaluation of localization on a moving floor (issue 5): estimated against true track.
 
 Reads the run's localization log (``log_<controller>_localization.npz`` beside the main log,
-written by experiments/localization_recorder; paired with the main log by its ground truth) and,
+written by experiments/localization_recorder; checked against the main log's ground truth) and,
 for each part named in ``experiment.evaluation_params.parts`` (``{name: [t_start, t_end]}``, s
 sim), computes against the ground truth interpolated at the scan matcher's stamps (scan rate):
 ``pose_rms_m``, ``pose_max_m``, ``heading_rms_deg``, ``velocity_rms_mps`` (scan matcher), the
@@ -13,13 +13,11 @@ odometry over the part (``odom_nominal_error_m``, ``odom_rectified_error_m``, wi
 ``distance_carried_m``).
 Flattened metric names are ``<part>.<metric>`` so that targets can name them.
 """
-import glob
 import math
 import os
 
 import numpy as np
 
-from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.evaluation import plotting
 
 
@@ -34,28 +32,32 @@ def _interp_pose(t_src, pose, t):
     return np.stack([x, y, _wrap(yaw)], axis=1)
 
 
+def localization_log_path(log):
+    """Where localization_recorder wrote the run's localization log: beside the main log,
+    ``<main log without .npz>_localization.npz``."""
+    return os.path.splitext(log.path)[0] + '_localization.npz'
+
+
 def find_localization_log(log, scenario):
-    """The localization log (results/*/*_localization.npz) whose recorded ground truth matches
-    the main log's: both recorders heard the same /ground_truth/odom."""
-    best, best_err = None, np.inf
-    for path in sorted(glob.glob(os.path.join(SOURCE_DIR, 'results', '*', '*_localization.npz'))):
-        d = np.load(path)
-        truth = d['truth']
-        if len(truth) < 2 or len(log.t) < 2:
-            continue
-        t = log.t[(log.t >= truth[0, 0]) & (log.t <= truth[-1, 0])]
-        if len(t) < 0.5 * len(log.t):
-            continue
-        err = float(np.max(np.abs(np.interp(t, truth[:, 0], truth[:, 1])
-                                  - np.interp(t, log.t, log.x))
-                           + np.abs(np.interp(t, truth[:, 0], truth[:, 2])
-                                    - np.interp(t, log.t, log.y))))
-        if err < best_err:
-            best, best_err = d, err
-    if best is None or best_err > 1e-3:
-        raise FileNotFoundError('no localization log matches this run (is '
+    """The run's localization log (:func:`localization_log_path`), checked against the main
+    log: both recorders heard the same /ground_truth/odom. (Pairing by ground truth alone
+    took another scenario's log when two runs had the same ground truth.)"""
+    path = localization_log_path(log)
+    if not log.path or not os.path.exists(path):
+        raise FileNotFoundError(f'no localization log {path!r} beside the run\'s log (is '
                                 'experiments/localization_sim.launch in extra_launch?)')
-    return best
+    d = np.load(path)
+    truth = d['truth']
+    t = log.t[(log.t >= truth[0, 0]) & (log.t <= truth[-1, 0])] if len(truth) >= 2 else []
+    if len(t) < 0.5 * len(log.t):
+        raise FileNotFoundError(f'{path} covers too little of the run')
+    err = float(np.max(np.abs(np.interp(t, truth[:, 0], truth[:, 1]) - np.interp(t, log.t, log.x))
+                       + np.abs(np.interp(t, truth[:, 0], truth[:, 2])
+                                - np.interp(t, log.t, log.y))))
+    if err > 1e-3:
+        raise FileNotFoundError(f'{path} does not match the run (its ground truth differs by '
+                                f'{err:.3g} m)')
+    return d
 
 
 def _errors(log, est, t0, t1):

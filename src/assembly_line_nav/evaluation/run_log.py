@@ -54,6 +54,7 @@ class RunLog:
     optic_quality: np.ndarray = _empty()       # (G,) 0..255
     encoder_t: np.ndarray = _empty()           # (K,) s
     encoder_speed: np.ndarray = _empty()       # (K,) m/s, treadmill encoder
+    path: str = ''                             # the .npz it was loaded from ('' if built)
 
     @property
     def xy(self):
@@ -99,7 +100,8 @@ class RunLog:
                    line_t=line[:, 0], line_v=line[:, 1:3], effort_t=effort[:, 0],
                    effort=effort[:, 1:], effort_names=meta.get('effort_names', []),
                    surface_t=surface[:, 0], on_line=surface[:, 1:5] > 0.5,
-                   command_t=cmd[:, 0], command=cmd[:, 1:4], meta=meta, **extra)
+                   command_t=cmd[:, 0], command=cmd[:, 1:4], meta=meta, path=str(path),
+                   **extra)
 
     def window(self, t_start, t_end=np.inf):
         """Boolean mask of pose samples in [t_start, t_end]."""
