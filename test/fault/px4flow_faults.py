@@ -49,6 +49,9 @@ DIAG_PERIOD_S = 0.2
 #: scheduling slack on a loaded 2-core machine, added to every time limit
 SLACK_S = 0.6
 STOP_LIMIT_S = 10.0
+#: twists of the frames sent in a phase are counted this much later than the frames (a frame
+#: reaches the suite as a twist within milliseconds; 0.1 s covers a loaded machine)
+LAG_S = 0.1
 OK, WARN, ERROR = 0, 1, 2
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
@@ -248,7 +251,8 @@ class Run:
         t1 = time.monotonic()
         s1, l1 = device.counts()
         device.lose_every = 0
-        twists = self.listener.twists_between(self.topic, t0, t1)
+        time.sleep(LAG_S)
+        twists = self.listener.twists_between(self.topic, t0 + LAG_S, t1 + LAG_S)
         diag = self.last_diag(t0)
         sent = s1 - s0
         bad = wrong(twists)
@@ -343,7 +347,8 @@ class Run:
         s1, _ = device.counts()
         device.stuck_seq = None
         device.lose_every = 0
-        twists = self.listener.twists_between(self.topic, t0, t1)
+        time.sleep(LAG_S)
+        twists = self.listener.twists_between(self.topic, t0 + LAG_S, t1 + LAG_S)
         diags = self.listener.diags_between(self.name, t0 + 0.5, t1)
         flagged = [d for d in diags if d[2] in (WARN, ERROR)]
         sent = s1 - s0
