@@ -229,17 +229,23 @@ def _finish(case, roscore):
 def run_cases(cases, root, roscore, urdf):
     pending = list(cases)
     running = []
-    while pending or running:
-        while pending and len(running) < WORKERS:
-            case = pending.pop(0)
-            _start(case, root, roscore, urdf)
-            running.append(case)
-        time.sleep(0.05)
-        for case in list(running):
-            late = time.monotonic() - case.t0 > START_LIMIT_S
-            if case.proc.poll() is not None or late:
-                _finish(case, roscore)
-                running.remove(case)
+    try:
+        while pending or running:
+            while pending and len(running) < WORKERS:
+                case = pending.pop(0)
+                running.append(case)
+                _start(case, root, roscore, urdf)
+            time.sleep(0.05)
+            for case in list(running):
+                late = time.monotonic() - case.t0 > START_LIMIT_S
+                if case.proc.poll() is not None or late:
+                    _finish(case, roscore)
+                    running.remove(case)
+    finally:
+        for case in running:   # only after a crash of the suite: no node is left behind
+            if case.proc is not None and case.proc.poll() is None:
+                case.proc.kill()
+                case.proc.wait()
 
 
 def run(part, root, roscore, tmp, quick):

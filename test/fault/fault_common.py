@@ -105,20 +105,24 @@ class PrivateRoscore:
         self.proc = subprocess.Popen(['roscore', '-p', str(self.port)], env=env,
                                      stdout=self.log, stderr=subprocess.STDOUT,
                                      start_new_session=True)
+        try:
+            self._wait_until_up(startup_timeout_s)
+        except BaseException:
+            self.close()   # never leave a roscore behind
+            raise
+
+    def _wait_until_up(self, timeout_s):
         import rosgraph
         self.master = rosgraph.Master('/fault_suite', master_uri=self.uri)
-        deadline = time.monotonic() + startup_timeout_s
+        deadline = time.monotonic() + timeout_s
         while True:
             if self.proc.poll() is not None:
-                raise RuntimeError(f'roscore exited with {self.proc.returncode}; see '
-                                   f'{self.log.name}')
+                raise RuntimeError(f'roscore exited with {self.proc.returncode}')
             with contextlib.suppress(OSError, rosgraph.MasterException):
                 if self.master.is_online() and self.master.hasParam('/run_id'):
-                    break   # roscore sets /run_id once it is up
+                    return   # roscore sets /run_id once it is up
             if time.monotonic() > deadline:
-                self.close()
-                raise RuntimeError(f'roscore on port {self.port} not up after '
-                                   f'{startup_timeout_s} s')
+                raise RuntimeError(f'roscore on port {self.port} not up after {timeout_s} s')
             time.sleep(0.1)
 
     def set_param(self, name, value):
@@ -138,6 +142,8 @@ class PrivateRoscore:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait(5.0)
+        with contextlib.suppress(ProcessLookupError):   # rosmaster, rosout of a roscore that died
+            os.killpg(self.proc.pid, signal.SIGKILL)
         self.log.close()
         shutil.rmtree(self.tmp, ignore_errors=True)
 

@@ -370,11 +370,13 @@ def run(part, root, env, listener, cycles, unplugs, tmp):
     listener.watch('/fault_sigint/twist')
     device = FlowDevice(link, seed=1)
     outcomes = []
+    proc = None
     try:
         proc = start_node(root, env, '/fault_flow', link, 'optic_fl',
                           os.path.join(tmp, 'px4flow_main.log'))
         if not wait_until(lambda: len(listener.twists_between(topic, 0.0)) > 20, 30.0):
             rc, _, _, out = stop_node(proc, STOP_LIMIT_S)
+            proc = None
             part.check(False, f'px4flow_node never streamed (exit {rc}): {out[-800:]}')
             return
         run_ = Run(part, listener, device, topic, 'optic_fl')
@@ -383,8 +385,11 @@ def run(part, root, env, listener, cycles, unplugs, tmp):
         run_.phase_hang(SILENCE_TIMEOUT_S + 1.0)
         run_.phase_stuck(3.0)
         outcomes.append(stop_node(proc, STOP_LIMIT_S)[:3])
+        proc = None
         part.note(f'reconnect times (s): {", ".join(f"{r:.3f}" for r in reconnects)}')
     finally:
+        if proc is not None:   # the part failed under it: do not leave it running
+            stop_node(proc, STOP_LIMIT_S)
         device.close()
     sigint_cycles(part, root, env, listener, cycles - 1, tmp, outcomes)
 
@@ -395,6 +400,7 @@ def sigint_cycles(part, root, env, listener, n, tmp, outcomes):
     device = FlowDevice(link, seed=2)
     rng = random.Random(5)
     never = 0
+    proc = None
     try:
         for i in range(n):
             t0 = time.monotonic()
@@ -404,7 +410,10 @@ def sigint_cycles(part, root, env, listener, n, tmp, outcomes):
                 never += 1
             time.sleep(rng.uniform(0.0, 0.3))
             outcomes.append(stop_node(proc, STOP_LIMIT_S)[:3])
+            proc = None
     finally:
+        if proc is not None:
+            stop_node(proc, STOP_LIMIT_S)
         device.close()
     codes = {}
     for rc, _, _ in outcomes:
