@@ -7,6 +7,7 @@
 #   make onboard               the on-board loop (localization + optic flow, no ground truth in it),
 #                              also with optic-flow sensors failing
 #   make bench                 benchmarks (print numbers, assert nothing)
+#   make py38                  only the ROS-free unit tests under Python 3.8 (part of make test)
 #
 # Set-up is idempotent: apt packages are installed only when missing, the venv only when
 # requirements change, and catkin_make is incremental.
@@ -37,7 +38,7 @@ SCENARIO ?= traverse
 # Run a command inside the built workspace with the venv's interpreter first on PATH.
 WSRUN = source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH &&
 
-.PHONY: setup apt venv build lint urdf map test demo experiment experiments localization onboard bench clean screenshot
+.PHONY: setup apt venv build lint urdf map test py38 demo experiment experiments localization onboard bench clean screenshot
 
 HALL_MAP := maps/assembly_hall.yaml
 
@@ -88,11 +89,63 @@ lint: venv build
 	$(VENV)/bin/catkin_lint -W2 --strict $(WS)/src/assembly_line_nav 2>&1 | grep -v rosdep
 	check_urdf urdf/rob_work3.urdf > /dev/null && echo "check_urdf: ok"
 
-test: setup lint
+# Noetic's Python (issue 11): the robot runs Ubuntu 20.04 + ROS Noetic, i.e. Python 3.8 with
+# numpy 1.17.4 and scipy 1.3.3. `make test` runs test/unit a second time, with pytest, under a
+# Python 3.8 interpreter in a venv of its own (requirements-py38.txt, no system site packages,
+# src/ on PYTHONPATH and nothing of ROS): the test modules that need ROS or mujoco are skipped
+# there, naming what they need (test/unit/conftest.py); everything else must pass. Its junit file
+# goes into the results folder that tools/test_summary.py counts. PY38 is the interpreter (`make
+# test PY38=/path/to/python3.8`); by default python3.8 on PATH, then pyenv's. With none, the step
+# prints one line and counts nothing.
+ifeq ($(origin PY38),undefined)
+PY38_SEARCH := $$(command -v python3.8) /root/.pyenv/versions/3.8*/bin/python3.8 \
+  $(HOME)/.pyenv/versions/3.8*/bin/python3.8
+PY38 := $(shell for p in $(PY38_SEARCH); do [ -x "$$p" ] && "$$p" -c 'import sys; \
+  assert sys.version_info[:2] == (3, 8); print(sys.executable)' 2>/dev/null && break; done)
+endif
+VENV38 := $(WS)/venv38
+PY38_RESULTS := $(WS)/build/test_results/py38
+PY38_VENV := $(if $(PY38),$(VENV38)/.installed)
+
+$(VENV38)/.installed: requirements-py38.txt | apt
+	@$(STEP) venv38 "pip packages in a Python 3.8 venv"
+	[ -x $(VENV38)/bin/python ] || $(PY38) -m venv $(VENV38)
+	$(VENV38)/bin/python -m pip install --disable-pip-version-check -r requirements-py38.txt
+	STEP_NOTE="$$(grep -c '==' requirements-py38.txt) pinned"
+	touch $@
+
+# The step itself (used by test and py38). pytest's exit status 1 is failed tests, counted by the
+# summary; a run that ends otherwise or without its junit file (pytest could not start, crashed,
+# was interrupted) is written into the results as one failed case, so the summary cannot miss it.
+define PY38_TESTS
+if [ -z "$(PY38)" ]; then echo "py38: skipped (no Python 3.8 interpreter; see README)"; else
+( $(STEP) py38 "ROS-free unit tests on Python 3.8 (pytest)" test
+  rm -rf $(PY38_RESULTS) && mkdir -p $(PY38_RESULTS)
+  xml=$(PY38_RESULTS)/pytest-py38-unit.xml rc=0
+  cd $(ROOT) && env -u PYTHONHOME PYTHONPATH=$(ROOT)/src PYTHONNOUSERSITE=1 \
+    PATH=$(VENV38)/bin:$$PATH $(VENV38)/bin/python -m pytest test/unit -p no:cacheprovider -rs \
+    --continue-on-collection-errors --junitxml=$$xml -o junit_suite_name=py38 || rc=$$?
+  if [ "$$rc" -gt 1 ] || [ ! -s "$$xml" ]; then
+    printf '<testsuite name="py38" tests="1" errors="1" failures="0"><testcase classname="py38" name="pytest_run"><error message="pytest on Python 3.8 ended with exit status %s and no complete results; log: %s"/></testcase></testsuite>\n' \
+      "$$rc" "$$STEP_LOGS/py38.log" > $(PY38_RESULTS)/py38-incomplete.xml
+  fi
+  STEP_NOTE="$$($(VENV38)/bin/python -c 'import platform, numpy, scipy; print("Python", \
+    platform.python_version(), "numpy", numpy.__version__, "scipy", scipy.__version__)'): \
+    $$($(PY) $(ROOT)/tools/test_summary.py --counts $(PY38_RESULTS))" )
+fi
+endef
+
+test: setup lint $(PY38_VENV)
 	@( $(STEP) tests "unit tests and rostests (catkin_make run_tests)" test
 	  rm -rf $(WS)/build/test_results
 	  $(WSRUN) cd $(WS) && { catkin_make run_tests -j1 || true; } )
+	$(PY38_TESTS)
 	$(WSRUN) $(PY) $(ROOT)/tools/test_summary.py $(WS)/build/test_results
+
+# Only the Python 3.8 step, with a summary of its own results.
+py38: venv $(PY38_VENV)
+	@$(PY38_TESTS)
+	[ -z "$(PY38)" ] || $(PY) $(ROOT)/tools/test_summary.py $(PY38_RESULTS)
 
 demo: setup
 	@t0=$$(date +%s)

@@ -8,9 +8,13 @@
 # What comes from the host: its apt sources, apt network settings and keys, CA certificates, pip
 # configuration and resolver (the registries are reached the way the host reaches them), and
 # /dev, /dev/pts (the tests' pseudo-terminals), /proc and /sys. /etc/hosts is written (minbase has
-# none; ROS resolves `localhost` and the host name). Everything else the package needs, its own
-# Makefile must install. The commit under test is HEAD of this checkout, cloned into the root:
-# uncommitted changes are not tested.
+# none; ROS resolves `localhost` and the host name). And one interpreter: Debian 12 has no Python
+# 3.8, which `make test` needs to run the ROS-free unit tests as on the robot's Noetic (issue 11),
+# so the host's pyenv Python 3.8 (/root/.pyenv/versions/3.8*, the newest), when it has one, is
+# bind-mounted read-only at the same path, where the Makefile looks for it (its own venv is made
+# inside the root); without it that step says it is skipped. Everything else the package needs,
+# its own Makefile must install. The commit under test is HEAD of this checkout, cloned into the
+# root: uncommitted changes are not tested.
 #
 # The debootstrap tarball is cached outside the checkout, in $FRESH_ROOT_CACHE
 # (default /var/cache/assembly_line_nav), keyed by suite, mirror and package list. The root itself
@@ -143,6 +147,14 @@ mnt /sys -t sysfs sysfs
 mnt /dev --bind /dev
 mnt /dev/pts --bind /dev/pts
 mnt /dev/shm -t tmpfs -o mode=1777 tmpfs
+# The host's Python 3.8 (see the header), read-only at the same path.
+py38=$(ls -d /root/.pyenv/versions/3.8* 2>/dev/null | sort -V | tail -n 1 || true)
+if [ -n "$py38" ] && [ -x "$py38/bin/python3.8" ]; then
+  mnt "$py38" --bind -o ro "$py38"
+  say py38 "$py38 mounted read-only (the host's Python 3.8, for make test's py38 step)"
+else
+  say py38 "no Python 3.8 under /root/.pyenv/versions on the host: make test skips its py38 step"
+fi
 
 git clone -q --no-hardlinks "$REPO" "$ROOTFS/root/assembly_line_nav"
 git -C "$ROOTFS/root/assembly_line_nav" checkout -q --detach "$COMMIT"

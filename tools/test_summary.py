@@ -5,6 +5,9 @@ Exit status is non-zero when anything failed or when no test ran at all, so that
 ``make test`` cannot pass by running nothing. Failing test cases are listed, with the first
 lines of their messages, just above the last line, so that a log cut to its tail still says
 what failed.
+
+``test_summary.py --counts DIR`` prints only ``N passed, N failed, N skipped`` for the junit files
+directly in DIR (the Makefile's py38 step says so on its line) and exits 0.
 """
 import pathlib
 import re
@@ -33,6 +36,17 @@ def failure_details(results_dir):
     return out
 
 
+def counts(results_dir):
+    """(passed, failed, skipped) over the testsuites of the junit files directly in a folder."""
+    total = {'tests': 0, 'errors': 0, 'failures': 0, 'skipped': 0}
+    for path in sorted(pathlib.Path(results_dir).glob('*.xml')):
+        for suite in ET.parse(path).getroot().iter('testsuite'):
+            for key in total:
+                total[key] += int(suite.get(key, 0))
+    failed = total['errors'] + total['failures']
+    return total['tests'] - failed - total['skipped'], failed, total['skipped']
+
+
 def main(results_dir):
     proc = subprocess.run(['catkin_test_results', '--verbose', '--all', results_dir],
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -55,4 +69,7 @@ def main(results_dir):
 
 
 if __name__ == '__main__':
+    if sys.argv[1] == '--counts':
+        print('{} passed, {} failed, {} skipped'.format(*counts(sys.argv[2])))
+        sys.exit(0)
     sys.exit(main(sys.argv[1]))

@@ -141,6 +141,23 @@ SCOPE_TEXT = {
 SKIP_DIRS = ('__pycache__', 'results', 'build', 'devel', 'node_modules')
 
 
+def _stdlib_module_names():
+    """sys.stdlib_module_names (Python 3.10+); on older interpreters (Noetic's 3.8, `make test`
+    runs these tests there too) the built-in modules and the top-level modules of this
+    interpreter's standard library folders, so that a module newer than it is not standard."""
+    names = getattr(sys, 'stdlib_module_names', None)
+    if names is not None:
+        return frozenset(names)
+    import pkgutil
+    import sysconfig
+    stdlib = sysconfig.get_paths()['stdlib']
+    found = pkgutil.iter_modules([stdlib, os.path.join(stdlib, 'lib-dynload')])
+    return frozenset(sys.builtin_module_names) | {m.name for m in found}
+
+
+STDLIB_MODULES = _stdlib_module_names()
+
+
 def _load_apt_module():
     spec = importlib.util.spec_from_file_location('apt_packages', APT_SCRIPT)
     module = importlib.util.module_from_spec(spec)
@@ -233,7 +250,7 @@ def _module_problem(relpath, line, module, declared, scope, local):
     top = module.split('.')[0]
     if top in DEBIAN_SPLIT_STDLIB:
         providers = DEBIAN_SPLIT_STDLIB[top]
-    elif top in sys.stdlib_module_names or top in local or top == '__future__':
+    elif top in STDLIB_MODULES or top in local or top == '__future__':
         return None
     elif top in MODULE_PROVIDERS:
         providers = MODULE_PROVIDERS[top]
@@ -629,7 +646,7 @@ class TestDependencies(unittest.TestCase):
                     for a in n.names}
         imported |= {n.module.split('.')[0] for n in ast.walk(tree)
                      if isinstance(n, ast.ImportFrom) and n.module}
-        assert imported <= set(sys.stdlib_module_names), imported - set(sys.stdlib_module_names)
+        assert imported <= STDLIB_MODULES, imported - STDLIB_MODULES
 
 
 if __name__ == '__main__':
