@@ -13,8 +13,10 @@ footprint_margin_m: 0.05         # growth of the body planform, points inside ar
 range_min_m: 0.05                # readings closer than this are dropped
 tf_timeout_s: 0.1
 map_publish_period_s: 2.0        # s, latched map republished at most this often when changed
-# initial_pose: [x m, y m, yaw rad] of base_footprint in map, default [0, 0, 0]; set by the
-# launch argument or a scenario (not here, so that those are not overridden).
+# initial_pose: [x m, y m, yaw rad] of base_footprint in map when the node starts (default
+# [0, 0, 0]; a later first scan starts from it moved on by the odometry); set by the launch
+# argument or a scenario (not here, so that those are not overridden), or at run time by
+# /initialpose.
 
 map:                             # the mapping grid (localization takes extent from the map)
   resolution_m: 0.025            # finest cell; level i has 0.025 * 2^i
@@ -54,9 +56,10 @@ matcher:
                                  # locked 0.5 m / 15 deg off ~0.05); WARN, covariance grown by:
   poor_match_std_m: 0.5
   poor_match_std_rad: 0.26
-  tracking_levels: 1             # while the prior is a fresh prediction from a good match, match
-                                 # on the finest this many levels only (a failed or poor result
-                                 # is matched again on all); 0 = always all levels, coarse to fine
+  tracking_levels: 1             # localization: while the prior is a fresh prediction from a good
+                                 # match, match on the finest this many levels only (a failed or
+                                 # poor result is matched again on all); 0 = always all levels,
+                                 # coarse to fine (as mapping always does)
   tracking_max_gap_s: 0.1        # s, an older prediction is matched on all levels
 
 recovery:                        # localization mode: a lost matcher searches for its pose

@@ -59,9 +59,10 @@ class MatcherConfig:
     poor_inlier_ratio: float = 0.5
     poor_match_std_m: float = 0.5
     poor_match_std_rad: float = 0.26
-    # tracking: while the prior is the velocity filter's prediction (at most tracking_max_gap_s
-    # old) from a good match, match on the finest tracking_levels levels only; a failed or
-    # poor result is matched again on the whole pyramid (0: always the whole pyramid)
+    # tracking (localization mode): while the prior is the velocity filter's prediction (at
+    # most tracking_max_gap_s old) from a good match, match on the finest tracking_levels
+    # levels only; a failed or poor result is matched again on the whole pyramid (0: always
+    # the whole pyramid, as mapping always does)
     tracking_levels: int = 1
     tracking_max_gap_s: float = 0.1
 
@@ -665,7 +666,9 @@ class ScanLocalizer:
             twist = self.vf.velocity_body()[0] if self.vf.initialised else np.zeros(3)
             self.vf.reset(prior, stamp, velocity_body=twist)
         elif self.vf.initialised and stamp >= self.vf.stamp:
-            tracking = (self._tracking and self.cfg.tracking_levels > 0
+            # a map being built is matched coarse to fine (its finest level is still sparse)
+            tracking = (self._tracking and self.mode == MODE_LOCALIZATION
+                        and self.cfg.tracking_levels > 0
                         and stamp - self.vf.stamp <= self.cfg.tracking_max_gap_s)
             prior, _ = self.vf.predict_pose(stamp)
             if odom_prior is not None and self._degenerate:
@@ -690,6 +693,8 @@ class ScanLocalizer:
             result.ok, result.pose = True, prior.copy()
             result.covariance = np.diag([1e-4, 1e-4, 1e-4])
             result.poor, result.message = False, ''     # nothing to match against yet
+            # nor is anything weak: the scan *is* the map (tracking must not hold its axes)
+            result.degenerate, result.weak_directions = False, np.zeros((0, 3))
         else:
             result = self._match(pts, prior, tracking, odom_prior)
             result = self._recover(result, pts, prior, stamp)

@@ -13,7 +13,10 @@ written. Points over the moving line and points in known free space never reach 
   ``~map_file`` (str, required in localization): map_server YAML of the saved map.
   ``~world_file`` (str, ""): hall description (config/worlds/*.yaml); its line polygon is
   rejected. Empty: no line rejection.
-  ``~initial_pose`` ([x m, y m, yaw rad], [0, 0, 0]): start pose of base_footprint in map.
+  ``~initial_pose`` ([x m, y m, yaw rad], [0, 0, 0]): pose of base_frame in map when the node
+  starts (as amcl's). The first scan, which may come later (a slow start-up, a scanner not yet
+  streaming), starts from it moved on by the odometry since the start (odom -> base_frame at
+  both stamps, when tf has them), so that a robot carried meanwhile is looked for where it is.
   ``~base_frame`` (base_footprint), ``~odom_frame`` (odom), ``~map_frame`` (map).
   ``~publish_map_odom_tf`` (bool, true): broadcast map -> odom (needs odom -> base_frame).
   ``~scan_topics`` (list, [scan_front, scan_rear]): LaserScan topics, one per scanner.
@@ -92,6 +95,7 @@ from geometry_msgs.msg import (
     TwistWithCovarianceStamped,
 )
 from nav_msgs.msg import OccupancyGrid
+from rospy.numpy_msg import numpy_msg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger, TriggerResponse
@@ -168,6 +172,9 @@ def saved_map_of(log_odds):
 class ScanMatcherNode:
     def __init__(self, cfg):
         self.cfg = cfg
+        # the robot stood at initial_pose then: the start (before the map loads), or
+        # ~start_after_s
+        self.start_stamp = max(rospy.get_time(), cfg.start_after_s)
         self.mode = cfg.mode
         key = rospy.search_param('robot_description')
         if key is None:
@@ -219,7 +226,9 @@ class ScanMatcherNode:
         self.map_pub = rospy.Publisher('~map', OccupancyGrid, queue_size=1, latch=True)
         self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
         for k, topic in enumerate(topics):
-            rospy.Subscriber(topic, LaserScan, self.on_scan, callback_args=k, queue_size=2,
+            # numpy_msg: ranges arrive as one float32 array, not a tuple of 541 floats
+            rospy.Subscriber(topic, numpy_msg(LaserScan), self.on_scan, callback_args=k,
+                             queue_size=2,
                              buff_size=2 ** 20, tcp_nodelay=True)
         rospy.Subscriber('initialpose', PoseWithCovarianceStamped, self.on_initial_pose,
                          queue_size=1)
@@ -311,16 +320,21 @@ class ScanMatcherNode:
             rospy.logerr('initialpose is not finite: ignored')
             return
         stamp = msg.header.stamp.to_sec() or rospy.get_time()
-        # a pose set before the first scan: the first match starts from it (not initial_pose)
+        ob = self.odom_base(rospy.Time.from_sec(stamp))
+        if ob is None:
+            ob = self.odom_base(rospy.Time(0))
+        # a pose set before the first scan: the first match starts from it (not initial_pose);
+        # map -> odom follows it, so that the odometry's prior agrees until the next match
         with self.lock:
             self.core.set_pose(pose, stamp, initialpose=True)
+            self.last_map_odom = None if ob is None else se2_compose(pose, se2_inverse(ob))
         rospy.loginfo('scan_matcher: pose set to (%.3f, %.3f, %.3f)', *pose)
 
     # -- matching (under self.lock) ---------------------------------------------------------------
     def match(self, scans):
         stamp = max(s.stamp for s in scans)
         if not self.core.initialised:
-            self.core.set_pose(self.cfg.initial_pose, stamp)
+            self.core.set_pose(self.startup_pose(stamp), stamp)
         if self.core.stamp is not None and stamp < self.core.stamp:
             return            # older than the last match (time jumped back or a late scan)
         prior = self.odom_prior(stamp)
@@ -350,6 +364,18 @@ class ScanMatcherNode:
         start = time.thread_time()
         self.publish(out, rospy.Time.from_sec(stamp))
         self.cpu['publish'] += time.thread_time() - start
+
+    def startup_pose(self, stamp):
+        """``initial_pose`` moved on by the odometry from the start to ``stamp`` (and map -> odom
+        set from it), or ``initial_pose`` itself if tf lacks odom -> base_frame at either."""
+        start = self.odom_base(rospy.Time.from_sec(self.start_stamp))
+        now = self.odom_base(rospy.Time.from_sec(stamp))
+        if start is None or now is None:
+            rospy.loginfo('scan_matcher: no odometry since the start; the first scan starts '
+                          'from initial_pose')
+            return np.array(self.cfg.initial_pose, dtype=float)
+        self.last_map_odom = se2_compose(self.cfg.initial_pose, se2_inverse(start))
+        return se2_compose(self.last_map_odom, now)
 
     def hand_over_map_job(self, job):
         """The first map update here, before the next match; later ones to the worker (never
