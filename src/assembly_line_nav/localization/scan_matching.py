@@ -315,7 +315,7 @@ def reject_points(points_map, grid, cfg, zones=()):
 
 
 def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak_prior=None,
-                 weak_hint=None):
+                 weak_hint=None, need_map_mask=True):
     """Match endpoints ``points`` (N, 2, base_footprint at the match stamp) against ``grid``.
 
     :param prior_pose: (x, y, yaw) start estimate in map.
@@ -332,6 +332,8 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
         in (x, y, yaw), as :attr:`MatchResult.weak_directions`), instead of analysing the scan
         at the prior: while tracking, the last match's (a few millimetres away). The result's
         own are analysed at its pose either way.
+    :param need_map_mask: False leaves ``map_mask`` empty (a map that is never written needs
+        no second line test at the result).
     :return: :class:`MatchResult`; ``map_mask`` marks the points that may be written into the
         map (matched or new, never over the line or in known free space). Along weak
         directions the result keeps ``weak_prior``.
@@ -355,7 +357,9 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
     for level_index in range(first - 1, -1, -1):
         level = grid.levels[level_index]
         snap = level.snapshot
-        well_posed = False          # the level's first step analyses H; later ones reuse it
+        # the level's first step analyses H, later ones reuse it; a hint with nothing weak (the
+        # last match was well posed, a few millimetres away) skips even the first
+        well_posed = weak_hint is not None and len(weak_hint) == 0 and first == 1
         for _ in range(iters[n_levels - 1 - level_index]):
             h, b = _normal_equations(level, snap, pose, rows, base_w, cfg)[:2]
             total_iter += 1
@@ -374,23 +378,26 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
         pose = anchor + _remove_weak(delta, weak, length)
         pose[2] = wrap(pose[2])
     return _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones,
-                   length, weak, lam_analysis)
+                   length, weak, lam_analysis, rows, need_map_mask)
 
 
 def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones, length,
-            weak, lam_analysis):
+            weak, lam_analysis, rows=None, need_map_mask=True):
     level = grid.finest
-    h, b, r, w, valid = _normal_equations(level, level.snapshot, pose, _rows(pts), base_w, cfg,
+    h, b, r, w, valid = _normal_equations(level, level.snapshot, pose,
+                                          _rows(pts) if rows is None else rows, base_w, cfg,
                                           need_valid=True)
     inlier = valid & (base_w > 0) & (r < cfg.inlier_residual)
     n_matched = int(inlier.sum())
     lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
-    # final map positions may differ from the prior ones: re-check the line at the result
-    over_final = np.zeros(len(pts), dtype=bool)
-    pts_map = transform_points(pose, pts)
-    for zone in zones:
-        over_final |= zone.contains(pts_map, margin=cfg.line_margin_m)
-    map_mask = ~(over_line | over_final | free)
+    map_mask = np.zeros(0, dtype=bool)
+    if need_map_mask:
+        # final map positions may differ from the prior ones: re-check the line at the result
+        over_final = np.zeros(len(pts), dtype=bool)
+        pts_map = transform_points(pose, pts)
+        for zone in zones:
+            over_final |= zone.contains(pts_map, margin=cfg.line_margin_m)
+        map_mask = ~(over_line | over_final | free)
     wi = w * inlier
     dof = max(float(wi.sum()) - 3.0, 1.0)
     sigma2 = float((wi * r ** 2).sum()) / dof
@@ -608,12 +615,12 @@ class ScanLocalizer:
             self.tracked += 1
             result = match_points(self.grid, pts, prior, self._match_cfg, self.zones,
                                   levels=self.cfg.tracking_levels, weak_prior=weak_prior,
-                                  weak_hint=self._last_weak)
+                                  weak_hint=self._last_weak, need_map_mask=False)
             if result.ok and not result.poor:
                 return result
             self.retracked += 1
         return match_points(self.grid, pts, prior, self._match_cfg, self.zones,
-                            weak_prior=weak_prior)
+                            weak_prior=weak_prior, need_map_mask=self.mode == MODE_MAPPING)
 
     def _map_due(self, pose, stamp):
         if self.mode != MODE_MAPPING:
