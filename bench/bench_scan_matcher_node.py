@@ -61,7 +61,7 @@ CLOCK_LEAD_S = 60.0     # s, the bench's clock starts this far before the bag
 SETTLE_S = 1.0          # s wall after the node is up, before the idle measurement
 IDLE_S = 5.0            # s wall of idle measurement (clock running, no scans)
 CLOCK_HZ = 50           # /clock as line_sim publishes it (once per 20 ms control period)
-PARTS = ('projection', 'match', 'publish', 'scan_other', 'map_update', 'map_timer', 'tf_timer',
+PARTS = ('projection', 'match', 'publish', 'scan_other', 'map_update', 'map_timer', 'tf_callback',
          'diagnostics')
 SHUTDOWN_LINE = re.compile(r'scan_matcher: (\d+) matches, (\d+) failed; cpu ms per pair '
                            r'\(thread time\): (.*)$', re.M)

@@ -48,8 +48,9 @@ written. Points over the moving line and points in known free space never reach 
   All read by localization.scan_matcher_config.read_config: an unknown name at any depth, a
   wrong type, NaN or an out-of-range value stops the node at start-up with one line naming the
   parameter (exit status 2).
-Threads and locks: the scan callbacks (one thread per scanner), ``initialpose``, the tf timer
-and the diagnostics timer share the matcher state under ``self.lock`` (the core, the pending
+Threads and locks: the scan callbacks (one thread per scanner), ``initialpose``, the tf
+callback (odom -> base_frame arrived: the pending map -> odom are flushed) and the timer's
+diagnostics share the matcher state under ``self.lock`` (the core, the pending
 scans, the counters and timings, the last result, the pending map -> odom transforms). The map
 worker thread, the map timer and the ``~save_map`` service share the grid's log-odds and the
 map bookkeeping (``map_dirty``, update count and timings) under ``self.map_lock``; the map timer
@@ -61,10 +62,11 @@ update timings, pending transforms for 1 s, at most 8 scanner mounts.
 CPU accounting: each part's CPU time (``time.thread_time`` of the thread that ran it, so the
 other threads do not count) is summed over the run: the projection with its scanner mount
 lookups, the core match, publishing (topics and the map -> odom flush), the rest of the scan
-callbacks (``scan_other``: odom prior, counters, hand-over), the tf timer and diagnostics under
+callbacks (``scan_other``: odom prior, counters, hand-over), the tf callback and diagnostics under
 ``lock``; the map updates and the map timer under ``map_lock``. They are on ``/diagnostics`` as
 ``cpu_<part>_ms_per_pair`` (per matched pair of scans) and in the shutdown log line; what the
-process spends beyond them is rospy (deserialization), the tf listener and other threads.
+process spends beyond them is rospy (deserialization), the tf listener and other threads. The
+tf listener (ros.selective_tf) deserializes only /tf messages that carry odom -> base_frame.
 
 :ROS Subscribers:
   ``~scan_topics`` (sensor_msgs/LaserScan), ``initialpose``
@@ -123,12 +125,16 @@ from assembly_line_nav.ros.conversions import (
 )
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.selective_tf import SelectiveTransformListener
 
 #: Scanner mounts looked up and cached at most (a stream of new frame ids is refused).
 MAX_LASER_FRAMES = 8
+#: s, the node's one timer (map publication); diagnostics every DIAGNOSTICS_TICKS (1 Hz).
+TIMER_PERIOD_S = 0.1
+DIAGNOSTICS_TICKS = 10
 #: CPU parts under ``lock`` (scan_callback: whole scan callbacks; map_inline: the first map
 #: update, run in a scan callback) and under ``map_lock``.
-CPU_PARTS = ('projection', 'match', 'publish', 'scan_callback', 'map_inline', 'tf_timer',
+CPU_PARTS = ('projection', 'match', 'publish', 'scan_callback', 'map_inline', 'tf_callback',
              'diagnostics')
 MAP_CPU_PARTS = ('map_update', 'map_timer')
 
@@ -218,7 +224,9 @@ class ScanMatcherNode:
 
     def init_ros(self, topics):
         self.tf_buffer = tf2_ros.Buffer(rospy.Duration(10.0))
-        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        # only odom -> base_frame from /tf (and the mounts from /tf_static): see selective_tf
+        self.tf_listener = SelectiveTransformListener(self.tf_buffer, [self.cfg.base_frame],
+                                                      on_transform=self.on_odom_transform)
         self.tf_broadcaster = tf2_ros.TransformBroadcaster()
         self.pose_pub = rospy.Publisher('~pose', PoseWithCovarianceStamped, queue_size=10)
         self.vel_pub = rospy.Publisher('~velocity', TwistWithCovarianceStamped, queue_size=10)
@@ -235,9 +243,10 @@ class ScanMatcherNode:
         rospy.Service('~save_map', Trigger, self.on_save_map)
         self.worker = threading.Thread(target=self.map_worker, daemon=True)
         self.worker.start()
-        rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
-        rospy.Timer(rospy.Duration(0.1), self.on_map_timer)
-        rospy.Timer(rospy.Duration(0.02), self.on_tf_timer)
+        # one timer (each rospy timer thread wakes on every /clock under sim time): the map
+        # every tick, diagnostics every DIAGNOSTICS_TICKS
+        self.ticks = 0
+        rospy.Timer(rospy.Duration(TIMER_PERIOD_S), self.on_timer)
         rospy.on_shutdown(self.on_shutdown)
 
     # -- inputs ------------------------------------------------------------------------------
@@ -436,12 +445,19 @@ class ScanMatcherNode:
             ob = self.odom_base(rospy.Time(0))
         return None if ob is None else se2_compose(self.last_map_odom, ob)
 
-    def on_tf_timer(self, _event):
+    def on_odom_transform(self):
+        """odom -> base_frame arrived (tf thread): publish the map -> odom waiting for it."""
         start = time.thread_time()
         with self.lock:
             if self.pending_tf:
                 self.flush_map_odom()
-            self.cpu['tf_timer'] += time.thread_time() - start
+            self.cpu['tf_callback'] += time.thread_time() - start
+
+    def on_timer(self, event):
+        self.ticks += 1
+        self.on_map_timer(event)
+        if self.ticks % DIAGNOSTICS_TICKS == 0:
+            self.publish_diagnostics(event)
 
     def flush_map_odom(self):
         """Publish map -> odom for every matched pose whose odom -> base is now in tf."""
@@ -546,7 +562,7 @@ class ScanMatcherNode:
         cpu['scan_other'] = (cpu.pop('scan_callback') - cpu['projection'] - cpu['match']
                              - cpu['publish'] - cpu.pop('map_inline'))
         order = ('projection', 'match', 'publish', 'scan_other', 'map_update', 'map_timer',
-                 'tf_timer', 'diagnostics')
+                 'tf_callback', 'diagnostics')
         return {k: 1e3 * cpu[k] / max(pairs, 1) for k in order}
 
     def health_values(self):

@@ -1,0 +1,81 @@
+"""A tf listener that takes in only the transforms a node looks up.
+
+``tf2_ros.TransformListener`` deserializes every /tf message in Python. On the Rob@Work 3 that is
+robot_state_publisher's eight wheel joints at 50 Hz, the odometry and whatever else runs: for
+the scan matcher about 1 ms of CPU per pair of scans, for transforms it never reads. This
+listener receives /tf as raw bytes (``rospy.AnyMsg``), looks for the serialized child frame ids
+it wants (a uint32 length and the name, as ROS serializes strings) and deserializes a message
+only when one is there; it feeds the wanted transforms to a ``tf2_ros.Buffer``, which answers
+lookups as usual. /tf_static (latched, a few messages per publisher) is taken whole.
+
+Like tf2_ros's listener it clears the buffer when ROS time jumps back (a bag replayed again,
+a simulation restarted).
+"""
+import struct
+
+import rospy
+from tf2_msgs.msg import TFMessage
+
+
+class SelectiveTransformListener:
+    """Feed ``buffer`` (tf2_ros.Buffer) from /tf with the transforms whose child frame is in
+    ``child_frames``, and from /tf_static with all.
+
+    :param on_transform: called (no arguments, in the /tf thread) after wanted transforms were
+        added, e.g. to publish what was waiting for them.
+    """
+
+    AUTHORITY = 'selective_tf'
+
+    def __init__(self, buffer, child_frames, on_transform=None):
+        self.buffer = buffer
+        self.child_frames = frozenset(f.lstrip('/') for f in child_frames)
+        self._needles = tuple(struct.pack('<I', len(f)) + f.encode()
+                              for f in sorted(self.child_frames))
+        self.on_transform = on_transform
+        self.taken = 0          # /tf messages deserialized
+        self.skipped = 0        # /tf messages without a wanted frame (never deserialized)
+        self._last_now = None
+        rospy.Subscriber('/tf', rospy.AnyMsg, self._on_tf, queue_size=100, tcp_nodelay=True)
+        rospy.Subscriber('/tf_static', TFMessage, self._on_static, queue_size=100)
+
+    def _check_time_jump(self):
+        now = rospy.Time.now()
+        if self._last_now is not None and now < self._last_now:
+            rospy.logwarn('tf: ROS time jumped back %.3f s; transforms cleared',
+                          (self._last_now - now).to_sec())
+            self.buffer.clear()
+        self._last_now = now
+
+    def want(self, frame):
+        """Also take in transforms to ``frame`` from now on."""
+        frame = frame.lstrip('/')
+        if frame not in self.child_frames:
+            self.child_frames = self.child_frames | {frame}
+            self._needles = self._needles + (struct.pack('<I', len(frame)) + frame.encode(),)
+
+    def wanted(self, raw):
+        """True if the serialized TFMessage ``raw`` (bytes) may carry a wanted child frame."""
+        return any(needle in raw for needle in self._needles)
+
+    def _on_tf(self, msg):
+        self._check_time_jump()
+        raw = msg._buff
+        if not self.wanted(raw):
+            self.skipped += 1
+            return
+        tf = TFMessage()
+        tf.deserialize(raw)
+        added = False
+        for t in tf.transforms:
+            if t.child_frame_id.lstrip('/') in self.child_frames:
+                self.buffer.set_transform(t, self.AUTHORITY)
+                added = True
+        self.taken += 1
+        if added and self.on_transform is not None:
+            self.on_transform()
+
+    def _on_static(self, msg):
+        self._check_time_jump()
+        for t in msg.transforms:
+            self.buffer.set_transform_static(t, self.AUTHORITY)
