@@ -17,6 +17,17 @@ import rospy
 from tf2_msgs.msg import TFMessage
 
 
+def frame_needle(frame):
+    """The bytes of ``frame`` as ROS serializes a string: uint32 length, then the name."""
+    return struct.pack('<I', len(frame)) + frame.encode()
+
+
+def may_carry(raw, needles):
+    """True if the serialized TFMessage ``raw`` may carry a frame of ``needles`` (a frame id
+    equal to one of them is certain to match; a match is confirmed after deserializing)."""
+    return any(needle in raw for needle in needles)
+
+
 class SelectiveTransformListener:
     """Feed ``buffer`` (tf2_ros.Buffer) from /tf with the transforms whose child frame is in
     ``child_frames``, and from /tf_static with all.
@@ -30,8 +41,7 @@ class SelectiveTransformListener:
     def __init__(self, buffer, child_frames, on_transform=None):
         self.buffer = buffer
         self.child_frames = frozenset(f.lstrip('/') for f in child_frames)
-        self._needles = tuple(struct.pack('<I', len(f)) + f.encode()
-                              for f in sorted(self.child_frames))
+        self._needles = tuple(frame_needle(f) for f in sorted(self.child_frames))
         self.on_transform = on_transform
         self.taken = 0          # /tf messages deserialized
         self.skipped = 0        # /tf messages without a wanted frame (never deserialized)
@@ -52,16 +62,12 @@ class SelectiveTransformListener:
         frame = frame.lstrip('/')
         if frame not in self.child_frames:
             self.child_frames = self.child_frames | {frame}
-            self._needles = self._needles + (struct.pack('<I', len(frame)) + frame.encode(),)
-
-    def wanted(self, raw):
-        """True if the serialized TFMessage ``raw`` (bytes) may carry a wanted child frame."""
-        return any(needle in raw for needle in self._needles)
+            self._needles = self._needles + (frame_needle(frame),)
 
     def _on_tf(self, msg):
         self._check_time_jump()
         raw = msg._buff
-        if not self.wanted(raw):
+        if not may_carry(raw, self._needles):
             self.skipped += 1
             return
         tf = TFMessage()
