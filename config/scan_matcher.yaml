@@ -61,6 +61,8 @@ matcher:
                                  # poor result is matched again on all); 0 = always all levels,
                                  # coarse to fine (as mapping always does)
   tracking_max_gap_s: 0.1        # s, an older prediction is matched on all levels
+  tracking_analysis_every: 4     # while tracking, the blurred-map degeneracy analysis on every 4th
+                                 # match (the scene changes little in 40 ms; 1 = every match)
 
 recovery:                        # localization mode: a lost matcher searches for its pose
   enabled: true                  # at start-up, after /initialpose, after a failed or poor match

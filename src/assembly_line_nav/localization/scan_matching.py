@@ -65,6 +65,9 @@ class MatcherConfig:
     # the whole pyramid, as mapping always does)
     tracking_levels: int = 1
     tracking_max_gap_s: float = 0.1
+    # while tracking, the blurred-map degeneracy analysis at the result runs on every this
+    # many-th match (the others keep the last one's weak directions; 1: every match)
+    tracking_analysis_every: int = 4
 
     def __post_init__(self):
         if not self.iterations or any(int(n) < 1 for n in self.iterations):
@@ -90,6 +93,11 @@ class MatcherConfig:
                 or self.tracking_levels < 0:
             raise MatcherConfigError(f'tracking_levels must be an integer >= 0, got '
                                      f'{self.tracking_levels!r}')
+        if isinstance(self.tracking_analysis_every, bool) \
+                or not isinstance(self.tracking_analysis_every, int) \
+                or self.tracking_analysis_every < 1:
+            raise MatcherConfigError(f'tracking_analysis_every must be an integer >= 1, got '
+                                     f'{self.tracking_analysis_every!r}')
         if not self.tracking_max_gap_s > 0:
             raise MatcherConfigError(f'tracking_max_gap_s must be > 0, got '
                                      f'{self.tracking_max_gap_s}')
@@ -315,7 +323,7 @@ def reject_points(points_map, grid, cfg, zones=()):
 
 
 def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak_prior=None,
-                 weak_hint=None, need_map_mask=True):
+                 weak_hint=None, need_map_mask=True, analyse_result=True):
     """Match endpoints ``points`` (N, 2, base_footprint at the match stamp) against ``grid``.
 
     :param prior_pose: (x, y, yaw) start estimate in map.
@@ -332,6 +340,9 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
         in (x, y, yaw), as :attr:`MatchResult.weak_directions`), instead of analysing the scan
         at the prior: while tracking, the last match's (a few millimetres away). The result's
         own are analysed at its pose either way.
+    :param analyse_result: False skips the blurred-map analysis at the result and keeps
+        ``weak_hint`` (the finest level's own Hessian is analysed either way): while tracking
+        the scene changes little from one scan to the next.
     :param need_map_mask: False leaves ``map_mask`` empty (a map that is never written needs
         no second line test at the result).
     :return: :class:`MatchResult`; ``map_mask`` marks the points that may be written into the
@@ -370,7 +381,10 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
             pose[2] = wrap(pose[2])
             if math.hypot(step[0], step[1]) < cfg.converge_m and abs(step[2]) < cfg.converge_rad:
                 break
-    weak, lam_analysis = weak_directions(grid, rows, pose, base_w, cfg, length)
+    if analyse_result or weak_hint is None:
+        weak, lam_analysis = weak_directions(grid, rows, pose, base_w, cfg, length)
+    else:
+        lam_analysis = np.full(3, np.nan)           # not analysed at this result
     if weak.shape[1]:
         anchor = prior if weak_prior is None else np.asarray(weak_prior, dtype=float)
         delta = pose - anchor
@@ -615,7 +629,9 @@ class ScanLocalizer:
             self.tracked += 1
             result = match_points(self.grid, pts, prior, self._match_cfg, self.zones,
                                   levels=self.cfg.tracking_levels, weak_prior=weak_prior,
-                                  weak_hint=self._last_weak, need_map_mask=False)
+                                  weak_hint=self._last_weak, need_map_mask=False,
+                                  analyse_result=self.tracked % self.cfg.tracking_analysis_every
+                                  == 0)
             if result.ok and not result.poor:
                 return result
             self.retracked += 1
