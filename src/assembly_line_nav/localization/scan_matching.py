@@ -322,6 +322,33 @@ def reject_points(points_map, grid, cfg, zones=()):
     return w, over_line, free
 
 
+def _gauss_newton(grid, rows, pose, base_w, cfg, length, weak, levels, well_posed_hint):
+    """Gauss-Newton from ``pose`` on the finest ``levels`` levels (None: all), coarse to fine,
+    the steps held off the ``weak`` directions; returns (pose, iterations). Each level's first
+    step analyses H and later ones reuse it; ``well_posed_hint`` (the last match, a few
+    millimetres away, had nothing weak) skips even the first when matching one level."""
+    n_levels = len(grid.levels)
+    iters = list(cfg.iterations)[-n_levels:]
+    iters = [iters[0]] * (n_levels - len(iters)) + iters
+    total_iter = 0
+    first = n_levels if levels is None else max(1, min(int(levels), n_levels))
+    for level_index in range(first - 1, -1, -1):
+        level = grid.levels[level_index]
+        snap = level.snapshot
+        well_posed = well_posed_hint and first == 1
+        for _ in range(iters[n_levels - 1 - level_index]):
+            h, b = _normal_equations(level, snap, pose, rows, base_w, cfg)[:2]
+            total_iter += 1
+            if h[0, 0] <= 0 or h[1, 1] <= 0:
+                break
+            step, well_posed = _constrained_step(h, b, cfg, length, weak, well_posed)
+            pose = pose + step
+            pose[2] = wrap(pose[2])
+            if math.hypot(step[0], step[1]) < cfg.converge_m and abs(step[2]) < cfg.converge_rad:
+                break
+    return pose, total_iter
+
+
 def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak_prior=None,
                  weak_hint=None, need_map_mask=True, analyse_result=True):
     """Match endpoints ``points`` (N, 2, base_footprint at the match stamp) against ``grid``.
@@ -360,27 +387,8 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
         weak, _ = weak_directions(grid, rows, pose, base_w, cfg, length)
     else:
         weak = _scaled_directions(weak_hint, length)
-    n_levels = len(grid.levels)
-    iters = list(cfg.iterations)[-n_levels:]
-    iters = [iters[0]] * (n_levels - len(iters)) + iters
-    total_iter = 0
-    first = n_levels if levels is None else max(1, min(int(levels), n_levels))
-    for level_index in range(first - 1, -1, -1):
-        level = grid.levels[level_index]
-        snap = level.snapshot
-        # the level's first step analyses H, later ones reuse it; a hint with nothing weak (the
-        # last match was well posed, a few millimetres away) skips even the first
-        well_posed = weak_hint is not None and len(weak_hint) == 0 and first == 1
-        for _ in range(iters[n_levels - 1 - level_index]):
-            h, b = _normal_equations(level, snap, pose, rows, base_w, cfg)[:2]
-            total_iter += 1
-            if h[0, 0] <= 0 or h[1, 1] <= 0:
-                break
-            step, well_posed = _constrained_step(h, b, cfg, length, weak, well_posed)
-            pose = pose + step
-            pose[2] = wrap(pose[2])
-            if math.hypot(step[0], step[1]) < cfg.converge_m and abs(step[2]) < cfg.converge_rad:
-                break
+    pose, total_iter = _gauss_newton(grid, rows, pose, base_w, cfg, length, weak, levels,
+                                     weak_hint is not None and len(weak_hint) == 0)
     if analyse_result or weak_hint is None:
         weak, lam_analysis = weak_directions(grid, rows, pose, base_w, cfg, length)
     else:
@@ -667,6 +675,26 @@ class ScanLocalizer:
             self.pose = prior.copy()
         self.stamp = stamp
 
+    def _prior(self, stamp, odom_prior, max_prediction_s):
+        """(prior pose, body twist for the motion compensation, tracking) at ``stamp``: see
+        :meth:`process`."""
+        stale = not self.vf.initialised or stamp - self.vf.stamp > max_prediction_s
+        if odom_prior is not None and stale:
+            prior = np.asarray(odom_prior, dtype=float).copy()
+            twist = self.vf.velocity_body()[0] if self.vf.initialised else np.zeros(3)
+            self.vf.reset(prior, stamp, velocity_body=twist)
+            return prior, twist, False
+        if not (self.vf.initialised and stamp >= self.vf.stamp):
+            return self.pose.copy(), np.zeros(3), False
+        # a map being built is matched coarse to fine (its finest level is still sparse)
+        tracking = (self._tracking and self.mode == MODE_LOCALIZATION
+                    and self.cfg.tracking_levels > 0
+                    and stamp - self.vf.stamp <= self.cfg.tracking_max_gap_s)
+        prior, _ = self.vf.predict_pose(stamp)
+        if odom_prior is not None and self._degenerate:
+            prior = np.asarray(odom_prior, dtype=float).copy()
+        return prior, self.vf.velocity_body()[0], tracking
+
     def process(self, scans, stamp, odom_prior=None, max_prediction_s=0.3):
         """Match scans (list of :class:`scan_geometry.ProjectedScan` in base_footprint, each
         with its own stamp and origin) jointly at ``stamp``. Requires :meth:`set_pose` first.
@@ -682,23 +710,7 @@ class ScanLocalizer:
         if not self.initialised:
             raise RuntimeError('ScanLocalizer.process before set_pose')
         stamp = float(stamp)
-        stale = not self.vf.initialised or stamp - self.vf.stamp > max_prediction_s
-        tracking = False
-        if odom_prior is not None and stale:
-            prior = np.asarray(odom_prior, dtype=float).copy()
-            twist = self.vf.velocity_body()[0] if self.vf.initialised else np.zeros(3)
-            self.vf.reset(prior, stamp, velocity_body=twist)
-        elif self.vf.initialised and stamp >= self.vf.stamp:
-            # a map being built is matched coarse to fine (its finest level is still sparse)
-            tracking = (self._tracking and self.mode == MODE_LOCALIZATION
-                        and self.cfg.tracking_levels > 0
-                        and stamp - self.vf.stamp <= self.cfg.tracking_max_gap_s)
-            prior, _ = self.vf.predict_pose(stamp)
-            if odom_prior is not None and self._degenerate:
-                prior = np.asarray(odom_prior, dtype=float).copy()
-            twist, _ = self.vf.velocity_body()
-        else:
-            prior, twist = self.pose.copy(), np.zeros(3)
+        prior, twist, tracking = self._prior(stamp, odom_prior, max_prediction_s)
         pts, origins, index = [], [], []
         for k, scan in enumerate(scans):
             p, o = compensate_motion(scan.points, scan.origin, scan.stamp, stamp, twist)
