@@ -379,6 +379,8 @@ class ScanMatcherNode:
         set from it), or ``initial_pose`` itself if tf lacks odom -> base_frame at either."""
         start = self.odom_base(rospy.Time.from_sec(self.start_stamp))
         now = self.odom_base(rospy.Time.from_sec(stamp))
+        if now is None:               # the odometry lags the scans: its newest
+            now = self.odom_base(rospy.Time(0))
         if start is None or now is None:
             rospy.loginfo('scan_matcher: no odometry since the start; the first scan starts '
                           'from initial_pose')
