@@ -12,6 +12,8 @@
   <arg name="map_file" default="$(find assembly_line_nav)/maps/assembly_hall.yaml"
        doc="saved occupancy map (map_server format) to localize against"/>
   <arg name="localization_mode" default="localization" doc="localization or mapping"/>
+  <arg name="initial_pose" default="" doc="[x m, y m, yaw rad] of base_footprint in map at start-up
+       (empty: [0, 0, 0]); later, /initialpose (rviz 2D Pose Estimate)"/>
   <arg name="compensate" default="true" doc="Algorithm 1 (false: the nominal controller)"/>
   <arg name="port_fl" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:1:1.0"/>
   <arg name="port_bl" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:2:1.0"/>
@@ -74,6 +76,7 @@
     <arg name="map_file" value="$(arg map_file)"/>
     <arg name="world_file" value="$(arg world_file)"/>
     <arg name="joint_states_topic" value="$(arg joint_states_topic)"/>
+    <arg name="initial_pose" value="$(arg initial_pose)"/>
   </include>
   <!-- the odometry frame of the odometry node (odom -> base_footprint) and of the scan matcher
        (map -> odom) -->
