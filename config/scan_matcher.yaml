@@ -39,8 +39,8 @@ matcher:
   iterations: [4, 4, 6]          # Gauss-Newton iterations per level, coarsest first
   max_step_m: 0.2                # clamp per iteration
   max_step_rad: 0.2
-  converge_m: 0.0001             # a level stops when a step is below both
-  converge_rad: 0.0001
+  converge_m: 0.00025            # a level stops when a step is below both (0.25 mm, 0.014 deg:
+  converge_rad: 0.00025          # the last step before it is ~0.04 mm, far below the noise)
   robust_loss: cauchy            # cauchy | huber | none, on the residual 1 - M
   robust_scale: 0.5
   inlier_residual: 0.5           # residual (1 - M) below which a point counts as matched

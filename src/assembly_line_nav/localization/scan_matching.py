@@ -41,8 +41,8 @@ class MatcherConfig:
     iterations: tuple = (4, 4, 6)           # GN iterations per level, coarsest first
     max_step_m: float = 0.2                 # translation clamp per iteration
     max_step_rad: float = 0.2               # rotation clamp per iteration (hector: 0.2)
-    converge_m: float = 1e-4                # stop a level when the step is below both
-    converge_rad: float = 1e-4
+    converge_m: float = 2.5e-4              # stop a level when the step is below both
+    converge_rad: float = 2.5e-4            # (0.25 mm, 1 % of a cell; 0.014 deg)
     robust_loss: str = 'cauchy'             # 'cauchy', 'huber' or 'none'
     robust_scale: float = 0.5               # residual (1 - M) scale of the robust loss
     inlier_residual: float = 0.5            # residual below which a point counts as matched

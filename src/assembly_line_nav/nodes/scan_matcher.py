@@ -78,7 +78,8 @@ tf listener (ros.selective_tf) deserializes only /tf messages that carry odom ->
   on ``/diagnostics``), ``~velocity``
   (geometry_msgs/TwistWithCovarianceStamped, base_frame), ``~map`` (nav_msgs/OccupancyGrid,
   latched; built only while it has a subscriber, who gets it within 0.1 s), ``~degenerate``
-  (std_msgs/Bool), ``/tf`` (map -> odom), ``/diagnostics``.
+  (std_msgs/Bool, latched, published when it changes: true while the scans leave a direction
+  unfixed), ``/tf`` (map -> odom), ``/diagnostics``.
 :ROS Services:
   ``~save_map`` (std_srvs/Trigger): write the current map to ``~save_map_path`` (pgm + yaml).
 """
@@ -230,7 +231,8 @@ class ScanMatcherNode:
         self.tf_broadcaster = tf2_ros.TransformBroadcaster()
         self.pose_pub = rospy.Publisher('~pose', PoseWithCovarianceStamped, queue_size=10)
         self.vel_pub = rospy.Publisher('~velocity', TwistWithCovarianceStamped, queue_size=10)
-        self.degenerate_pub = rospy.Publisher('~degenerate', Bool, queue_size=10)
+        self.degenerate_pub = rospy.Publisher('~degenerate', Bool, queue_size=10, latch=True)
+        self.last_degenerate = None             # the last value published on ~degenerate
         self.map_pub = rospy.Publisher('~map', OccupancyGrid, queue_size=1, latch=True)
         self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
         for k, topic in enumerate(topics):
@@ -423,7 +425,9 @@ class ScanMatcherNode:
         vel.twist.twist.angular.z = out.velocity[2]
         vel.twist.covariance = planar_covariance_6x6(out.velocity_covariance)
         self.vel_pub.publish(vel)
-        self.degenerate_pub.publish(Bool(data=r.degenerate))
+        if r.degenerate != self.last_degenerate:
+            self.degenerate_pub.publish(Bool(data=r.degenerate))
+            self.last_degenerate = r.degenerate
         if self.cfg.publish_tf and r.ok:
             self.pending_tf.append((stamp, r.pose.copy()))
             self.flush_map_odom()
