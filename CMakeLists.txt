@@ -35,6 +35,7 @@ catkin_install_python(PROGRAMS
   scripts/line_sim
   scripts/localization_fusion
   scripts/odometry
+  scripts/optic_frames
   scripts/path_follower
   scripts/preflight
   scripts/px4flow_node

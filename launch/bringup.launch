@@ -32,8 +32,18 @@
        names it); our odometry is its only parent, cob's odometry_controller does not run"/>
   <arg name="description" default="false" doc="our robot_state_publisher on our URDF: never
        inside cob's bringup, which runs /robot_state_publisher on the whole robot"/>
+  <arg name="optic_frames" default="true" doc="with description:=false: publish the optic frames
+       (config/optic_mounts.yaml) as static transforms (launch/optic_frames.launch), for a robot
+       description without them (cob's raw3); false when the robot's description includes
+       urdf/optic_flow_sensors.urdf.xacro. Ignored with description:=true (our URDF has them)"/>
+  <arg name="footprint" default="" doc="the body planform, [[x, y], ...] m in base_footprint, as
+       /footprint; empty: base_link's collision box, else the wheel joints (cob's raw3 base_link
+       is a mesh)"/>
 
   <include file="$(find assembly_line_nav)/launch/description.launch" if="$(arg description)"/>
+  <include file="$(find assembly_line_nav)/launch/optic_frames.launch"
+           if="$(eval optic_frames and not description)"/>
+  <rosparam param="footprint" subst_value="true" unless="$(eval footprint == '')">$(arg footprint)</rosparam>
 
   <include file="$(find assembly_line_nav)/launch/cob_base.launch" if="$(arg cob_base)">
     <arg name="ns" value="$(arg controller_ns)"/>

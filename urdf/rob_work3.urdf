@@ -26,9 +26,6 @@
   <material name="laser_yellow">
     <color rgba="0.95 0.85 0.10 1.0"/>
   </material>
-  <material name="optic_blue">
-    <color rgba="0.15 0.35 0.95 1.0"/>
-  </material>
   <link name="base_footprint"/>
   <joint name="base_footprint_joint" type="fixed">
     <parent link="base_footprint"/>
@@ -271,10 +268,13 @@
       <material name="laser_yellow"/>
     </visual>
   </link>
+  <material name="optic_blue">
+    <color rgba="0.15 0.35 0.95 1.0"/>
+  </material>
   <joint name="optic_fl_joint" type="fixed">
     <parent link="base_link"/>
     <child link="optic_fl"/>
-    <origin rpy="3.141592653589793 0 0" xyz="0.515 0.285 0.184"/>
+    <origin rpy="3.141592653589793 0.0 0.0" xyz="0.515 0.285 0.184"/>
   </joint>
   <link name="optic_fl">
     <visual>
@@ -288,7 +288,7 @@
   <joint name="optic_bl_joint" type="fixed">
     <parent link="base_link"/>
     <child link="optic_bl"/>
-    <origin rpy="3.141592653589793 0 0" xyz="-0.515 0.285 0.184"/>
+    <origin rpy="3.141592653589793 0.0 0.0" xyz="-0.515 0.285 0.184"/>
   </joint>
   <link name="optic_bl">
     <visual>
@@ -302,7 +302,7 @@
   <joint name="optic_br_joint" type="fixed">
     <parent link="base_link"/>
     <child link="optic_br"/>
-    <origin rpy="3.141592653589793 0 0" xyz="-0.515 -0.285 0.184"/>
+    <origin rpy="3.141592653589793 0.0 0.0" xyz="-0.515 -0.285 0.184"/>
   </joint>
   <link name="optic_br">
     <visual>
@@ -316,7 +316,7 @@
   <joint name="optic_fr_joint" type="fixed">
     <parent link="base_link"/>
     <child link="optic_fr"/>
-    <origin rpy="3.141592653589793 0 0" xyz="0.515 -0.285 0.184"/>
+    <origin rpy="3.141592653589793 0.0 0.0" xyz="0.515 -0.285 0.184"/>
   </joint>
   <link name="optic_fr">
     <visual>

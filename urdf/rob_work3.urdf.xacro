@@ -27,15 +27,12 @@
   <xacro:property name="steer_torque_limit" value="30.0"/>
   <xacro:property name="drive_rate_limit" value="17.5"/>
   <xacro:property name="drive_torque_limit" value="40.0"/>
-  <!-- optic-flow sensors: corners of the rectangular planform, lens 0.184 m above the floor -->
-  <xacro:property name="optic_height" value="0.184"/>
   <xacro:property name="laser_height" value="0.178"/>
 
   <material name="body_blue"><color rgba="0.25 0.42 0.68 1.0"/></material>
   <material name="wheel_black"><color rgba="0.08 0.08 0.08 1.0"/></material>
   <material name="housing_orange"><color rgba="0.95 0.55 0.10 1.0"/></material>
   <material name="laser_yellow"><color rgba="0.95 0.85 0.10 1.0"/></material>
-  <material name="optic_blue"><color rgba="0.15 0.35 0.95 1.0"/></material>
 
   <link name="base_footprint"/>
 
@@ -135,23 +132,8 @@
   <xacro:s300 name="base_laser_front" x="0.465" y="-0.232" yaw="${-pi / 4}"/>
   <xacro:s300 name="base_laser_rear" x="-0.465" y="0.232" yaw="${-5 * pi / 4}"/>
 
-  <!-- PX4Flow optic-flow sensors, looking down: x forward, y right, z down (roll pi) -->
-  <xacro:macro name="optic_flow" params="name x y">
-    <joint name="${name}_joint" type="fixed">
-      <parent link="base_link"/>
-      <child link="${name}"/>
-      <origin xyz="${x} ${y} ${optic_height}" rpy="${pi} 0 0"/>
-    </joint>
-    <link name="${name}">
-      <visual>
-        <origin xyz="0 0 0" rpy="0 0 0"/>
-        <geometry><box size="0.045 0.035 0.02"/></geometry>
-        <material name="optic_blue"/>
-      </visual>
-    </link>
-  </xacro:macro>
-  <xacro:optic_flow name="optic_fl" x="${body_length / 2}" y="${body_width / 2}"/>
-  <xacro:optic_flow name="optic_bl" x="${-body_length / 2}" y="${body_width / 2}"/>
-  <xacro:optic_flow name="optic_br" x="${-body_length / 2}" y="${-body_width / 2}"/>
-  <xacro:optic_flow name="optic_fr" x="${body_length / 2}" y="${-body_width / 2}"/>
+  <!-- PX4Flow optic-flow sensors, looking down: x forward, y right, z down (roll pi), at the
+       corners of the planform, the lens 184 mm above the floor: config/optic_mounts.yaml -->
+  <xacro:include filename="optic_flow_sensors.urdf.xacro"/>
+  <xacro:optic_flow_sensors parent="base_link"/>
 </robot>

@@ -34,7 +34,7 @@ class Px4FlowConfigTest(unittest.TestCase):
         self.assertEqual((cfg.link.port, cfg.link.baud, cfg.frame_id), ("/dev/ttyACM0", 115200,
                                                                         "optic_fl"))
         self.assertAlmostEqual(cfg.flow.mount_height_m,
-                               mount_height_from_description(URDF, "optic_fl"))
+                               mount_height_from_description(URDF, "optic_fl")[0])
         self.assertGreater(cfg.flow.mount_height_m, 0.1)
         self.assertEqual(cfg.mount_height_source, "robot_description")
         self.assertEqual(cfg.link.diagnostic_period_s, 1.0)

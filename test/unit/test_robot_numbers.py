@@ -1,10 +1,13 @@
-"""One source per robot number: the robot description (urdf/rob_work3.urdf.xacro).
+"""One source per robot number: the robot description (urdf/rob_work3.urdf.xacro, the optic
+sensors' fragment urdf/optic_flow_sensors.urdf.xacro it includes, and the mounts that fragment
+reads, config/optic_mounts.yaml, which launch/optic_frames.launch also publishes on tf).
 
 Every distinctive number of the description (its properties and the arguments of its module,
-scanner and sensor placements with three or more significant digits and a fractional part, such
-as the optic mount height 0.184 m or a steering axis at 0.368 m) must appear nowhere else as a
-literal: code, configuration and launch files read it from ``robot_description`` (or tf). The
-generated URDF is the description itself; the parser's own test compares against it on purpose.
+scanner and sensor placements, the optic mounts, with three or more significant digits and a
+fractional part, such as the optic mount height 0.184 m or a steering axis at 0.368 m) must
+appear nowhere else as a literal: code, configuration and launch files read it from
+``robot_description`` (or tf). The generated URDF is the description itself; the parser's own
+test compares against it on purpose.
 """
 import os
 import re
@@ -13,11 +16,16 @@ import unittest
 import xml.etree.ElementTree as ET
 from decimal import Decimal
 
+import yaml
+
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..'))
 XACRO = os.path.join(ROOT, 'urdf', 'rob_work3.urdf.xacro')
+FRAGMENTS = (os.path.join(ROOT, 'urdf', 'optic_flow_sensors.urdf.xacro'),)
+MOUNTS_YAML = os.path.join(ROOT, 'config', 'optic_mounts.yaml')
 XACRO_NS = '{http://www.ros.org/wiki/xacro}'
-#: files allowed to restate the description's numbers
-ALLOWED = {'urdf/rob_work3.urdf', 'urdf/rob_work3.urdf.xacro', 'test/unit/test_robot_geometry.py',
+#: files allowed to restate the description's numbers (the description's own files)
+ALLOWED = {'urdf/rob_work3.urdf', 'urdf/rob_work3.urdf.xacro', 'urdf/optic_flow_sensors.urdf.xacro',
+           'config/optic_mounts.yaml', 'test/unit/test_robot_geometry.py',
            'test/unit/test_robot_numbers.py'}
 CHECKED_SUFFIXES = ('.py', '.yaml', '.launch', '.test', '.xml', '.bash', '.sh', '.cfg')
 
@@ -34,20 +42,39 @@ def distinctive(text):
     return abs(value)
 
 
-def description_numbers(path=XACRO):
-    """{number: where in the description} of the distinctive literal numbers."""
+def description_numbers(paths=(XACRO,) + FRAGMENTS, mounts_yaml=MOUNTS_YAML):
+    """{number: where in the description} of the distinctive literal numbers: the xacro
+    elements' attributes of ``paths`` and every number of ``mounts_yaml``."""
     out = {}
-    for elem in ET.parse(path).getroot().iter():
-        if not elem.tag.startswith(XACRO_NS):
-            continue
-        kind = elem.tag[len(XACRO_NS):]
-        for attr, text in elem.attrib.items():
-            if kind == 'property' and attr != 'value':
+    for path in paths:
+        for elem in ET.parse(path).getroot().iter():
+            if not elem.tag.startswith(XACRO_NS):
                 continue
-            number = distinctive(text)
+            kind = elem.tag[len(XACRO_NS):]
+            for attr, text in elem.attrib.items():
+                if kind == 'property' and attr != 'value':
+                    continue
+                number = distinctive(text)
+                if number is not None:
+                    out.setdefault(number, f'{kind} {elem.get("name")} {attr}')
+    with open(mounts_yaml, encoding='utf-8') as f:
+        for where, value in _yaml_numbers(yaml.safe_load(f), os.path.basename(mounts_yaml)):
+            number = distinctive(repr(value))
             if number is not None:
-                out.setdefault(number, f'{kind} {elem.get("name")} {attr}')
+                out.setdefault(number, where)
     return out
+
+
+def _yaml_numbers(node, where):
+    """(where, number) of every int or float leaf of a loaded YAML document."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            yield from _yaml_numbers(value, f'{where} {key}')
+    elif isinstance(node, list):
+        for value in node:
+            yield from _yaml_numbers(value, where)
+    elif isinstance(node, (int, float)) and not isinstance(node, bool):
+        yield where, node
 
 
 def literal_pattern(number):
@@ -95,6 +122,7 @@ class TestRobotNumbers(unittest.TestCase):
         numbers = description_numbers()
         self.assertIn(Decimal('0.184'), numbers)     # optic mount height (and wheel y)
         self.assertIn(Decimal('0.368'), numbers)     # steering axes x
+        self.assertIn(Decimal('0.515'), numbers)     # optic mounts x (config/optic_mounts.yaml)
         self.assertNotIn(Decimal('0.08'), numbers)   # too common to guard
 
     def test_a_restated_number_is_found(self):

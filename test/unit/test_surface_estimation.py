@@ -286,7 +286,7 @@ class TestSurfaceEstimation(unittest.TestCase):
 
     def test_sensor_in_the_edge_band_is_ignored(self):
         est = make_estimator(sensor_margin_m=0.02)
-        # fl sensor at y = +0.285 from the centre: put it 1 cm inside the edge at y = 0.75
+        # the fl sensor (left of the centre): put it 1 cm inside the edge at y = 0.75
         pose = (0.0, 0.75 - 0.01 - GEOMETRY.frame('optic_fl').xyz[1], 0.0)
         est.add_robot_state(0.0, pose, (0.0, 0.0, 0.0))
         v = sensor_reading('optic_fl', pose, (0, 0, 0), LINE, 0.2)

@@ -1,10 +1,25 @@
 """Rob@Work 3 geometry read from the URDF, the single source of the robot's numbers.
 
-The URDF (``urdf/rob_work3.urdf``, generated from the xacro) holds the steering-axis positions,
-the wheel radius, the joint limits, the body box and the poses of the laser and optic-flow frames.
-Every other module takes a :class:`RobotGeometry` built by :func:`load_urdf` or
-:func:`parse_urdf` instead of carrying numbers of its own.
+The URDF (``urdf/rob_work3.urdf``, generated from the xacro, or the robot's own description as
+cob's robot_state_publisher publishes it) holds the steering-axis positions, the wheel radius, the
+joint limits, the body box and the poses of the laser and optic-flow frames. Every other module
+takes a :class:`RobotGeometry` built by :func:`load_urdf` or :func:`parse_urdf` instead of carrying
+numbers of its own.
+
+The body's planform (the footprint polygon in base_footprint) has one of three sources, in this
+order: a ``<collision><box>`` of base_link; a ``footprint`` polygon given by the caller (the ROS
+navigation convention: a list of [x, y] in m, e.g. the ``footprint`` parameter); the wheel joints
+(the convex hull of the steering axes grown by the wheel radius plus
+:data:`WHEEL_PLANFORM_MARGIN_M`). cob's raw3 description has a mesh collision on base_link, so
+there it is one of the other two; :attr:`RobotGeometry.planform_source` says which.
+
+Optic frames that the description lacks (cob's has none) come from tf, published from
+``config/optic_mounts.yaml`` by ``launch/optic_frames.launch``: :meth:`RobotGeometry.with_frames`
+adds them.
 """
+from __future__ import annotations
+
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -14,6 +29,11 @@ import numpy as np
 WHEEL_NAMES = ('fl', 'bl', 'br', 'fr')   # cyclic, counter-clockwise (cob convention)
 OPTIC_NAMES = ('optic_fl', 'optic_bl', 'optic_br', 'optic_fr')
 LASER_FRAMES = ('base_laser_front_link', 'base_laser_rear_link')
+#: m, growth of the steering axes' hull beyond the wheel radius for a planform from the wheels
+WHEEL_PLANFORM_MARGIN_M = 0.05
+PLANFORM_FROM_BOX = 'base_link collision box'
+PLANFORM_FROM_PARAMETER = 'footprint parameter'
+PLANFORM_FROM_WHEELS = 'wheel joints (steering axes grown by the wheel radius and margin)'
 
 
 class GeometryError(ValueError):
@@ -79,11 +99,13 @@ class RobotGeometry:
     steer_torque_limit: float          # N m
     drive_rate_limit: float            # rad/s
     drive_torque_limit: float          # N m
-    body_size: np.ndarray              # (3,) m, length, width, height of the body box
-    body_center: np.ndarray            # (3,) m, centre of the body box in base_footprint
+    body_size: np.ndarray | None       # (3,) m, length, width, height of the body box, or None
+    body_center: np.ndarray | None     # (3,) m, centre of the body box in base_footprint
     body_mass: float                   # kg, body only
     total_mass: float                  # kg, all links
     frames: dict = field(default_factory=dict)   # name -> FramePose, every link in the tree
+    planform: np.ndarray | None = None  # (M, 2) m, convex CCW body planform in base_footprint
+    planform_source: str = PLANFORM_FROM_BOX
 
     @property
     def num_wheels(self):
@@ -100,12 +122,73 @@ class RobotGeometry:
         return np.array([self.frame(n).xyz[:2] for n in names])
 
     def footprint_polygon(self, margin=0.0):
-        """(4, 2) corners of the body's planform (CCW, starting front-left), grown by margin."""
-        hx = self.body_size[0] / 2 + margin
-        hy = self.body_size[1] / 2 + margin
-        cx, cy = self.body_center[:2]
-        return np.array([[cx + hx, cy + hy], [cx - hx, cy + hy],
-                         [cx - hx, cy - hy], [cx + hx, cy - hy]])
+        """(M, 2) corners of the body's planform (CCW; a box's start front-left), each edge
+        moved out by margin."""
+        return grow_convex_polygon(self.planform, margin)
+
+    def with_frames(self, frames):
+        """A copy with ``frames`` ({name: FramePose} in base_footprint, e.g. from tf) added."""
+        merged = dict(self.frames)
+        merged.update(frames)
+        return dataclasses.replace(self, frames=merged)
+
+
+def grow_convex_polygon(polygon, margin):
+    """``polygon`` (M, 2), convex and CCW, with every edge moved out by ``margin`` (mitred
+    corners: the result contains the polygon's Minkowski sum with a disc of that radius)."""
+    p = np.asarray(polygon, dtype=float)
+    if margin == 0.0:
+        return p.copy()
+    edges = np.roll(p, -1, axis=0) - p
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.hypot(*edges.T)[:, None]
+    out = []
+    for i in range(len(p)):            # corner i joins edge i-1 and edge i
+        n0, n1 = normals[i - 1], normals[i]
+        out.append(p[i] + margin * (n0 + n1) / (1.0 + float(n0 @ n1)))
+    return np.array(out)
+
+
+def convex_hull(points):
+    """CCW convex hull of (N, 2) points (Andrew's monotone chain), collinear points dropped."""
+    pts = sorted(map(tuple, np.asarray(points, dtype=float)))
+
+    def half(seq):
+        h = []
+        for q in seq:
+            while len(h) >= 2 and _cross(h[-2], h[-1], q) <= 1e-12:
+                h.pop()
+            h.append(q)
+        return h[:-1]
+    return np.array(half(pts) + half(reversed(pts)))
+
+
+def _cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def footprint_from_param(value, what='footprint'):
+    """A ``footprint`` parameter (a list of at least three [x, y] in m, base_footprint, the ROS
+    navigation convention) as a (M, 2) convex CCW polygon; GeometryError if it is not one."""
+    try:
+        pts = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        pts = None
+    if pts is None or pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3 \
+            or not np.all(np.isfinite(pts)):
+        raise GeometryError(f'{what} must be a list of at least three [x, y] points in m, '
+                            f'got {value!r}')
+    area = 0.5 * float(np.sum(pts[:, 0] * np.roll(pts[:, 1], -1)
+                              - np.roll(pts[:, 0], -1) * pts[:, 1]))
+    if area < 0:
+        pts = pts[::-1]
+    hull = convex_hull(pts)
+    if abs(area) < 1e-6 or len(hull) != len(pts):
+        raise GeometryError(f'{what} must be a convex polygon with a non-zero area, got {value!r}')
+    return _front_left_first(pts)
+
+
+def _front_left_first(pts):
+    return np.roll(pts, -int(np.argmax(pts[:, 0] + pts[:, 1])), axis=0)   # as a box's
 
 
 def _floats(text, n, what):
@@ -128,11 +211,14 @@ def _origin(joint):
     return make_transform(xyz, rpy)
 
 
-def parse_urdf(urdf_xml, root_frame='base_footprint', wheel_names=WHEEL_NAMES):
+def parse_urdf(urdf_xml, root_frame='base_footprint', wheel_names=WHEEL_NAMES, footprint=None,
+               wheel_planform_margin=WHEEL_PLANFORM_MARGIN_M):
     """Build a :class:`RobotGeometry` from URDF text.
 
     Joint positions are taken at zero joint angles, which is where the steering axes and the
-    sensor mounts are defined. Raises :class:`GeometryError` saying what is missing.
+    sensor mounts are defined. The planform: base_link's collision box, else ``footprint`` (see
+    :func:`footprint_from_param`), else the wheel joints (module docstring). Raises
+    :class:`GeometryError` saying what is missing.
     """
     tree = _FrameTree(_xml_root(urdf_xml), root_frame)
     if root_frame not in tree.links:
@@ -141,18 +227,35 @@ def parse_urdf(urdf_xml, root_frame='base_footprint', wheel_names=WHEEL_NAMES):
         tree.pose_of(link)
     steer_joints = tuple(f'{w}_caster_rotation_joint' for w in wheel_names)
     drive_joints = tuple(f'{w}_caster_r_wheel_joint' for w in wheel_names)
-    axes, radius, offsets = _wheel_mounts(tree, steer_joints, drive_joints)
-    s0, d0 = tree.joint(steer_joints[0]), tree.joint(drive_joints[0])
     body = tree.links.get('base_link')
     body_size, body_center = _body_box(tree, body)
+    try:
+        axes, radius, offsets = _wheel_mounts(tree, steer_joints, drive_joints)
+    except GeometryError as exc:
+        if body_size is None and footprint is None:
+            raise GeometryError(f'{exc}; and base_link has no <collision> box and no '
+                                f'footprint parameter is given, so there is no body planform '
+                                f'either') from None
+        raise
+    s0, d0 = tree.joint(steer_joints[0]), tree.joint(drive_joints[0])
+    if body_size is not None:
+        planform, source = _box_planform(body_size, body_center), PLANFORM_FROM_BOX
+    elif footprint is not None:
+        planform, source = footprint_from_param(footprint), PLANFORM_FROM_PARAMETER
+    else:
+        planform = _front_left_first(
+            grow_convex_polygon(convex_hull(axes), radius + wheel_planform_margin))
+        source = PLANFORM_FROM_WHEELS
     return RobotGeometry(
         wheel_names=tuple(wheel_names), steer_joints=steer_joints, drive_joints=drive_joints,
         steer_axes_xy=np.array(axes), wheel_radius=float(radius),
         wheel_offset=float(max(offsets)),
         steer_rate_limit=_limit(s0, 'velocity'), steer_torque_limit=_limit(s0, 'effort'),
         drive_rate_limit=_limit(d0, 'velocity'), drive_torque_limit=_limit(d0, 'effort'),
-        body_size=body_size, body_center=body_center[:3], body_mass=_mass(body),
-        total_mass=sum(_mass(link) for link in tree.links.values()), frames=tree.frames)
+        body_size=body_size, body_center=None if body_center is None else body_center[:3],
+        body_mass=_mass(body) if body is not None else 0.0,
+        total_mass=sum(_mass(link) for link in tree.links.values()), frames=tree.frames,
+        planform=planform, planform_source=source)
 
 
 def _xml_root(urdf_xml):
@@ -221,15 +324,75 @@ def _wheel_mounts(tree, steer_joints, drive_joints):
 
 
 def _body_box(tree, body):
-    """(size, homogeneous centre in the root frame) of the body's collision box."""
+    """(size, homogeneous centre in the root frame) of the body's collision box; (None, None)
+    when base_link has none (a mesh, as cob's raw3 description)."""
     box = body.find('collision/geometry/box') if body is not None else None
     if box is None:
-        raise GeometryError('base_link needs a <collision> box (the body planform)')
+        return None, None
     body_size = np.array(_floats(box.get('size'), 3, 'base_link box size'))
     body_origin = body.find('collision/origin')
     body_center = tree.pose_of('base_link') @ (
         _origin_node(body_origin) @ np.array([0.0, 0.0, 0.0, 1.0]))
     return body_size, body_center
+
+
+def _box_planform(size, center):
+    """(4, 2) CCW corners of a box planform, starting front-left."""
+    hx, hy = size[0] / 2, size[1] / 2
+    cx, cy = center[:2]
+    return np.array([[cx + hx, cy + hy], [cx - hx, cy + hy],
+                     [cx - hx, cy - hy], [cx + hx, cy - hy]])
+
+
+def frame_pose_from_transform(name, xyz, quaternion_xyzw):
+    """FramePose of a frame from a translation and a unit quaternion (x, y, z, w), e.g. a tf
+    lookup of base_footprint -> name."""
+    x, y, z, w = (float(v) for v in quaternion_xyzw)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not n > 0:
+        raise GeometryError(f'frame {name!r}: zero quaternion')
+    x, y, z, w = x / n, y / n, z / n, w / n
+    t = np.eye(4)
+    t[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    t[:3, 3] = [float(v) for v in xyz]
+    return FramePose(name, t)
+
+
+def quaternion_from_rpy(roll, pitch, yaw):
+    """(x, y, z, w) of fixed-axis roll, pitch, yaw (URDF convention, as :func:`rpy_to_matrix`)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def optic_mounts(config, names=OPTIC_NAMES):
+    """(parent frame, {name: (xyz, rpy rad)}) of ``config/optic_mounts.yaml`` (``parent``,
+    ``mounts: {name: {xyz: [m]*3, rpy_deg: [deg]*3}}``); GeometryError naming what is wrong."""
+    what = 'optic mounts (config/optic_mounts.yaml)'
+    if not isinstance(config, dict) or not isinstance(config.get('parent'), str) \
+            or not isinstance(config.get('mounts'), dict):
+        raise GeometryError(f'{what}: needs `parent` (a frame) and `mounts` (a mapping)')
+    mounts = config['mounts']
+    if set(mounts) != set(names):
+        raise GeometryError(f'{what}: mounts must be exactly {list(names)}, got {list(mounts)}')
+    out = {}
+    for name in names:
+        m = mounts[name]
+        try:
+            xyz = [float(v) for v in m['xyz']]
+            rpy = [math.radians(float(v)) for v in m['rpy_deg']]
+        except (TypeError, KeyError, ValueError):
+            raise GeometryError(f'{what}: {name} needs xyz and rpy_deg, three numbers each, '
+                                f'got {m!r}') from None
+        if len(xyz) != 3 or len(rpy) != 3 or not all(map(math.isfinite, xyz + rpy)):
+            raise GeometryError(f'{what}: {name} needs xyz and rpy_deg, three finite numbers '
+                                f'each, got {m!r}')
+        out[name] = (tuple(xyz), tuple(rpy))
+    return config['parent'], out
 
 
 def _mass(link):

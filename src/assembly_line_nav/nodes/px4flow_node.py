@@ -16,7 +16,8 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     ``~frame_id`` (str, default: last component of the node's namespace, e.g. ``optic_fl``):
     frame of the published twist; no leading slash.
     ``robot_description`` (str, searched upwards): the sensor's height above the floor is the
-    height of the tf frame ``~frame_id`` above ``base_footprint`` in it.
+    height of the tf frame ``~frame_id`` above ``base_footprint`` in it; a description without
+    that frame (cob's) takes it from tf (``launch/optic_frames.launch``, up to 10 s at start-up).
     ``~mount_height_m`` (float, no default): overrides that height, m (a sensor mounted off its
     described place); leave it unset to use the robot description.
     ``~focal_length_px`` (float, default 666.67 = 16 mm lens / 24 um binned pixels): focal
@@ -72,6 +73,7 @@ from geometry_msgs.msg import TwistWithCovarianceStamped
 from assembly_line_nav.msg import OpticalFlowRaw
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.robot_description import lookup_frame
 from assembly_line_nav.ros.serial_node import SerialDriverNode
 from assembly_line_nav.sensing.driver_config import Px4FlowConfig, read_px4flow_config
 from assembly_line_nav.sensing.optical_flow_velocity import twist_covariance
@@ -84,7 +86,7 @@ def read_config() -> Px4FlowConfig:
     key = rospy.search_param("robot_description")
     description = rospy.get_param(key) if key else None
     ns_tail = rospy.get_namespace().strip("/").split("/")[-1]
-    return read_px4flow_config(ParamReader.from_ros(), ns_tail, description)
+    return read_px4flow_config(ParamReader.from_ros(), ns_tail, description, lookup_frame)
 
 
 class Px4FlowNode(SerialDriverNode):

@@ -21,7 +21,9 @@ written. Points over the moving line and points in known free space never reach 
   ``~publish_map_odom_tf`` (bool, true): broadcast map -> odom (needs odom -> base_frame).
   ``~scan_topics`` (list, [scan_front, scan_rear]): LaserScan topics, one per scanner.
   ``~scan_wait_s`` (s, 0.06): match without a silent scanner after this wait.
-  ``~footprint_margin_m`` (m, 0.05): growth of the body planform for the self filter.
+  ``~footprint_margin_m`` (m, 0.05): growth of the body planform for the self filter. The
+  planform: base_link's collision box in ``robot_description``, else the ``footprint`` parameter
+  (searched upwards; [[x, y], ...] m in base_footprint), else the wheel joints (logged).
   ``~range_min_m`` (m, 0.05): readings below max(this, range_min) are dropped.
   ``~tf_timeout_s`` (s, 0.1): wait for a scanner's mount; map -> odom never waits (it is sent
   as soon as odom -> base_frame at the scan stamp is in tf).
@@ -103,7 +105,7 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger, TriggerResponse
 
-from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
+from assembly_line_nav.common.robot_geometry import GeometryError
 from assembly_line_nav.common.se2 import planar_covariance_6x6
 from assembly_line_nav.localization.map_io import save_map
 from assembly_line_nav.localization.occupancy_grid import GridConfigError, MultiResolutionGrid
@@ -126,6 +128,7 @@ from assembly_line_nav.ros.conversions import (
 )
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.robot_description import load_geometry
 from assembly_line_nav.ros.selective_tf import SelectiveTransformListener
 
 #: Scanner mounts looked up and cached at most (a stream of new frame ids is refused).
@@ -183,10 +186,7 @@ class ScanMatcherNode:
         # ~start_after_s
         self.start_stamp = max(rospy.get_time(), cfg.start_after_s)
         self.mode = cfg.mode
-        key = rospy.search_param('robot_description')
-        if key is None:
-            raise GeometryError('robot_description is not set (launch/description.launch)')
-        geometry = parse_urdf(rospy.get_param(key))
+        geometry = load_geometry()
         self.footprint = geometry.footprint_polygon(cfg.footprint_margin_m)
         zones = (load_world('world_file', cfg.world_file).line,) if cfg.world_file else ()
         self.grid = build_grid(cfg)

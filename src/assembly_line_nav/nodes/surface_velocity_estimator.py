@@ -3,20 +3,22 @@
 Wires :class:`~assembly_line_nav.sensing.surface_estimation.SurfaceVelocityEstimator` to ROS.
 The robot's geometry has one source, ``robot_description`` (the URDF, parsed once at start-up by
 common.robot_geometry at zero joint angles): the optic frames' mounting poses and the wheel
-contact points, both in ``~base_frame``. The node does not look the mounts up through tf (they
-are fixed joints of the same URDF that robot_state_publisher publishes), so it needs no tf and
-cannot disagree with it. The line comes from ``~world_file``, the robot's absolute velocity
-and pose from ``~odom_topic``. Eq. 2b with the rotation term turns each sensor's relative ground
-velocity into the absolute one; a steady-state Kalman filter (the paper's 3 sigma = 1 cm/s
-process, 3 cm/s measurement noise) and a CUSUM on/off detector estimate the belt; wheels whose
-contact point lies over the line get the belt velocity, the others zero. A wheel on the line
-without a fresh trustworthy measurement over the line is flagged ``stale`` (the controller then
-stops).
+contact points, both in ``~base_frame``. The node does not look the mounts up through tf when
+the URDF has them (they are fixed joints of the same URDF that robot_state_publisher publishes),
+so it cannot disagree with it; a description without them (cob's raw3) gets them from tf once at
+start-up (``launch/optic_frames.launch``, waited for up to 10 s). The line comes from
+``~world_file``, the robot's absolute velocity and pose from ``~odom_topic``. Eq. 2b with the
+rotation term turns each sensor's relative ground velocity into the absolute one; a steady-state
+Kalman filter (the paper's 3 sigma = 1 cm/s process, 3 cm/s measurement noise) and a CUSUM
+on/off detector estimate the belt; wheels whose contact point lies over the line get the belt
+velocity, the others zero. A wheel on the line without a fresh trustworthy measurement over the
+line is flagged ``stale`` (the controller then stops).
 
 :ROS Parameters:
     ``~world_file`` (str, required): the hall's YAML (config/worlds/*.yaml), line in map.
     ``robot_description`` (str, required): URDF, for the optic mounts and the wheel contact
-    points; every ``~sensors`` name must be a link of it below ``~base_frame``.
+    points; every ``~sensors`` name must be a link of it below ``~base_frame``, or a frame on tf
+    (``~base_frame`` -> name) when the description lacks it.
     ``~sensors`` (list of str, default [optic_fl, optic_bl, optic_br, optic_fr]): sensor frames;
     each is read from ``<name>/twist`` (and, when ``~quality_weight_zero_below`` or
     ``~quality_weight_full_at`` is set, ``<name>/opt_flow`` for its quality).
@@ -106,6 +108,7 @@ from assembly_line_nav.msg import OpticalFlowRaw, SurfaceVelocityArray, WheelSur
 from assembly_line_nav.ros.conversions import yaw_of
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.robot_description import lookup_frames
 from assembly_line_nav.sensing.estimator_params import read_config
 from assembly_line_nav.sensing.surface_estimation import (
     IMPLAUSIBLE,
@@ -361,7 +364,8 @@ class SurfaceVelocityEstimatorNode:
 def main():
     rospy.init_node('surface_velocity_estimator')
     try:
-        cfg = read_config(ParamReader.from_ros(), rospy.get_param('robot_description', None))
+        cfg = read_config(ParamReader.from_ros(), rospy.get_param('robot_description', None),
+                          lookup_frames)
     except ConfigError as exc:
         exit_on_config_error(exc)
     # under /use_sim_time the clock reads 0 until /clock arrives

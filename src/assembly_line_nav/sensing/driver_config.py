@@ -49,7 +49,7 @@ class Px4FlowConfig:
     flow: FlowVelocityConfig
     stale_timeout_s: float
     accept_v2: bool
-    mount_height_source: str   # "robot_description" or "~mount_height_m"
+    mount_height_source: str   # "robot_description", "tf" or "~mount_height_m"
 
 
 @dataclass(frozen=True)
@@ -92,19 +92,28 @@ def read_link_config(reader: ParamReader, default_port: str) -> LinkConfig:
     return link
 
 
-def mount_height_from_description(urdf_xml: str | None, frame_id: str) -> float:
-    """Height (m) of ``frame_id`` above ``base_footprint`` (the floor) in the robot description."""
+def mount_height_from_description(urdf_xml: str | None, frame_id: str,
+                                  lookup_frame=None) -> tuple[float, str]:
+    """(height (m) of ``frame_id`` above ``base_footprint`` (the floor), its source): the robot
+    description, or ``lookup_frame(frame_id) -> FramePose`` (tf: launch/optic_frames.launch)
+    when the description lacks the frame (cob's) and it is given."""
     if urdf_xml is None:
         raise ConfigError("robot_description is not set (launch/description.launch), and "
                           "~mount_height_m does not override the sensor height")
+    source = "robot_description"
     try:
-        height = float(parse_urdf(urdf_xml).frame(frame_id).xyz[2])
+        geometry = parse_urdf(urdf_xml)
+        if frame_id not in geometry.frames and lookup_frame is not None:
+            frame, source = lookup_frame(frame_id), "tf"
+        else:
+            frame = geometry.frame(frame_id)
     except GeometryError as exc:
         raise ConfigError(f"sensor height of ~frame_id {frame_id!r}: {exc}") from None
+    height = float(frame.xyz[2])
     if not 0.0 < height <= MAX_MOUNT_HEIGHT_M:
-        raise ConfigError(f"frame {frame_id!r} is {height} m above base_footprint in the robot "
-                          f"description: a sensor height must be in (0, {MAX_MOUNT_HEIGHT_M}] m")
-    return height
+        raise ConfigError(f"frame {frame_id!r} is {height} m above base_footprint in {source}: "
+                          f"a sensor height must be in (0, {MAX_MOUNT_HEIGHT_M}] m")
+    return height, source
 
 
 def _focal_length_px(reader: ParamReader) -> float:
@@ -123,7 +132,7 @@ def _focal_length_px(reader: ParamReader) -> float:
 
 
 def read_px4flow_config(reader: ParamReader, default_frame_id: str,
-                        robot_description: str | None) -> Px4FlowConfig:
+                        robot_description: str | None, lookup_frame=None) -> Px4FlowConfig:
     """The px4flow_node's configuration; ConfigError on any bad or unknown parameter."""
     get = reader.get
     link = read_link_config(reader, "/dev/ttyACM0")
@@ -132,8 +141,8 @@ def read_px4flow_config(reader: ParamReader, default_frame_id: str,
                  high=MAX_MOUNT_HEIGHT_M, unit="m")
     source = "~mount_height_m"
     if height is None:
-        height = mount_height_from_description(robot_description, frame_id)
-        source = "robot_description"
+        height, source = mount_height_from_description(robot_description, frame_id,
+                                                       lookup_frame)
     flow = FlowVelocityConfig(
         mount_height_m=height, focal_length_px=_focal_length_px(reader),
         min_quality=get("min_quality", 50, int, low=0, high=FULL_QUALITY),

@@ -112,8 +112,10 @@ def read_sensors(params):
     return tuple(sensors)
 
 
-def read_geometry(robot_description, base_frame, sensors):
-    """The RobotGeometry of the URDF text, rooted at ``base_frame``, with every sensor frame."""
+def read_geometry(robot_description, base_frame, sensors, lookup_frames=None):
+    """The RobotGeometry of the URDF text, rooted at ``base_frame``, with every sensor frame:
+    those the URDF lacks (cob's has none) from ``lookup_frames(names, base_frame) -> {name:
+    FramePose}`` (tf: launch/optic_frames.launch) when given."""
     if not robot_description:
         raise ConfigError('robot_description is not set: include launch/description.launch')
     try:
@@ -122,15 +124,21 @@ def read_geometry(robot_description, base_frame, sensors):
         raise ConfigError(f'robot_description (with ~base_frame {base_frame!r}): '
                           f'{_one_line(exc)}') from None
     missing = [s for s in sensors if s not in geometry.frames]
+    if missing and lookup_frames is not None:
+        try:
+            return geometry.with_frames(lookup_frames(missing, base_frame))
+        except GeometryError as exc:
+            raise ConfigError(f'~sensors: {_one_line(exc)}') from None
     if missing:
         raise ConfigError(f'~sensors must be links of robot_description, got {missing!r} '
                           f'(not below {base_frame!r})')
     return geometry
 
 
-def read_config(params, robot_description):
+def read_config(params, robot_description, lookup_frames=None):
     """The node's configuration from ``params`` (a ParamReader of its ``~`` namespace) and the
-    ``robot_description`` URDF text (None if unset); raises ConfigError."""
+    ``robot_description`` URDF text (None if unset), sensor frames it lacks from
+    ``lookup_frames`` (see :func:`read_geometry`); raises ConfigError."""
     world_file = params.get('world_file', REQUIRED, str)
     sensors = read_sensors(params)
     est_values = _read_fields(params, ESTIMATOR_PARAMS, EstimatorConfig)
@@ -149,6 +157,7 @@ def read_config(params, robot_description):
         raise ConfigError(_one_line(exc)) from None
     return EstimatorNodeConfig(
         estimator=estimator, world=load_world(world_file),
-        geometry=read_geometry(robot_description, base_frame, sensors), sensors=sensors,
+        geometry=read_geometry(robot_description, base_frame, sensors, lookup_frames),
+        sensors=sensors,
         rate_hz=rate, odom_topic=odom_topic, velocity_topic=velocity_topic,
         base_frame=base_frame, use_odom_covariance=use_odom_covariance)
