@@ -1,6 +1,7 @@
 """The robot description: numbers, frames, the generated URDF kept in step with the xacro, and
 a description as cob publishes it (mesh collision on base_link, no optic frames; issue 11
 item 2)."""
+import importlib.util
 import math
 import os
 import re
@@ -13,6 +14,7 @@ import numpy as np
 import yaml
 
 from assembly_line_nav.common.robot_geometry import (
+    OPTIC_FRAMES_HINT,
     OPTIC_NAMES,
     PLANFORM_FROM_BOX,
     PLANFORM_FROM_PARAMETER,
@@ -30,6 +32,9 @@ from assembly_line_nav.common.robot_geometry import (
 from assembly_line_nav.ros.params import ConfigError, ParamReader
 
 from . import refusals
+
+#: Noetic's Python run (test/unit/conftest.py) has no ROS modules: the node-level tests skip
+WITHOUT_ROSPY = importlib.util.find_spec('rospy') is None
 
 URDF = default_urdf_path()
 XACRO = URDF + '.xacro'
@@ -206,6 +211,7 @@ class TestOpticMounts(unittest.TestCase):
                                           [float(v) for v in attrs['rpy'].split()])
             np.testing.assert_allclose(frames[name], G.frame(name).transform, atol=1e-12)
 
+    @unittest.skipIf(WITHOUT_ROSPY, 'nodes.optic_frames needs rospy (not on this interpreter)')
     def test_the_static_transforms_are_the_yaml_mounts(self):
         from assembly_line_nav.nodes.optic_frames import read_config, transforms
         parent, mounts = read_config(ParamReader(dict(MOUNTS)))
@@ -219,6 +225,7 @@ class TestOpticMounts(unittest.TestCase):
         self.assertEqual([t.child_frame_id for t in transforms(parent, mounts, None)],
                          list(OPTIC_NAMES))
 
+    @unittest.skipIf(WITHOUT_ROSPY, 'nodes.optic_frames needs rospy (not on this interpreter)')
     def test_the_node_refuses_bad_mounts(self):
         from assembly_line_nav.nodes.optic_frames import read_config
         bad = {'parent': 'base_link', 'mounts': dict(MOUNTS['mounts'])}
@@ -257,7 +264,6 @@ class TestOpticFramesFromTf(unittest.TestCase):
             read_geometry(self.COB, 'base_footprint', OPTIC_NAMES)
 
         def nothing(names, root_frame):
-            from assembly_line_nav.ros.robot_description import OPTIC_FRAMES_HINT
             raise GeometryError(f'frames {list(names)} are not on tf: {OPTIC_FRAMES_HINT}')
         message = refusals.assert_refused(
             self, lambda: read_geometry(self.COB, 'base_footprint', OPTIC_NAMES, nothing),

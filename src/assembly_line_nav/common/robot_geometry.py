@@ -36,6 +36,13 @@ PLANFORM_FROM_PARAMETER = 'footprint parameter'
 PLANFORM_FROM_WHEELS = 'wheel joints (steering axes grown by the wheel radius and margin)'
 
 
+#: How to provide optic frames a robot's description lacks (one line, for refusals).
+OPTIC_FRAMES_HINT = ('include urdf/optic_flow_sensors.urdf.xacro in the robot\'s description, '
+                     'or publish them with launch/optic_frames.launch (bringup.launch '
+                     'optic_frames:=true), with the robot\'s robot_state_publisher running '
+                     '(base_footprint -> base_link)')
+
+
 class GeometryError(ValueError):
     """The robot description lacks something the stack needs, or holds a bad value."""
 

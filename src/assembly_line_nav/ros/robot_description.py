@@ -6,6 +6,7 @@ import time
 import rospy
 
 from assembly_line_nav.common.robot_geometry import (
+    OPTIC_FRAMES_HINT,
     GeometryError,
     frame_pose_from_transform,
     parse_urdf,
@@ -13,10 +14,6 @@ from assembly_line_nav.common.robot_geometry import (
 
 #: s, how long a node waits at start-up for a frame the description lacks to appear on tf
 FRAME_WAIT_S = 10.0
-OPTIC_FRAMES_HINT = ('include urdf/optic_flow_sensors.urdf.xacro in the robot\'s description, '
-                     'or publish them with launch/optic_frames.launch (bringup.launch '
-                     'optic_frames:=true), with the robot\'s robot_state_publisher running '
-                     '(base_footprint -> base_link)')
 
 
 def load_geometry(root_frame='base_footprint'):
