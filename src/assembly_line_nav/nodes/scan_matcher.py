@@ -206,7 +206,8 @@ class ScanMatcherNode:
         self.pending = [None] * n_scanners
         self.first_pending_wall = None
         self.counters = dict(scans=0, invalid_scans=0, tf_failures=0, matches=0, failed=0,
-                             poor=0, searches=0, recoveries=0, too_early=0, degenerate=0,
+                             poor=0, searches=0, recoveries=0, tracked=0, retracked=0,
+                             too_early=0, degenerate=0,
                              map_updates_dropped=0, self_filtered=0, rejected_line=0,
                              rejected_free=0, map_odom_failures=0)
         self.match_times = []
@@ -331,9 +332,7 @@ class ScanMatcherNode:
             rospy.logerr('initialpose is not finite: ignored')
             return
         stamp = msg.header.stamp.to_sec() or rospy.get_time()
-        ob = self.odom_base(rospy.Time.from_sec(stamp))
-        if ob is None:
-            ob = self.odom_base(rospy.Time(0))
+        ob = self.odom_base_near(stamp)
         # a pose set before the first scan: the first match starts from it (not initial_pose);
         # map -> odom follows it, so that the odometry's prior agrees until the next match
         with self.lock:
@@ -362,6 +361,8 @@ class ScanMatcherNode:
         self.counters['poor'] += int(r.poor)
         self.counters['searches'] = self.core.searches
         self.counters['recoveries'] = self.core.recoveries
+        self.counters['tracked'] = self.core.tracked
+        self.counters['retracked'] = self.core.retracked
         if r.recovered:
             rospy.loginfo(f'scan matcher: {r.message}')
         self.counters['rejected_line'] += r.n_rejected_line
@@ -380,9 +381,7 @@ class ScanMatcherNode:
         """``initial_pose`` moved on by the odometry from the start to ``stamp`` (and map -> odom
         set from it), or ``initial_pose`` itself if tf lacks odom -> base_frame at either."""
         start = self.odom_base(rospy.Time.from_sec(self.start_stamp))
-        now = self.odom_base(rospy.Time.from_sec(stamp))
-        if now is None:               # the odometry lags the scans: its newest
-            now = self.odom_base(rospy.Time(0))
+        now = self.odom_base_near(stamp)
         if start is None or now is None:
             rospy.loginfo('scan_matcher: no odometry since the start; the first scan starts '
                           'from initial_pose')
@@ -442,13 +441,17 @@ class ScanMatcherNode:
         t = tf.transform
         return np.array([t.translation.x, t.translation.y, yaw_of(t.rotation)])
 
+    def odom_base_near(self, stamp):
+        """odom -> base_frame at ``stamp`` (s), else the newest (the odometry lags the scans),
+        else None."""
+        ob = self.odom_base(rospy.Time.from_sec(stamp))
+        return self.odom_base(rospy.Time(0)) if ob is None else ob
+
     def odom_prior(self, stamp):
         """The pose the odometry predicts at ``stamp`` with the last map -> odom, or None."""
         if self.last_map_odom is None:
             return None
-        ob = self.odom_base(rospy.Time.from_sec(stamp))
-        if ob is None:
-            ob = self.odom_base(rospy.Time(0))
+        ob = self.odom_base_near(stamp)
         return None if ob is None else se2_compose(self.last_map_odom, ob)
 
     def on_odom_transform(self):

@@ -57,13 +57,6 @@ class SelectiveTransformListener:
             self.buffer.clear()
         self._last_now = now
 
-    def want(self, frame):
-        """Also take in transforms to ``frame`` from now on."""
-        frame = frame.lstrip('/')
-        if frame not in self.child_frames:
-            self.child_frames = self.child_frames | {frame}
-            self._needles = self._needles + (frame_needle(frame),)
-
     def _on_tf(self, msg):
         self._check_time_jump()
         raw = msg._buff
