@@ -181,7 +181,9 @@ class LineSimNode:
             return None
         os.makedirs(s.device_dir, exist_ok=True)
         make = device_factory(s.device_dir, s.seed, optic_heights(self.geometry),
-                              s.px4flow_noise_sigma_mps)
+                              s.px4flow_noise_sigma_mps, rate_hz=s.px4flow_rate_hz,
+                              scale_error=s.px4flow_scale_error,
+                              board_yaw_deg=s.px4flow_board_yaw_deg)
         devices = DeviceSet(names, make, s.device_faults)
         for name, dev in devices.devices.items():
             rospy.loginfo('line_sim: simulated %s at %s',

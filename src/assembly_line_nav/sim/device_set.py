@@ -35,15 +35,28 @@ def optic_heights(geometry, names=OPTIC_NAMES):
     return {name: float(geometry.frame(name).xyz[2]) for name in names}
 
 
-def device_factory(device_dir, seed, optic_heights_m, noise_sigma_mps, devices_module=None):
+def device_factory(device_dir, seed, optic_heights_m, noise_sigma_mps, devices_module=None,
+                   rate_hz=None, scale_error=None, board_yaw_deg=None):
     """``make(name)``: a new simulated device at ``<device_dir>/<name>``.
+
+    Each PX4Flow is made as booted: its firmware parameters at their defaults (BFLOW_RATE =
+    ``rate_hz``), whatever a host set on the previous one is forgotten (a replug is a boot).
 
     :param optic_heights_m: {optic frame: mount height above the floor, m} (:func:`optic_heights`).
     :param noise_sigma_mps: the PX4Flows' velocity noise (1 sigma, m/s) at full texture.
     :param devices_module: where SimulatedPX4Flow / SimulatedEncoderDevice come from (tests).
+    :param rate_hz: the PX4Flows' BFLOW_RATE at boot, Hz (None: the device's own default,
+        the firmware's 10 Hz); line_sim passes ``~px4flow_rate_hz``.
+    :param scale_error: {optic frame: relative scale error} (``~px4flow_scale_error``; a frame
+        left out: 0).
+    :param board_yaw_deg: {optic frame: board yaw about its z axis, deg}
+        (``~px4flow_board_yaw_deg``; a frame left out: 0).
     """
     if devices_module is None:
         from assembly_line_nav.sim import serial_devices as devices_module
+    scale_error = dict(scale_error or {})
+    board_yaw_deg = dict(board_yaw_deg or {})
+    extra = {} if rate_hz is None else {'rate_hz': rate_hz}
 
     def make(name):
         path = os.path.join(device_dir, name)
@@ -51,7 +64,9 @@ def device_factory(device_dir, seed, optic_heights_m, noise_sigma_mps, devices_m
             return devices_module.SimulatedEncoderDevice(path, seed + ENCODER_SEED_OFFSET)
         return devices_module.SimulatedPX4Flow(
             path, seed + PX4FLOW_SEED_OFFSET + OPTIC_NAMES.index(name),
-            mount_height_m=optic_heights_m[name], noise_sigma_mps=noise_sigma_mps)
+            mount_height_m=optic_heights_m[name], noise_sigma_mps=noise_sigma_mps,
+            scale_error=scale_error.get(name, 0.0), board_yaw_deg=board_yaw_deg.get(name, 0.0),
+            **extra)
     return make
 
 

@@ -200,13 +200,20 @@ class SimulatedPX4Flow(_PtyBackedDevice):
     :param send_rad: send OPTICAL_FLOW_RAD instead of OPTICAL_FLOW.
     :param sensor_id: the sensor_id field.
     :param heartbeat_hz: HEARTBEAT rate (0: none).
+    :param scale_error: relative error of the flow's scale that the host does not know, e.g.
+        0.095: the flow reads 9.5 % high (a lens refocused to an effective focal length 9.5 %
+        longer than the nominal one).
+    :param board_yaw_deg: the board turned about its z axis (down) relative to its optic
+        frame, deg: the board's x axis points along optic (cos a, sin a), so the sensor reports
+        the flow in axes turned by ``a`` (90: the board's x points to optic +y, robot right).
     """
 
     def __init__(self, link_path: str, seed: int = 0, rate_hz: float = 100.0,
                  focal_length_px: float = DEFAULT_FOCAL_LENGTH_PX,
                  mount_height_m: float | None = None,
                  noise_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS, mavlink_version: int = 1,
-                 send_rad: bool = False, sensor_id: int = 77, heartbeat_hz: float = 1.0):
+                 send_rad: bool = False, sensor_id: int = 77, heartbeat_hz: float = 1.0,
+                 scale_error: float = 0.0, board_yaw_deg: float = 0.0):
         if mount_height_m is None:
             mount_height_m = description_optic_height()
         if not rate_hz > 0:
@@ -216,6 +223,12 @@ class SimulatedPX4Flow(_PtyBackedDevice):
         if not (focal_length_px > 0 and mount_height_m > 0 and noise_sigma_mps >= 0):
             raise ValueError("focal_length_px and mount_height_m must be > 0 and "
                              "noise_sigma_mps >= 0")
+        if not (math.isfinite(scale_error) and scale_error > -1.0 and
+                math.isfinite(board_yaw_deg)):
+            raise ValueError("scale_error must be > -1 and board_yaw_deg finite, got "
+                             f"{scale_error} and {board_yaw_deg}")
+        self.scale_error = float(scale_error)
+        self.board_yaw_deg = float(board_yaw_deg)
         self.rate_hz = rate_hz
         self.focal_length_px = focal_length_px
         self.mount_height_m = mount_height_m
@@ -273,6 +286,14 @@ class SimulatedPX4Flow(_PtyBackedDevice):
         self._disp += v * (t - cursor)
         self._t_last = t
 
+    def board_flow(self, disp_optic) -> np.ndarray:
+        """What the board measures of a ground displacement given in its optic frame: turned
+        into the board's axes (``board_yaw_deg``) and scaled by ``1 + scale_error``."""
+        a = math.radians(self.board_yaw_deg)
+        c, s = math.cos(a), math.sin(a)
+        dx, dy = float(disp_optic[0]), float(disp_optic[1])
+        return (1.0 + self.scale_error) * np.array([c * dx + s * dy, -s * dx + c * dy])
+
     def _next_seq(self) -> int:
         seq = self._seq
         self._seq = (self._seq + 1) & 0xFF
@@ -288,7 +309,7 @@ class SimulatedPX4Flow(_PtyBackedDevice):
             quality = matched * 255 // PX4FLOW_TILES
             sigma = self.noise_sigma_mps * math.sqrt(PX4FLOW_TILES / matched)
             noisy = disp + self._rng.normal(0.0, sigma * period_s, size=2)
-            flow_px = noisy * self.focal_length_px / self.mount_height_m
+            flow_px = self.board_flow(noisy) * self.focal_length_px / self.mount_height_m
         time_usec = self._boot_offset_us + int(round(t_frame * 1e6))
         if self.send_rad:
             msg = mav.OpticalFlowRad(

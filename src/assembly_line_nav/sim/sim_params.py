@@ -11,6 +11,7 @@ import math
 import os
 from dataclasses import dataclass, field, fields, replace
 
+from assembly_line_nav.common.robot_geometry import OPTIC_NAMES
 from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, coerce
 from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 
@@ -88,6 +89,10 @@ class NodeSettings:
     texture_patches: tuple = ()
     device_faults: tuple = ()                   # DeviceFault, in the order given
     px4flow_noise_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS   # m/s, at full texture
+    px4flow_rate_hz: float = 100.0              # Hz, each sensor's rate at boot
+    # {optic name: value}; a name left out is 0 (an ideal sensor). The node does not know them.
+    px4flow_scale_error: dict = field(default_factory=dict)     # e.g. 0.095: reads 9.5 % high
+    px4flow_board_yaw_deg: dict = field(default_factory=dict)   # deg, board about its z axis
     robot_description_param: str = 'robot_description'
 
     def texture_quality_at(self, x, y):
@@ -138,7 +143,11 @@ def settings_from_params(params, package_dir=''):
         seed=reader.get('seed', d.seed, int, **NON_NEGATIVE), sim=sim,
         wait_for_subscribers=_read_subscribers(reader),
         wait_for_messages=tuple(_read_topics(reader)),
-        texture_patches=tuple(_read_texture_patches(reader)), device_faults=faults)
+        texture_patches=tuple(_read_texture_patches(reader)), device_faults=faults,
+        px4flow_scale_error=_read_per_optic(reader, 'px4flow_scale_error',
+                                            dict(low=-0.5, high=0.5)),
+        px4flow_board_yaw_deg=_read_per_optic(reader, 'px4flow_board_yaw_deg',
+                                              dict(low=-360.0, high=360.0, unit='deg')))
     values.update(_read_scalars(reader, d))
     for fault in faults:
         needs = 'encoder_device' if fault.device == 'surface_encoder' else 'px4flow_devices'
@@ -161,7 +170,19 @@ _SCALARS = {
     'texture_quality': (float, UNIT_INTERVAL),
     'px4flow_noise_sigma_mps': (float, dict(NON_NEGATIVE, unit='m/s')),
     'robot_description_param': (str, {}),
+    'px4flow_rate_hz': (float, dict(low=0.0, low_inclusive=False, high=400.0, unit='Hz')),
 }
+
+
+def _read_per_optic(reader, name, checks):
+    """``~name`` as {optic name: float} (unset: {}); names other than the optic frames are
+    refused."""
+    values = reader.get(name, {}, dict)
+    out = {}
+    for key, value in values.items():
+        optic = coerce(f'{name} key', key, str, choices=OPTIC_NAMES)
+        out[optic] = coerce(f'{name}/{optic}', value, float, **checks)
+    return out
 
 
 def _read_scalars(reader, defaults):
