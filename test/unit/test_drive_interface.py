@@ -61,7 +61,8 @@ class TestBridgeConfig(unittest.TestCase):
                  ({'joints': ['a', 'a']}, 'more than once'),
                  ({'joints': self.JOINTS, 'timeout_s': 0}, '~timeout_s'),
                  ({'joints': self.JOINTS, 'timeout_s': 'abc'}, '~timeout_s'),
-                 ({'joints': self.JOINTS, 'timout_s': 0.2}, '~timout_s')]
+                 ({'joints': self.JOINTS, 'timout_s': 0.2}, '~timout_s'),
+                 ({'joints': self.JOINTS, 'joints_param': '/d/joints'}, 'not both')]
         for values, fragment in cases:
             with self.subTest(values=values):
                 refusals.assert_refused(self, functools.partial(self.read, values), fragment)

@@ -72,9 +72,44 @@ class TestHaltPolicy(unittest.TestCase):
         policy.on_surface(3.0, *STATIC)
         self.assertEqual(policy.decide(3.0), HALT)
 
+    def test_wheel_commands_stopping_halt_at_once_even_on_a_moving_line(self):
+        policy = HaltPolicy(stop_timeout_s=10.0, command_timeout_s=0.5)
+        for i in range(20):         # commands at 20 Hz for 1 s, holding on the moving line
+            t = i * 0.05
+            policy.on_wheel_command(t)
+            policy.on_surface(t, *MOVING)
+            self.assertIsNone(policy.decide(t))
+        self.assertIsNone(policy.decide(1.4), 'a gap of 0.45 s is not yet a loss')
+        self.assertEqual(policy.decide(1.5), HALT)
+        self.assertEqual(policy.reason, 'wheel commands lost')
+        policy.applied(HALT, 1.5)
+        # the line still moving and twists arriving: no recovery while commands are missing
+        self.assertEqual(run(policy, 1.5, 5.0, MOVING, twist=(0.1, 0.0, 0.0)), [])
+        policy.on_wheel_command(5.0)
+        self.assertEqual(policy.decide(5.0), RECOVER)
+        self.assertEqual(policy.reason, 'wheel commands back')
+
+    def test_no_commands_ever_seen_is_not_a_loss(self):
+        policy = HaltPolicy(stop_timeout_s=10.0, command_timeout_s=0.5)
+        self.assertEqual(run(policy, 0.0, 30.0, MOVING), [])
+
+    def test_a_stand_still_halt_waits_for_commands_before_recovering(self):
+        policy = HaltPolicy(stop_timeout_s=1.0, command_timeout_s=0.5)
+        for i in range(16):
+            policy.on_wheel_command(i * 0.1)
+            policy.on_surface(i * 0.1, *STATIC)
+        self.assertEqual(policy.decide(1.5), HALT)
+        self.assertEqual(policy.reason, 'stand still')
+        policy.applied(HALT, 1.5)
+        policy.on_surface(3.0, *MOVING)     # the line starts, but the bridge has gone
+        self.assertIsNone(policy.decide(3.0))
+        policy.on_wheel_command(3.1)
+        self.assertEqual(policy.decide(3.1), RECOVER)
+        self.assertEqual(policy.reason, 'motion')
+
     def test_bad_settings_are_refused(self):
         for kwargs in ({'stop_timeout_s': 0.0}, {'stop_threshold': float('nan')},
-                       {'surface_timeout_s': -1.0}):
+                       {'surface_timeout_s': -1.0}, {'command_timeout_s': 0.0}):
             with self.assertRaises(ValueError):
                 HaltPolicy(**kwargs)
 

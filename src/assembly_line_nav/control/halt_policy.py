@@ -8,6 +8,12 @@ wheel reports the line moving, no stale estimate, surface velocity fresh), both 
 ``stop_timeout`` s. Leaving that state (a twist above the threshold, the line moving under any
 wheel, stale or missing surface data) asks for a recovery at once.
 
+It is also the watchdog below the wheel command bridge: ros_canopen's joint-group velocity
+controller keeps its last command for ever, so a bridge that dies would leave the wheels turning.
+Once a wheel command has been seen, a gap longer than ``command_timeout_s`` halts the drives at
+once, whatever the floor; such a halt is recovered only when commands flow again, and no halt
+is recovered while they are missing.
+
 Plain Python, time passed in (s, any clock; the node uses ROS time).
 """
 import math
@@ -24,17 +30,25 @@ class HaltPolicy:
     """
 
     def __init__(self, stop_threshold=0.001, stop_timeout_s=10.0, surface_timeout_s=0.5,
-                 retry_s=2.0):
+                 retry_s=2.0, command_timeout_s=0.5):
         for name, value in (('stop_threshold', stop_threshold),
                             ('stop_timeout_s', stop_timeout_s),
-                            ('surface_timeout_s', surface_timeout_s), ('retry_s', retry_s)):
+                            ('surface_timeout_s', surface_timeout_s), ('retry_s', retry_s),
+                            ('command_timeout_s', command_timeout_s)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
         self.stop_threshold = float(stop_threshold)
         self.stop_timeout = float(stop_timeout_s)
         self.surface_timeout_s = float(surface_timeout_s)
         self.retry = float(retry_s)
+        self.command_timeout = float(command_timeout_s)
         self.halted = False
+        #: why the last action was decided (for the log): 'stand still', 'motion',
+        #: 'wheel commands lost', 'wheel commands back'
+        self.reason = None
+        self._halt_for_commands = False     # the drives are halted because commands stopped
+        self._pending_for_commands = False  # the action last decided is such a halt
+        self._last_command = None   # last wheel command sent to the drives' controller
         self._halted_at = None
         self._start = None          # first time seen: nothing is known before it
         self._last_motion = None    # last twist with a component above the threshold
@@ -59,6 +73,15 @@ class HaltPolicy:
         if not line_moving or any(line_moving) or any(stale):
             self._last_not_static = now
 
+    def on_wheel_command(self, now):
+        """A wheel command reached the drives' controller (any values)."""
+        self._seen(now)
+        self._last_command = now
+
+    def commands_lost(self, now):
+        """Commands have flowed and then stopped for longer than ``command_timeout_s``."""
+        return self._last_command is not None and now - self._last_command > self.command_timeout
+
     def _quiet_since(self, now):
         """Since when the robot has been quiet on a known static floor (None: it is not)."""
         if self._last_surface is None or now - self._last_surface > self.surface_timeout_s:
@@ -74,19 +97,35 @@ class HaltPolicy:
         self._seen(now)
         if self._retry_at is not None and now < self._retry_at:
             return None
+        lost = self.commands_lost(now)
+        if not self.halted:
+            if lost:
+                return self._decided(HALT, 'wheel commands lost', for_commands=True)
+            since = self._quiet_since(now)
+            if since is not None and now - since >= self.stop_timeout:
+                return self._decided(HALT, 'stand still')
+            return None
+        if lost:
+            return None
+        if self._halt_for_commands:
+            return self._decided(RECOVER, 'wheel commands back') \
+                if self._last_command > self._halted_at else None
+        # any motion, line movement or doubt about the floor since the halt: run again
         since = self._quiet_since(now)
-        if self.halted:
-            # any motion, line movement or doubt about the floor since the halt: run again
-            return RECOVER if since is None or since > self._halted_at else None
-        if since is not None and now - since >= self.stop_timeout:
-            return HALT
-        return None
+        return self._decided(RECOVER, 'motion') \
+            if since is None or since > self._halted_at else None
+
+    def _decided(self, action, reason, for_commands=False):
+        self.reason = reason
+        self._pending_for_commands = for_commands
+        return action
 
     def applied(self, action, now):
         """``action`` succeeded at ``now``."""
         self._retry_at = None
         self.halted = action == HALT
         self._halted_at = now if self.halted else None
+        self._halt_for_commands = self.halted and self._pending_for_commands
 
     def failed(self, now):
         """The last action failed at ``now``: try again after ``retry_s``."""

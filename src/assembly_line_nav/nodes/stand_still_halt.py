@@ -4,7 +4,9 @@ stop rule, which halts a robot holding its position on a moving line; issue 11).
 Runs in the controller manager's namespace (/base). The decisions are control.halt_policy's:
 halt only a robot that is quiet on a floor known to be static for ``~stop_timeout_s``; recover at
 once when a twist, a moving line or doubt about the floor appears, then switch the controllers of
-``~controllers_after_recover`` on (ours, never cob's twist_controller).
+``~controllers_after_recover`` on (ours, never cob's twist_controller). It is also the watchdog
+below the wheel command bridge: once commands have reached our velocity controller, a gap of
+``~command_timeout_s`` halts the drives (the controller would hold its last command for ever).
 
 :ROS Parameters (config/cob/stand_still_halt.yaml):
   ``~stop_threshold`` (float, 0.001): a twist component above it is motion, m/s or rad/s.
@@ -12,11 +14,15 @@ once when a twist, a moving line or doubt about the floor appears, then switch t
   ``~surface_timeout_s`` (float, 0.5): older surface velocity = floor unknown (no halt), s.
   ``~retry_s`` (float, 2.0): a failed service call is retried after this, s.
   ``~controllers_after_recover`` (list of str): started by switch_controller after a recover.
+  ``~command_timeout_s`` (float, 0.5): no wheel command for this long -> halt, s (the bridge
+  sends at least every 0.05 s while it runs).
   ``~period_s`` (float, 0.1): decision period, s (ROS time).
   A bad value or an unknown name stops the node with one line (exit status 2).
 :ROS Subscribers:
   ``twist_controller/command`` (geometry_msgs/Twist): the commanded twist.
   ``surface_velocity`` (assembly_line_nav/SurfaceVelocityArray): line state per wheel.
+  ``wheel_velocity_controller/command`` (any type; std_msgs/Float64MultiArray from the bridge):
+  the commands that reach the drives; only their arrival counts.
 :ROS Service clients:
   ``driver/halt``, ``driver/recover`` (std_srvs/Trigger, an assumption: config/cob/facts.yaml);
   ``controller_manager/switch_controller`` (ros/controller_services.py).
@@ -46,6 +52,7 @@ def read_config(params):
         'stop_timeout_s': params.get('stop_timeout_s', 10.0, float, unit='s', **positive),
         'surface_timeout_s': params.get('surface_timeout_s', 0.5, float, unit='s', **positive),
         'retry_s': params.get('retry_s', 2.0, float, unit='s', **positive),
+        'command_timeout_s': params.get('command_timeout_s', 0.5, float, unit='s', **positive),
     }
     controllers = params.get('controllers_after_recover',
                              ['joint_state_controller', 'wheel_velocity_controller'], list)
@@ -72,6 +79,8 @@ class StandStillHalt:
         self.switch = rospy.ServiceProxy('controller_manager/switch_controller', switch_type)
         rospy.Subscriber('twist_controller/command', Twist, self.on_twist, queue_size=10)
         rospy.Subscriber('surface_velocity', SurfaceVelocityArray, self.on_surface, queue_size=5)
+        rospy.Subscriber('wheel_velocity_controller/command', rospy.AnyMsg,
+                         self.on_wheel_command, queue_size=1)
         rospy.Timer(rospy.Duration(period), self.on_timer)
 
     def on_twist(self, msg):
@@ -86,10 +95,15 @@ class StandStillHalt:
         with self.lock:
             self.policy.on_surface(rospy.get_time(), moving, stale)
 
+    def on_wheel_command(self, _msg):
+        with self.lock:
+            self.policy.on_wheel_command(rospy.get_time())
+
     def on_timer(self, _event):
         now = rospy.get_time()
         with self.lock:
             action = self.policy.decide(now)
+            reason = self.policy.reason
         if action is None:
             return
         ok, why = self.halt_drives() if action == HALT else self.recover_drives()
@@ -99,9 +113,10 @@ class StandStillHalt:
             else:
                 self.policy.failed(now)
         if ok:
-            rospy.loginfo(f'stand_still_halt: {action} done ({why})')
+            log = rospy.logerr if reason == 'wheel commands lost' else rospy.loginfo
+            log(f'stand_still_halt: {action} ({reason}) done ({why})')
         else:
-            rospy.logerr(f'stand_still_halt: {action} failed, retrying: {why}')
+            rospy.logerr(f'stand_still_halt: {action} ({reason}) failed, retrying: {why}')
 
     def _call(self, proxy, request=None):
         try:

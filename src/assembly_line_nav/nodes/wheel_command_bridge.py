@@ -9,10 +9,10 @@ A watchdog sends zeros when wheel commands stop; zeros are sent on shutdown.
   ``~joints`` (list of str): the group controller's joint order; or
   ``~joints_param`` (str): the name of the parameter that holds it, e.g.
   ``/base/wheel_velocity_controller/joints`` (the controller's own definition, loaded into
-  the controller manager's namespace /base by launch/cob_base.launch).
+  the controller manager's namespace /base by launch/cob_base.launch). Exactly one of the two.
   ``~timeout_s`` (float, 0.2): no wheel command for this long -> zero velocities, s (> 0).
-  A wrong type, an empty or repeated joint list, an unset ``~joints_param`` target or an
-  unknown name stops the node with one line naming it (exit status 2).
+  A wrong type, an empty or repeated joint list, both or neither of ``~joints`` and
+  ``~joints_param``, an unset ``~joints_param`` target or an unknown name stops the node with one line naming it (exit status 2).
 :ROS Subscribers:
   ``wheel_commands`` (assembly_line_nav/WheelCommands): from the undercarriage controller.
 :ROS Publishers:
@@ -45,6 +45,9 @@ def read_config(params, lookup):
     joints_param = params.get('joints_param', None, str)
     timeout = params.get('timeout_s', 0.2, float, low=0.0, low_inclusive=False, unit='s')
     params.check_unknown()
+    if joints is not None and joints_param is not None:
+        raise ConfigError(f'set ~joints or ~joints_param, not both (got ~joints {joints!r} and '
+                          f'~joints_param {joints_param!r})')
     if joints is not None:
         return joint_order(joints, '~joints'), timeout
     if joints_param is None:
