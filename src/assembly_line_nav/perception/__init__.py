@@ -1,0 +1,1 @@
+"""Perception of what rides on the line: car bodies from the laser scans (pure numpy cores)."""

@@ -1,0 +1,285 @@
+"""Car bodies in one laser scan: the points over the line, clustered, each fitted as an
+oriented rectangle (L-shape fitting) with a covariance that says what the view fixed.
+
+Input is one scan's endpoints in the map frame (the points localization rejects as over the
+line), their beam indices, the scan's ranges and the scanner's origin. Per cluster:
+
+- heading: the closeness criterion of Zhang et al. (2017, "Efficient L-shape fitting for
+  vehicle detection using laser scanners"), searched coarse over 90 degrees, then fine, the
+  axis nearest ``yaw_hint`` (the line's direction) taken as the car's +x; refined by least
+  squares on the long side the scanner sees;
+- the near long side (the one facing the scanner) from the mean of its points (the side's
+  offset is what a scan measures best);
+- along the car: an end face seen by the scanner (the short leg of the L) fixes its end; else a
+  free end of the side (the neighbouring beam passes the car: nothing nearer occludes it) fixes
+  it to within the beam spacing there (variance spacing^2 / 12); else the along position is
+  left to the size prior with a large variance;
+- the centre from the fixed edges and the car's size (given by the caller: the track's
+  estimate), and the observed length / width when both of its edges were fixed.
+
+Coordinates: ``u`` along the car's +x, ``v`` along its +y (left). SI units. Pure numpy.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from assembly_line_nav.common.se2 import rotation_2d, wrap_angle
+
+#: Variance (m^2) of a coordinate the scan did not fix (the along position of a side alone).
+UNFIXED_VAR_M2 = 1.0
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Clustering and rectangle-fit settings (m, rad, counts)."""
+
+    line_margin_m: float = 0.05        # points within the line grown by this are car points
+    cluster_gap_m: float = 0.5         # consecutive points farther apart start a new cluster
+    max_beam_skip: int = 8             # beams without a car point before a new cluster
+    min_points: int = 8                # smaller clusters are dropped
+    min_extent_m: float = 0.25         # clusters shorter than this are dropped
+    coarse_step_rad: float = math.radians(2.0)
+    fine_step_rad: float = math.radians(0.1)
+    closeness_floor_m: float = 0.01    # d0 of the closeness criterion
+    edge_band_m: float = 0.06          # points this close to an edge belong to it
+    min_face_points: int = 4           # an end face needs this many points
+    range_noise_m: float = 0.01        # sigma of one range reading
+    occlusion_margin_m: float = 0.1    # a neighbour beam this much nearer occludes the end
+    max_end_gap_m: float = 0.25        # a free end with a wider beam spacing is not fixed
+    spike_m: float = 0.1               # an isolated point this far from both neighbours
+    edge_rank: int = 2                 # the side's edge is the (rank+1)-th outermost point
+
+
+@dataclass(frozen=True)
+class CarObservation:
+    """One fitted car in one scan (map frame)."""
+
+    center: np.ndarray        # (2,) m
+    yaw: float                # rad, the car's +x
+    cov: np.ndarray           # (3, 3) of x, y, yaw (m^2, rad^2)
+    length_obs: float         # m, nan unless both ends were fixed
+    width_obs: float          # m, nan unless both sides were fixed (an end face seen whole)
+    extent: tuple             # (along, across) m, the points' extents (lower bounds of size)
+    n_points: int
+    along_fixed: bool         # an end fixed the along position
+    stamp: float
+
+
+def line_points(points, line, margin):
+    """Mask of map points (N, 2) over the line ``line`` (line_world.LineGeometry) grown by
+    ``margin`` m: the points localization rejects."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=bool)
+    return line.contains(points, margin)
+
+
+def spikes(points, cfg):
+    """Mask of isolated points (N, 2, in beam order): farther than ``spike_m`` from both
+    neighbours while the neighbours are close to each other (a stray reading, a mixed pixel)."""
+    n = len(points)
+    out = np.zeros(n, dtype=bool)
+    if n < 3:
+        return out
+    prev = np.hypot(*(points[1:-1] - points[:-2]).T)
+    nxt = np.hypot(*(points[1:-1] - points[2:]).T)
+    across = np.hypot(*(points[2:] - points[:-2]).T)
+    out[1:-1] = (prev > cfg.spike_m) & (nxt > cfg.spike_m) & (across < np.minimum(prev, nxt))
+    return out
+
+
+def split_clusters(points, beam_index, cfg):
+    """Index arrays of the clusters of points (N, 2) in beam order: a new cluster starts where
+    consecutive points are more than ``cluster_gap_m`` apart or ``max_beam_skip`` beams."""
+    n = len(points)
+    if n == 0:
+        return []
+    step = np.hypot(*np.diff(points, axis=0).T)
+    skip = np.diff(beam_index)
+    breaks = np.flatnonzero((step > cfg.cluster_gap_m) | (skip > cfg.max_beam_skip)) + 1
+    bounds = np.concatenate([[0], breaks, [n]])
+    return [np.arange(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def closeness_heading(points, cfg):
+    """The heading in [0, pi/2) that maximises the closeness criterion of the points (N, 2):
+    every point near one of the two edges of the L at that heading scores 1/max(d, d0)."""
+    def score(angles):
+        c, s = np.cos(angles), np.sin(angles)
+        c1 = points[:, :1] * c + points[:, 1:] * s            # (N, K) along
+        c2 = -points[:, :1] * s + points[:, 1:] * c           # (N, K) across
+        d1 = np.minimum(c1.max(0) - c1, c1 - c1.min(0))
+        d2 = np.minimum(c2.max(0) - c2, c2 - c2.min(0))
+        d = np.maximum(np.minimum(d1, d2), cfg.closeness_floor_m)
+        return (1.0 / d).sum(0)
+
+    coarse = np.arange(0.0, math.pi / 2, cfg.coarse_step_rad)
+    best = coarse[int(np.argmax(score(coarse)))]
+    fine = best + np.arange(-cfg.coarse_step_rad, cfg.coarse_step_rad + 1e-12,
+                            cfg.fine_step_rad)
+    return float(fine[int(np.argmax(score(fine)))] % (math.pi / 2))
+
+
+def car_axis(heading, yaw_hint):
+    """The car's +x of the four axes ``heading + k pi/2``: the one nearest ``yaw_hint``."""
+    candidates = heading + np.arange(4) * (math.pi / 2)
+    return float(wrap_angle(candidates[int(np.argmin(np.abs(wrap_angle(candidates - yaw_hint))))]))
+
+
+def _refine_yaw(u, v, yaw):
+    """Yaw corrected by a least-squares line v = a + b u through the side's points."""
+    if len(u) < 3 or np.ptp(u) < 0.1:
+        return yaw, math.inf
+    du = u - u.mean()
+    b = float(du @ (v - v.mean()) / (du @ du))
+    return float(wrap_angle(yaw + math.atan(b))), float(du @ du)
+
+
+def _free_end(beam, ranges, point_range, outward_step):
+    """True if the beam beyond a cluster's end (``beam + outward_step``) passes the car: no
+    return or a farther one (nothing nearer occludes the end)."""
+    nb = beam + outward_step
+    if nb < 0 or nb >= len(ranges):
+        return False
+    r = ranges[nb]
+    return not math.isfinite(r) or r > point_range
+
+
+def _side_ends(u_side, beams, ranges, cfg):
+    """[(end u, variance, sign)] of the side's free ends; sign +1 at its max u, -1 at min."""
+    out = []
+    order = np.argsort(u_side)
+    if len(order) < 2:
+        return out
+    for sign, last, prev in ((1, order[-1], order[-2]), (-1, order[0], order[1])):
+        gap = abs(u_side[last] - u_side[prev])
+        step = 1 if beams[last] > beams[prev] else -1
+        r_last = ranges[beams[last]]
+        nb = beams[last] + step
+        occluded = (0 <= nb < len(ranges) and math.isfinite(ranges[nb])
+                    and ranges[nb] < r_last - cfg.occlusion_margin_m)
+        if occluded or gap > cfg.max_end_gap_m or not _free_end(beams[last], ranges, r_last,
+                                                                 step):
+            continue
+        out.append((float(u_side[last] + sign * gap / 2), gap * gap / 12.0
+                    + cfg.range_noise_m ** 2, sign))
+    return out
+
+
+def _along(u, v, side, v_near, origin_uv, beams, ranges, cfg):
+    """(end u, variance, sign, face points mask) of the best fixed end, or None."""
+    u_min, u_max = float(u.min()), float(u.max())
+    best = None
+    for sign, u_end in ((1, u_max), (-1, u_min)):
+        if sign * (origin_uv[0] - u_end) <= 0:
+            continue                      # the scanner does not see this end face
+        face = (np.abs(u - u_end) < cfg.edge_band_m) & ~side
+        if np.count_nonzero(face) >= cfg.min_face_points:
+            var = cfg.range_noise_m ** 2 / np.count_nonzero(face) + 1e-6
+            best = (float(u[face].mean()), var, sign, face)
+    if best is not None:
+        return best
+    ends = _side_ends(u[side], beams[side], ranges, cfg)
+    if not ends:
+        return None
+    u_end, var, sign = min(ends, key=lambda e: e[1])
+    return u_end, var, sign, np.zeros(len(u), dtype=bool)
+
+
+def _second_end(u, side, sign, beams, ranges, cfg):
+    """The side's free end opposite ``sign`` (for the observed length), or None."""
+    for u_end, var, s in _side_ends(u[side], beams[side], ranges, cfg):
+        if s == -sign:
+            return u_end, var
+    return None
+
+
+def _car_coordinates(points, origin, yaw):
+    """(u, v) of the points and (2,) of the origin in axes turned by ``yaw``."""
+    rot = rotation_2d(yaw)
+    uv = points @ rot
+    return uv[:, 0], uv[:, 1], np.asarray(origin, dtype=float) @ rot
+
+
+def _edge(v, sign, cfg):
+    """The outermost coordinate on the ``sign`` side, ignoring the ``edge_rank`` most extreme
+    points (strays the spike filter left)."""
+    k = min(cfg.edge_rank, len(v) - 1)
+    ordered = np.sort(v)
+    return float(ordered[-1 - k] if sign > 0 else ordered[k])
+
+
+def fit_car(points, beams, ranges, origin, yaw_hint, size, stamp, cfg):
+    """CarObservation of one cluster (points (N, 2) in map, their beam indices into the
+    scan's ``ranges``), seen from ``origin`` (2,); ``size`` (length, width) m is the car's
+    current estimate (the centre is the fixed edges moved in by half of it)."""
+    yaw = car_axis(closeness_heading(points, cfg), yaw_hint)
+    u, v, o_uv = _car_coordinates(points, origin, yaw)
+    v_sign = 1 if o_uv[1] > 0.5 * (v.max() + v.min()) else -1
+    side = np.abs(v - _edge(v, v_sign, cfg)) < cfg.edge_band_m
+    yaw, suu = _refine_yaw(u[side], v[side], yaw)
+    u, v, o_uv = _car_coordinates(points, origin, yaw)
+    v_edge = _edge(v, v_sign, cfg)
+    side = np.abs(v - v_edge) < cfg.edge_band_m
+    n_side = max(int(np.count_nonzero(side)), 1)
+    v_near = float(v[side].mean()) if n_side > 1 else v_edge
+    var_v = cfg.range_noise_m ** 2 / n_side + 1e-6
+    return _assemble(points, u, v, side, v_near, v_sign, var_v, yaw, suu, o_uv, beams,
+                     ranges, size, stamp, cfg)
+
+
+def _assemble(points, u, v, side, v_near, v_sign, var_v, yaw, suu, o_uv, beams, ranges,
+              size, stamp, cfg):
+    length, width = size
+    along = _along(u, v, side, v_near, o_uv, beams, ranges, cfg)
+    length_obs = width_obs = math.nan
+    if along is None:
+        c_u, var_u = 0.5 * (u.min() + u.max()), UNFIXED_VAR_M2
+    else:
+        u_end, var_u, sign, face = along
+        c_u = u_end - sign * length / 2
+        other = _second_end(u, side, sign, beams, ranges, cfg)
+        if other is not None and other[1] < 0.02 ** 2:
+            length_obs = abs(u_end - other[0])
+        if np.count_nonzero(face) >= cfg.min_face_points:
+            far = float(v[face].min() if v_sign > 0 else v[face].max())
+            width_obs = abs(v_near - far) if abs(v_near - far) > 0.8 * width else math.nan
+    c_v = v_near - v_sign * width / 2
+    rot = rotation_2d(yaw)
+    center = rot @ np.array([c_u, c_v])
+    var_yaw = cfg.range_noise_m ** 2 / suu + 1e-8 if math.isfinite(suu) else 0.05
+    # a yaw error turns the centre about the seen side's middle: its lever arm in the cov
+    lever = np.array([c_u - float(u[side].mean()), c_v - v_near])
+    jac = rot @ np.array([-lever[1], lever[0]])
+    cov = np.zeros((3, 3))
+    cov[:2, :2] = rot @ np.diag([var_u, var_v]) @ rot.T + var_yaw * np.outer(jac, jac)
+    cov[:2, 2] = cov[2, :2] = var_yaw * jac
+    cov[2, 2] = var_yaw
+    return CarObservation(center=center, yaw=yaw, cov=cov, length_obs=length_obs,
+                          width_obs=width_obs, extent=(float(np.ptp(u)), float(np.ptp(v))),
+                          n_points=len(points), along_fixed=along is not None,
+                          stamp=float(stamp))
+
+
+def observe_cars(points, beam_index, ranges, origin, line, size_of, stamp, cfg):
+    """CarObservations of one scan: ``points`` (M, 2) in map with their ``beam_index`` into
+    ``ranges`` (the scan's ranges, m), ``origin`` the scanner's position; ``size_of(center)``
+    gives the (length, width) to use for a cluster near ``center`` (the tracker's estimate)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    mask = line_points(pts, line, cfg.line_margin_m)
+    pts, beams = pts[mask], np.asarray(beam_index)[mask]
+    keep = ~spikes(pts, cfg)
+    pts, beams = pts[keep], beams[keep]
+    ranges = np.asarray(ranges, dtype=float)
+    out = []
+    for idx in split_clusters(pts, beams, cfg):
+        if len(idx) < cfg.min_points:
+            continue
+        cp = pts[idx]
+        if np.hypot(*np.ptp(cp, axis=0)) < cfg.min_extent_m:
+            continue
+        out.append(fit_car(cp, beams[idx], ranges, origin, line.yaw,
+                           size_of(cp.mean(axis=0)), stamp, cfg))
+    return out
