@@ -11,6 +11,9 @@ catkin_python_setup()
 
 add_message_files(
   FILES
+  Car.msg
+  CarGoal.msg
+  Cars.msg
   OpticalFlowRaw.msg
   SurfaceVelocityArray.msg
   WheelCommands.msg
@@ -31,10 +34,12 @@ catkin_package(
 catkin_install_python(PROGRAMS
   experiments/experiment_recorder
   experiments/localization_recorder
+  scripts/car_tracker
   scripts/ground_truth_encoder
   scripts/line_sim
   scripts/localization_fusion
   scripts/odometry
+  scripts/optic_calibration
   scripts/optic_frames
   scripts/path_follower
   scripts/preflight
