@@ -11,9 +11,6 @@ catkin_python_setup()
 
 add_message_files(
   FILES
-  Car.msg
-  CarGoal.msg
-  Cars.msg
   OpticalFlowRaw.msg
   SurfaceVelocityArray.msg
   WheelCommands.msg
@@ -34,7 +31,6 @@ catkin_package(
 catkin_install_python(PROGRAMS
   experiments/experiment_recorder
   experiments/localization_recorder
-  scripts/car_tracker
   scripts/ground_truth_encoder
   scripts/line_sim
   scripts/localization_fusion
