@@ -11,6 +11,7 @@ catkin_python_setup()
 
 add_message_files(
   FILES
+  LineEdges.msg
   OpticalFlowRaw.msg
   SurfaceVelocityArray.msg
   WheelCommands.msg
@@ -32,6 +33,7 @@ catkin_install_python(PROGRAMS
   experiments/experiment_recorder
   experiments/localization_recorder
   scripts/ground_truth_encoder
+  scripts/line_edge_estimator
   scripts/line_sim
   scripts/localization_fusion
   scripts/odometry
