@@ -7,6 +7,8 @@
 #   make onboard               the on-board loop (localization + optic flow, no ground truth in it),
 #                              also with optic-flow sensors failing
 #   make bench                 benchmarks (print numbers, assert nothing)
+#   make calibrate             optic-flow calibration beside the running stack (drive on static
+#                              floor; writes config/optic_calibration.yaml, or CALIBRATION=path)
 #   make py38                  only the ROS-free unit tests under Python 3.8 (part of make test)
 #
 # Set-up is idempotent: apt packages are installed only when missing, the venv only when
@@ -38,7 +40,7 @@ SCENARIO ?= traverse
 # Run a command inside the built workspace with the venv's interpreter first on PATH.
 WSRUN = source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH &&
 
-.PHONY: setup apt venv build lint urdf map test py38 demo experiment experiments localization onboard bench clean screenshot
+.PHONY: setup apt venv build lint urdf map test py38 demo experiment experiments localization onboard bench clean screenshot calibrate
 
 HALL_MAP := maps/assembly_hall.yaml
 
@@ -173,6 +175,18 @@ onboard: setup $(HALL_MAP)
 bench: setup $(HALL_MAP)
 	@$(WSRUN) for b in bench/*.py; do [ $$b = bench/bench_scan_matcher_node.py ] && continue; echo "== $$b"; taskset -c 0 $(PY) $$b; done
 	echo "== bench/bench_scan_matcher_node.py"; $(PY) bench/bench_scan_matcher_node.py --mode both
+
+# Optic-flow calibration (issue 11 item 5) beside the running stack (bringup.launch: px4flow_nodes
+# and the scan matcher): drive on static floor, forward, sideways and turning, for RECORD_S
+# seconds; the node writes CALIBRATION (the file bringup loads) or refuses, saying what to drive.
+# APPLIED is the calibration the px4flow_nodes have loaded meanwhile ('' = none). In simulation:
+# make experiment SCENARIO=optic_calibration.
+CALIBRATION ?= $(ROOT)/config/optic_calibration.yaml
+APPLIED ?=
+RECORD_S ?= 40.0
+calibrate: setup
+	@$(WSRUN) roslaunch assembly_line_nav optic_calibration.launch required:=true \
+	  output:=$(CALIBRATION) applied:=$(APPLIED) record_s:=$(RECORD_S)
 
 screenshot: setup
 	@( $(STEP) view "rviz and Xvfb (Debian packages)"
