@@ -9,8 +9,11 @@
 #                                with ideal sensors: the error-free RMSE
 #   optic_calibration_check      the same with the errors and the calibration loaded by the
 #                                px4flow_nodes: calibrated.rmse_ratio = its RMSE / the reference's
+#   optic_calibration_uncalibrated the same without the calibration (uncalibrated.rmse_ratio):
+#                                what the calibration corrects
 # Targets: scale within 1 %, yaw within 1 degree, RMSE within 10 % of the error-free one.
 # Format: experiments/README.md.
 experiment:
   description: "Optic-flow calibration: +9.5 % scale on every sensor, optic_br's board at 93 deg"
-  parts: [optic_calibration_drive, optic_calibration_reference, optic_calibration_check]
+  parts: [optic_calibration_drive, optic_calibration_reference, optic_calibration_check,
+          optic_calibration_uncalibrated]

@@ -17,6 +17,8 @@ item 5). ``evaluation_params.role`` says which part a run is:
   ``calibrated.rmse_ratio`` = its ``rmse_on_mps`` over the reference's, read from
   ``evaluation_params.reference_metrics`` (the reference part's metrics.json, relative to the
   package; NaN without it); ``calibrated.raw_rmse_ratio`` likewise for ``raw_rmse_on_mps``.
+  ``evaluation_params.prefix`` replaces ``calibrated`` (``uncalibrated``: the errors without
+  the calibration, optic_calibration_uncalibrated, to show what it corrects).
 """
 import json
 import math
@@ -34,7 +36,7 @@ FLOW_KEYS = ('rmse_on_mps', 'rmse_on_steady_mps', 'raw_rmse_on_mps', 'optic_rmse
              'on_detect_latency_s', 'off_detect_latency_s', 'false_detections', 'stale_outputs',
              'max_drift_m')
 SUMMARY_KEYS = ('max_abs_scale_error_pct', 'max_abs_yaw_error_deg', 'calibrated.rmse_ratio',
-                'calibrated.rmse_on_mps', 'reference.rmse_on_mps')
+                'calibrated.rmse_on_mps', 'reference.rmse_on_mps', 'uncalibrated.rmse_ratio')
 
 
 def _params(scenario):
@@ -127,16 +129,17 @@ def flow_metrics(log, scenario, prefix):
 
 
 def check_metrics(log, scenario):
-    metrics = flow_metrics(log, scenario, 'calibrated')
+    prefix = _params(scenario).get('prefix', 'calibrated')
+    metrics = flow_metrics(log, scenario, prefix)
     ref = {}
     path = _params(scenario).get('reference_metrics')
     if path and os.path.exists(_package_path(path)):
         with open(_package_path(path), encoding='utf-8') as f:
             ref = json.load(f).get('compensated', {})
     for key, name in (('rmse_on_mps', 'rmse_ratio'), ('raw_rmse_on_mps', 'raw_rmse_ratio')):
-        mine, theirs = metrics.get(f'calibrated.{key}'), ref.get(f'reference.{key}')
+        mine, theirs = metrics.get(f'{prefix}.{key}'), ref.get(f'reference.{key}')
         ok = isinstance(theirs, (int, float)) and theirs and math.isfinite(theirs)
-        metrics[f'calibrated.{name}'] = mine / theirs if ok else math.nan
+        metrics[f'{prefix}.{name}'] = mine / theirs if ok else math.nan
     return metrics
 
 
