@@ -151,7 +151,7 @@ class TestFit(unittest.TestCase):
 
 class TestRefusals(unittest.TestCase):
     def refused(self, words, t, v, tm, m, **kwargs):
-        with self.assertRaises(oc.CalibrationRefused) as ctx:
+        with self.assertRaises(oc.CalibrationRefusedError) as ctx:
             oc.calibrate_sensor('optic_x', tm, m, t, v, POSITION, DOWN, **kwargs)
         for word in words:
             self.assertIn(word, str(ctx.exception))
@@ -186,7 +186,7 @@ class TestRefusals(unittest.TestCase):
         t, v = drive(wz=0.0)
         meas = {n: sensor(t, v, oc.IDENTITY) for n in ('a', 'b')}
         frames = {n: (POSITION, DOWN) for n in meas}
-        with self.assertRaisesRegex(oc.CalibrationRefused, 'a: .*; b: '):
+        with self.assertRaisesRegex(oc.CalibrationRefusedError, 'a: .*; b: '):
             oc.calibrate(meas, t, v, frames)
 
     def test_bad_files(self):
@@ -205,6 +205,21 @@ class TestRefusals(unittest.TestCase):
                         oc.load_calibration(path)
             with self.assertRaisesRegex(oc.CalibrationFileError, 'cannot read'):
                 oc.load_calibration(os.path.join(tmp, 'missing.yaml'))
+
+    def test_node_calibration_refusal_names_the_parameter(self):
+        from assembly_line_nav.ros.params import ConfigError
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, 'c.yaml')
+            with open(path, 'w') as f:
+                f.write('sensors: {optic_fl: {scale: 1.1, yaw_deg: 3.0}}\n')
+            self.assertEqual(oc.read_node_calibration(path, 'optic_fl'),
+                             oc.SensorCalibration(1.1, 3.0))
+            self.assertIn('scale 1.1000, yaw 3.00 deg', oc.describe(
+                oc.read_node_calibration(path, 'optic_fl'), path))
+            with self.assertRaisesRegex(ConfigError, '~calibration_file: .*no calibration'):
+                oc.read_node_calibration(path, 'optic_bl')
+        self.assertIs(oc.read_node_calibration('', 'optic_fl'), oc.IDENTITY)
+        self.assertIn('uncalibrated', oc.describe(oc.IDENTITY, ''))
 
     def test_settings_are_checked(self):
         for bad in ({'min_lag_s': 0.5}, {'outlier_k': 0.5}, {'max_scale': 0.9},

@@ -119,7 +119,7 @@ def offline_fits(log):
     keep = np.concatenate([[True], np.diff(log.t) > 0])
     try:
         return oc.calibrate(meas, log.t[keep], log.twist[keep], frames)
-    except oc.CalibrationRefused:
+    except oc.CalibrationRefusedError:
         return {}
 
 

@@ -181,7 +181,7 @@ class OpticCalibrationNode:
         try:
             fits = oc.calibrate(measurements, ref[:, 0], ref[:, 1:4], cfg['frames'], cfg['fit'],
                                 cfg['applied'])
-        except oc.CalibrationRefused as exc:
+        except oc.CalibrationRefusedError as exc:
             self.publish_status(DiagnosticStatus.ERROR, f'refused: {exc}')
             return REFUSED_EXIT_STATUS, f'calibration refused, nothing written: {exc}'
         header = (f'Optic-flow calibration (px4flow_node ~calibration_file), written by the '

@@ -35,7 +35,7 @@ translation: zero flow at zero velocity). Around it:
   principal axis of ``r``, RMS, at least ``min_axis_rms_mps``) and turned the robot
   (yaw-rate RMS at least ``min_yaw_rate_rms_radps``: a turn makes the four sensors see
   different flows, so a sensor on the wrong port fits badly instead of well), over at least
-  ``min_samples`` samples. Otherwise :class:`CalibrationRefused` says what to drive.
+  ``min_samples`` samples. Otherwise :class:`CalibrationRefusedError` says what to drive.
 * **Fit quality**: residual RMS over the RMS of ``r`` at most ``max_residual_ratio`` (else: a
   wrong port, a moving floor under it, or a poor texture), and the scale within
   ``[min_scale, max_scale]``.
@@ -59,7 +59,7 @@ import numpy as np
 FILE_VERSION = 1
 
 
-class CalibrationRefused(ValueError):
+class CalibrationRefusedError(ValueError):
     """The drive cannot calibrate a sensor; the message says why and what to do."""
 
 
@@ -158,7 +158,8 @@ class CalibrationSettings:
             (self.min_axis_rms_mps >= 0, 'min_axis_rms_mps must be >= 0'),
             (self.min_yaw_rate_rms_radps >= 0, 'min_yaw_rate_rms_radps must be >= 0'),
             (self.max_residual_ratio > 0, 'max_residual_ratio must be > 0'),
-            (0 < self.min_scale < 1 < self.max_scale, 'min_scale must be in (0, 1) and max_scale > 1'),
+            (0 < self.min_scale < 1 < self.max_scale,
+             'min_scale must be in (0, 1) and max_scale > 1'),
         )
         for ok, message in checks:
             if not ok:
@@ -240,7 +241,7 @@ def similarity_fit(r: np.ndarray, m: np.ndarray) -> complex:
     zm = m[:, 0] + 1j * m[:, 1]
     power = float(np.sum(np.abs(zr) ** 2))
     if power <= 0:
-        raise CalibrationRefused('the reference never moved')
+        raise CalibrationRefusedError('the reference never moved')
     return complex(np.sum(np.conj(zr) * zm) / power)
 
 
@@ -286,10 +287,10 @@ def _lag_search(t_meas, m, period_s, t_ref, r_ref, settings):
         _, _, costs[k] = robust_fit(r[ok], m[ok], settings)
     best = int(np.argmin(costs))
     if not np.isfinite(costs[best]):
-        raise CalibrationRefused(f'fewer than {settings.min_samples} samples overlap the '
+        raise CalibrationRefusedError(f'fewer than {settings.min_samples} samples overlap the '
                                  'reference')
     if best in (0, len(lags) - 1):
-        raise CalibrationRefused(
+        raise CalibrationRefusedError(
             f'the best time lag {lags[best]:.3f} s lies at the end of the search range '
             f'[{settings.min_lag_s}, {settings.max_lag_s}] s: widen ~min_lag_s/~max_lag_s, or '
             'check the sensor and reference clocks')
@@ -305,17 +306,17 @@ def check_excitation(name: str, r: np.ndarray, yaw_rate: np.ndarray,
     the weaker axis' RMS flow (m/s)."""
     n = len(r)
     if n < 2:
-        raise CalibrationRefused(f'{name}: no reference while it was recorded: check the '
+        raise CalibrationRefusedError(f'{name}: no reference while it was recorded: check the '
                                  'reference topic and the clocks')
     second_moment = r.T @ r / n
     weak = float(math.sqrt(max(np.linalg.eigvalsh(second_moment)[0], 0.0)))
     if weak < settings.min_axis_rms_mps:
-        raise CalibrationRefused(
+        raise CalibrationRefusedError(
             f'{name}: the drive moved it along one axis only (weaker axis RMS {weak:.3f} m/s < '
             f'{settings.min_axis_rms_mps} m/s): drive forward and sideways')
     turn = float(np.sqrt(np.mean(np.square(yaw_rate)))) if len(yaw_rate) else 0.0
     if turn < settings.min_yaw_rate_rms_radps:
-        raise CalibrationRefused(
+        raise CalibrationRefusedError(
             f'{name}: the robot hardly turned (yaw rate RMS {turn:.3f} rad/s < '
             f'{settings.min_yaw_rate_rms_radps} rad/s): include turns on the spot, so that a '
             'sensor on the wrong port shows')
@@ -325,7 +326,7 @@ def check_excitation(name: str, r: np.ndarray, yaw_rate: np.ndarray,
 def calibrate_sensor(name: str, t_meas, m, t_ref, v_base, position_xy, rotation_3x3,
                      settings: CalibrationSettings = CalibrationSettings(),
                      applied: SensorCalibration = IDENTITY) -> SensorFit:
-    """One sensor's fit; raises :class:`CalibrationRefused`.
+    """One sensor's fit; raises :class:`CalibrationRefusedError`.
 
     :param t_meas: (N,) stamps of the sensor's twists, s.
     :param m: (N, 2) their velocities (optic frame, m/s), as published (``applied`` corrected).
@@ -338,11 +339,11 @@ def calibrate_sensor(name: str, t_meas, m, t_ref, v_base, position_xy, rotation_
     t_ref = np.asarray(t_ref, dtype=float)
     v_base = np.asarray(v_base, dtype=float).reshape(-1, 3)
     if len(t_ref) < 2 or np.any(np.diff(t_ref) <= 0):
-        raise CalibrationRefused(f'{name}: the reference needs 2 or more increasing stamps')
+        raise CalibrationRefusedError(f'{name}: the reference needs 2 or more increasing stamps')
     finite = np.all(np.isfinite(m), axis=1) & np.isfinite(t_meas)
     t_meas, m = t_meas[finite], m[finite]
     if len(t_meas) < settings.min_samples:
-        raise CalibrationRefused(f'{name}: only {len(t_meas)} twists recorded (need '
+        raise CalibrationRefusedError(f'{name}: only {len(t_meas)} twists recorded (need '
                                  f'{settings.min_samples}): is the sensor publishing?')
     period = float(np.median(np.diff(t_meas)))
     r_ref = reference_flow(v_base, position_xy, rotation_3x3)
@@ -359,20 +360,20 @@ def _finish_fit(name, t_meas, m, period, t_ref, r_ref, lag, weak, settings, appl
     a, keep, rms = robust_fit(r, m, settings)
     rejected = 1.0 - keep.mean()
     if rejected > settings.max_outlier_fraction:
-        raise CalibrationRefused(
+        raise CalibrationRefusedError(
             f'{name}: {100 * rejected:.0f} % of the samples are outliers (> '
             f'{100 * settings.max_outlier_fraction:.0f} %): the flow does not follow the '
             'reference (moving floor, poor texture, or the reference drops out)')
     signal = float(np.sqrt(np.mean(np.sum(r[keep] ** 2, axis=1))))
     if rms > settings.max_residual_ratio * signal:
-        raise CalibrationRefused(
+        raise CalibrationRefusedError(
             f'{name}: the residual {rms:.3f} m/s is {rms / signal:.2f} of the flow '
             f'{signal:.3f} m/s (> {settings.max_residual_ratio}): a sensor on the wrong port, '
             'a floor that moved, or a poor texture')
     residual = SensorCalibration(abs(a), wrap_deg(-math.degrees(math.atan2(a.imag, a.real))))
     whole = applied.then(residual)
     if not settings.min_scale <= whole.scale <= settings.max_scale:
-        raise CalibrationRefused(
+        raise CalibrationRefusedError(
             f'{name}: scale {whole.scale:.3f} outside [{settings.min_scale}, '
             f'{settings.max_scale}]: check ~focal_length_px and the mount height')
     return SensorFit(name, whole, residual, lag, int(len(r)), int(keep.sum()), rms, signal,
@@ -384,7 +385,7 @@ def calibrate(measurements: dict, t_ref, v_base, frames: dict,
               applied: dict | None = None) -> dict:
     """{name: SensorFit} for every sensor of ``measurements`` ({name: (t (N,), m (N, 2))});
     ``frames``: {name: (position_xy, rotation_3x3)}; ``applied``: {name: SensorCalibration}
-    corrected in the recorded twists. All or nothing: raises :class:`CalibrationRefused` with
+    corrected in the recorded twists. All or nothing: raises :class:`CalibrationRefusedError` with
     every refused sensor's reason, one per ``; ``."""
     applied = applied or {}
     fits, reasons = {}, []
@@ -393,11 +394,11 @@ def calibrate(measurements: dict, t_ref, v_base, frames: dict,
             position, rot = frames[name]
             fits[name] = calibrate_sensor(name, t_meas, m, t_ref, v_base, position, rot,
                                           settings, applied.get(name, IDENTITY))
-        except CalibrationRefused as exc:
+        except CalibrationRefusedError as exc:
             text = str(exc)
             reasons.append(text if text.startswith(name) else f'{name}: {text}')
     if reasons:
-        raise CalibrationRefused('; '.join(reasons))
+        raise CalibrationRefusedError('; '.join(reasons))
     return fits
 
 
@@ -466,3 +467,20 @@ def sensor_calibration(path: str, name: str) -> SensorCalibration:
         raise CalibrationFileError(f'{path} has no calibration of {name} (has: '
                                    f'{", ".join(sorted(table)) or "none"})')
     return table[name]
+
+
+def read_node_calibration(path: str, name: str, param: str = '~calibration_file'):
+    """px4flow_node's calibration: :func:`sensor_calibration` of ``path`` for sensor ``name``,
+    a bad file raised as the ConfigError (one line, exit status 2) naming ``param``."""
+    from assembly_line_nav.ros.params import ConfigError
+    try:
+        return sensor_calibration(path, name)
+    except CalibrationFileError as exc:
+        raise ConfigError(f'{param}: {exc}') from None
+
+
+def describe(calibration: SensorCalibration, path: str) -> str:
+    """One line for logs and diagnostics."""
+    if not path:
+        return 'none (uncalibrated)'
+    return f'scale {calibration.scale:.4f}, yaw {calibration.yaw_deg:.2f} deg from {path}'
