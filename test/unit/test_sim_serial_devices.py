@@ -131,7 +131,9 @@ class SimulatedPX4FlowTest(PtyCase):
             SimulatedPX4Flow(self.path)
 
     def test_rate_axes_and_mean_velocity(self):
-        dev = self.px4flow(rate_hz=100.0, seed=1)
+        # BFLOW_RATE 110: the firmware sends on the first camera frame more than 1/110 s after
+        # the last message, every 4th frame at 400 frames/s: 100 Hz
+        dev = self.px4flow(rate_hz=110.0, seed=1)
         host = self.host()
         v_true = np.array([0.2, -0.1])
         frames, parser = self.drive(dev, host, 4.0, v_true)
@@ -166,9 +168,13 @@ class SimulatedPX4FlowTest(PtyCase):
         frames, _ = self.drive(dev, host, 2.0, (0.2, 0.0), texture=0.3)
         q = np.array([f.message.quality for f in frames if f.msgid == MSG_ID_OPTICAL_FLOW])
         self.assertGreater(np.mean(q == 0), 0.8)
-        zero = [f.message for f in frames if f.msgid == MSG_ID_OPTICAL_FLOW
+        # a cycle in which no camera frame matched integrates nothing (OPTICAL_FLOW's quality
+        # is the last frame's, so its flow may hold earlier frames: the firmware does that)
+        zero = [f.message for f in frames if isinstance(f.message, OpticalFlowRad)
                 and f.message.quality == 0]
-        self.assertTrue(all(m.flow_x == 0 and m.flow_y == 0 for m in zero))
+        self.assertTrue(zero)
+        self.assertTrue(all(m.integrated_x == 0 and m.integrated_y == 0
+                            and m.integration_time_us == 0 for m in zero))
         frames, _ = self.drive(dev, host, 2.0, (0.2, 0.0), texture=0.7, t0=2.0)
         q = np.array([f.message.quality for f in frames if f.msgid == MSG_ID_OPTICAL_FLOW])
         valid = q[q > 0]
@@ -177,13 +183,13 @@ class SimulatedPX4FlowTest(PtyCase):
 
     def test_mavlink_v2_and_rad(self):
         for kw in ({"mavlink_version": 2}, {"send_rad": True}):
-            dev = self.px4flow(rate_hz=50.0, seed=3, **kw)
+            dev = self.px4flow(rate_hz=55.0, seed=3, **kw)   # every 8th frame: 50 Hz
             host = self.host()
             frames, parser = self.drive(dev, host, 2.0, (-0.15, 0.05))
-            flow = [f for f in frames if f.msgid != 0]
+            flow = [f for f in frames if isinstance(f.message, OpticalFlowRad)]
             self.assertAlmostEqual(len(flow), 100, delta=1)
             if "mavlink_version" in kw:
-                self.assertTrue(all(f.version == 2 for f in frames))
+                self.assertTrue(all(f.version == 2 for f in frames if f.msgid in (0, 100, 106)))
             v = self.velocities(frames)
             np.testing.assert_allclose(v.mean(axis=0), (-0.15, 0.05), atol=0.012)
             dev.close()
@@ -229,7 +235,7 @@ class SimulatedPX4FlowTest(PtyCase):
         self.assertNotEqual(os.readlink(self.path), first)
 
     def test_injected_noise_and_corruption_are_seen_by_the_parser(self):
-        dev = self.px4flow(rate_hz=100.0)
+        dev = self.px4flow(rate_hz=110.0)
         host = self.host()
         _, parser = self.drive(dev, host, 0.1, (0.1, 0.0))
         dev.corrupt_next_frames(3)

@@ -38,6 +38,18 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     ``~stale_timeout_s`` (float, default 0.5): diagnostics WARN after this long without a flow
     frame (wall time), s.
     ``~accept_mavlink_v2`` (bool, default true): accept MAVLink v2 frames too.
+    ``~firmware_params`` (dict {name: value}, default ``{BFLOW_RATE: 110, USB_SEND_VIDEO: 0,
+    BFLOW_GYRO_COM: 0}``): PX4Flow firmware parameters set by PARAM_SET once the sensor's
+    first frame arrives after every (re)connect and every sensor reboot (the board forgets
+    them at each boot), each confirmed by the PARAM_VALUE it answers with; writable firmware
+    names only. ``~configure_firmware`` (bool, default true): false leaves the sensor as it
+    booted (10 Hz, image stream on).
+    ``~param_retry_s`` (float, default 1.5): PARAM_SET sent again after this long without the
+    wanted value read back, s (the firmware reads its input once per second).
+    ``~flow_message`` (str, default ``auto``): which message of each cycle is used:
+    ``auto`` OPTICAL_FLOW_RAD when the sensor sends it, else OPTICAL_FLOW; ``rad``;
+    ``optical_flow``. The other one of the cycle is counted as a duplicate and dropped.
+    ``~clock_window_s`` (float, default 10.0): window of the sensor-to-host clock filter, s.
     ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
     Every parameter is checked at start-up (type, range, unknown names): a bad one stops the
     node with one line and exit status 2.
@@ -48,15 +60,20 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
 :ROS Publishers:
     ``twist`` (geometry_msgs/TwistWithCovarianceStamped, frame ``~frame_id``): linear.x/y =
     velocity of the ground relative to the sensor, m/s; covariance row-major, x/y variance from
-    the noise model, 1e6 for the unmeasured z and angular terms. Stamped with the host time of
-    the read that delivered the frame's last byte (``rospy.Time.now()`` then, sim time under
-    ``/use_sim_time``). Only frames that pass the quality gate and have a known period.
+    the noise model, 1e6 for the unmeasured z and angular terms. Stamped at the middle of the
+    interval the message integrates, on the host clock (``rospy.Time``, sim time under
+    ``/use_sim_time``): the sensor's ``time_usec`` mapped by a clock filter over the receive
+    times (32-bit wrap and reboots handled, :mod:`~assembly_line_nav.sensing.sensor_clock`).
+    Only frames that pass the quality gate and have a known period.
     ``opt_flow`` (assembly_line_nav/OpticalFlowRaw): the raw fields of every flow frame
     (OPTICAL_FLOW_RAD is expressed as equivalent deci-pixels), same stamp, for bags.
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): link state, rate, CRC errors, garbage
-    bytes, length errors, unknown ids, sequence gaps and repeats, last quality, gated frames;
-    ERROR for a link down or flow frames without any velocity, WARN for no frames, low quality
-    or a sequence number that does not advance.
+    bytes, length errors, unknown ids, sequence gaps and repeats, last quality, gated frames,
+    duplicates dropped, image frames, the clock offset, and per firmware parameter
+    ``param NAME`` its state (confirmed / waiting / refused), the value wanted and the value
+    read back, plus ``configured rate (Hz)``; ERROR for a link down or flow frames without
+    any velocity, WARN for no frames, low quality, parameters not confirmed, an image stream
+    still on, or a sequence number that does not advance.
 
 Threads and signals: everything runs in the main thread's read loop. SIGINT/SIGTERM only set a
 :class:`~assembly_line_nav.sensing.stop_request.StopRequest` (rospy's handler is disabled, and
@@ -91,8 +108,11 @@ def read_config() -> Px4FlowConfig:
 
 class Px4FlowNode(SerialDriverNode):
     def __init__(self, cfg: Px4FlowConfig):
-        super().__init__(cfg.frame_id, cfg.link,
-                         Px4FlowDriver(cfg.flow, cfg.accept_v2, cfg.stale_timeout_s),
+        driver = Px4FlowDriver(cfg.flow, cfg.accept_v2, cfg.stale_timeout_s,
+                               firmware_params=cfg.firmware_params,
+                               param_retry_s=cfg.param_retry_s, flow_message=cfg.flow_message,
+                               clock_window_s=cfg.clock_window_s)
+        super().__init__(cfg.frame_id, cfg.link, driver,
                          f"PX4Flow on {cfg.link.port}", "PX4Flow " + cfg.frame_id)
         self.cfg = cfg
         self.twist_pub = rospy.Publisher("twist", TwistWithCovarianceStamped, queue_size=10)
@@ -109,9 +129,9 @@ class Px4FlowNode(SerialDriverNode):
             self.publish(sample)
 
     def publish(self, sample: FlowSample):
-        if not sample.publish_raw:
+        if not sample.publish_raw or sample.stamp is None:
             return
-        stamp = rospy.Time.from_sec(sample.rx_time)
+        stamp = rospy.Time.from_sec(max(sample.stamp, 1e-9))
         raw = OpticalFlowRaw()
         raw.header.stamp = stamp
         raw.header.frame_id = self.cfg.frame_id
@@ -153,7 +173,8 @@ def main():
         exit_on_config_error(exc)
     node = Px4FlowNode(cfg)
     rospy.loginfo("px4flow_node %s: reading %s at %d baud, h=%.3f m (%s), f=%.1f px, "
-                  "min quality %d", cfg.frame_id, cfg.link.port, cfg.link.baud,
-                  cfg.flow.mount_height_m, cfg.mount_height_source, cfg.flow.focal_length_px,
-                  cfg.flow.min_quality)
+                  "min quality %d, firmware parameters set on connect: %s", cfg.frame_id,
+                  cfg.link.port, cfg.link.baud, cfg.flow.mount_height_m,
+                  cfg.mount_height_source, cfg.flow.focal_length_px, cfg.flow.min_quality,
+                  cfg.firmware_params or "none")
     node.spin(stop)

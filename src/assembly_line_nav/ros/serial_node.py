@@ -22,7 +22,8 @@ from assembly_line_nav.sensing.serial_link import (
 class SerialDriverNode:
     def __init__(self, name, link, driver, hardware_id, status_name):
         """``link``: the config's port, baud and reconnect timing; ``driver``: the core, with
-        ``reset()`` and ``status(now_s, wall_s, link_stats) -> (level, message, values)``."""
+        ``reset()`` and ``status(now_s, wall_s, link_stats) -> (level, message, values)``, and
+        optionally ``outgoing(wall_s) -> [bytes]``, written to the device after each read."""
         self.name = name
         self.link = link
         self.driver = driver
@@ -45,7 +46,12 @@ class SerialDriverNode:
     def step(self):
         data = self.reader.read()
         self._log_link()
-        self.handle(data, time.monotonic())
+        wall = time.monotonic()
+        self.handle(data, wall)
+        outgoing = getattr(self.driver, "outgoing", None)   # commands to the device, if any
+        if outgoing is not None and self.reader.connected:
+            for frame in outgoing(wall):
+                self.reader.write(frame)
         self.updater.update()
 
     def _log_link(self):

@@ -15,7 +15,7 @@ import re
 from dataclasses import dataclass
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
-from assembly_line_nav.ros.params import ConfigError, ParamReader
+from assembly_line_nav.ros.params import ConfigError, ParamReader, coerce
 from assembly_line_nav.sensing.encoder_protocol import SurfaceSpeedEstimator
 from assembly_line_nav.sensing.optical_flow_velocity import (
     DEFAULT_FOCAL_LENGTH_PX,
@@ -23,11 +23,21 @@ from assembly_line_nav.sensing.optical_flow_velocity import (
     FlowVelocityConfig,
     focal_length_px_from_mm,
 )
+from assembly_line_nav.sensing.px4flow_driver import FLOW_MESSAGES
+from assembly_line_nav.sensing.px4flow_params import FIRMWARE_PARAMS
 from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 
 FRAME_ID_RE = re.compile(r"^[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
 #: The highest plausible mounting height of a downward optic-flow sensor, m.
 MAX_MOUNT_HEIGHT_M = 2.0
+#: What px4flow_node sets on every connect unless ~firmware_params says otherwise (the same
+#: as config/px4flow.yaml, which explains the choice): BFLOW_RATE 110 Hz gives one message
+#: every 4th camera frame (100 Hz at 400 frames/s), the image stream off, no gyro compensation.
+DEFAULT_FIRMWARE_PARAMS = {"BFLOW_RATE": 110.0, "USB_SEND_VIDEO": 0.0, "BFLOW_GYRO_COM": 0.0}
+#: Highest BFLOW_RATE worth asking for: the firmware sends at most one message per camera
+#: frame (about 400 frames/s).
+MAX_FLOW_RATE_HZ = 400.0
+_WRITABLE = {name for name, _, writable in FIRMWARE_PARAMS if writable}
 
 
 @dataclass(frozen=True)
@@ -50,6 +60,10 @@ class Px4FlowConfig:
     stale_timeout_s: float
     accept_v2: bool
     mount_height_source: str   # "robot_description", "tf" or "~mount_height_m"
+    firmware_params: dict = None     # {name: value} set by PARAM_SET at every connect
+    param_retry_s: float = 1.5
+    flow_message: str = "auto"
+    clock_window_s: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -131,6 +145,26 @@ def _focal_length_px(reader: ParamReader) -> float:
     return reader.get("focal_length_px", DEFAULT_FOCAL_LENGTH_PX, float, **positive)
 
 
+def read_firmware_params(reader: ParamReader) -> dict:
+    """``~firmware_params``: {firmware parameter name: value}, each a writable parameter of
+    the PX4Flow firmware with a finite value (BFLOW_RATE in (0, 400] Hz, switches 0 or 1)."""
+    values = reader.get("firmware_params", DEFAULT_FIRMWARE_PARAMS, dict)
+    out = {}
+    for name, value in values.items():
+        if name not in _WRITABLE:
+            raise ConfigError(f"~firmware_params: {name!r} is not a writable PX4Flow firmware "
+                              f"parameter (known: {', '.join(sorted(_WRITABLE))})")
+        key = f"firmware_params/{name}"
+        if name == "BFLOW_RATE":
+            out[name] = coerce(key, value, float, low=0.0, low_inclusive=False,
+                               high=MAX_FLOW_RATE_HZ, unit="Hz")
+        elif name in ("USB_SEND_VIDEO", "BFLOW_GYRO_COM"):
+            out[name] = coerce(key, value, float, choices=(0.0, 1.0))
+        else:
+            out[name] = coerce(key, value, float)
+    return out
+
+
 def read_px4flow_config(reader: ParamReader, default_frame_id: str,
                         robot_description: str | None, lookup_frame=None) -> Px4FlowConfig:
     """The px4flow_node's configuration; ConfigError on any bad or unknown parameter."""
@@ -154,7 +188,13 @@ def read_px4flow_config(reader: ParamReader, default_frame_id: str,
         link=link, frame_id=frame_id, flow=flow,
         stale_timeout_s=get("stale_timeout_s", 0.5, float, low=0.0, low_inclusive=False,
                             unit="s"),
-        accept_v2=get("accept_mavlink_v2", True, bool), mount_height_source=source)
+        accept_v2=get("accept_mavlink_v2", True, bool), mount_height_source=source,
+        firmware_params=(read_firmware_params(reader)
+                         if get("configure_firmware", True, bool) else {}),
+        param_retry_s=get("param_retry_s", 1.5, float, low=0.0, low_inclusive=False, unit="s"),
+        flow_message=get("flow_message", "auto", str, choices=FLOW_MESSAGES),
+        clock_window_s=get("clock_window_s", 10.0, float, low=0.0, low_inclusive=False,
+                           unit="s"))
     reader.check_unknown()
     return config
 

@@ -60,9 +60,28 @@ MAX_FRAME_LEN = V2_HEADER_LEN + 255 + CRC_LEN + SIGNATURE_LEN
 PX4FLOW_SYSID = 81
 PX4FLOW_COMPID = 50
 
+#: The host's identity in the frames it sends (a ground station: MAV_COMP_ID_MISSIONPLANNER).
+HOST_SYSID = 255
+HOST_COMPID = 190
+
 MSG_ID_HEARTBEAT = 0
+MSG_ID_PARAM_REQUEST_READ = 20
+MSG_ID_PARAM_REQUEST_LIST = 21
+MSG_ID_PARAM_VALUE = 22
+MSG_ID_PARAM_SET = 23
 MSG_ID_OPTICAL_FLOW = 100
 MSG_ID_OPTICAL_FLOW_RAD = 106
+MSG_ID_DATA_TRANSMISSION_HANDSHAKE = 130
+MSG_ID_ENCAPSULATED_DATA = 131
+MSG_ID_DEBUG_VECT = 250
+MSG_ID_LOCAL_POSITION_NED = 32
+MSG_ID_STATUSTEXT = 253
+#: The image stream's messages (USB_SEND_VIDEO): a handshake, then the image in chunks.
+IMAGE_MSG_IDS = (MSG_ID_DATA_TRANSMISSION_HANDSHAKE, MSG_ID_ENCAPSULATED_DATA)
+#: MAV_PARAM_TYPE_REAL32: the PX4Flow keeps every parameter as a float.
+PARAM_TYPE_REAL32 = 9
+PARAM_ID_LEN = 16
+ENCAPSULATED_DATA_LEN = 253
 
 
 @dataclass(frozen=True)
@@ -86,7 +105,10 @@ MESSAGE_SPECS: dict[int, MessageSpec] = {
     for spec in (
         MessageSpec(0, "HEARTBEAT", 50, 9, 9),
         MessageSpec(2, "SYSTEM_TIME", 137, 12, 12),
+        MessageSpec(20, "PARAM_REQUEST_READ", 214, 20, 20),
+        MessageSpec(21, "PARAM_REQUEST_LIST", 159, 2, 2),
         MessageSpec(22, "PARAM_VALUE", 220, 25, 25),
+        MessageSpec(23, "PARAM_SET", 168, 23, 23),
         MessageSpec(32, "LOCAL_POSITION_NED", 185, 28, 28),
         MessageSpec(100, "OPTICAL_FLOW", 175, 26, 34),
         MessageSpec(106, "OPTICAL_FLOW_RAD", 138, 44, 44),
@@ -137,6 +159,15 @@ _OPTICAL_FLOW_BASE = struct.Struct("<QfffhhBB")
 _OPTICAL_FLOW_EXT = struct.Struct("<ff")
 _OPTICAL_FLOW_RAD = struct.Struct("<QIfffffIfhBB")
 _HEARTBEAT = struct.Struct("<IBBBBB")
+_PARAM_VALUE = struct.Struct("<fHH16sB")
+_PARAM_SET = struct.Struct("<fBB16sB")
+_PARAM_REQUEST_READ = struct.Struct("<hBB16s")
+_PARAM_REQUEST_LIST = struct.Struct("<BB")
+_HANDSHAKE = struct.Struct("<IHHHBBB")
+_ENCAPSULATED_SEQ = struct.Struct("<H")
+_DEBUG_VECT = struct.Struct("<Qfff10s")
+_LOCAL_POSITION_NED = struct.Struct("<Iffffff")
+_STATUSTEXT = struct.Struct("<B50s")
 
 
 @dataclass(frozen=True)
@@ -192,6 +223,111 @@ class Heartbeat:
 
 
 @dataclass(frozen=True)
+class ParamValue:
+    """PARAM_VALUE (id 22): one parameter's value, the answer to PARAM_SET, PARAM_REQUEST_READ
+    and (one per parameter) PARAM_REQUEST_LIST."""
+
+    param_id: str
+    param_value: float
+    param_type: int
+    param_count: int
+    param_index: int
+
+
+@dataclass(frozen=True)
+class ParamSet:
+    """PARAM_SET (id 23), host to sensor."""
+
+    target_system: int
+    target_component: int
+    param_id: str
+    param_value: float
+    param_type: int = PARAM_TYPE_REAL32
+
+
+@dataclass(frozen=True)
+class ParamRequestRead:
+    """PARAM_REQUEST_READ (id 20), host to sensor: by ``param_index``, or by name when the
+    index is -1. ``param_id_raw`` keeps the 16 bytes as sent (the PX4Flow firmware looks at
+    the first byte)."""
+
+    target_system: int
+    target_component: int
+    param_id: str
+    param_index: int
+    param_id_raw: bytes = b""
+
+
+@dataclass(frozen=True)
+class ParamRequestList:
+    """PARAM_REQUEST_LIST (id 21), host to sensor."""
+
+    target_system: int
+    target_component: int
+
+
+@dataclass(frozen=True)
+class DataTransmissionHandshake:
+    """DATA_TRANSMISSION_HANDSHAKE (id 130): announces an image of ``size`` bytes in
+    ``packets`` ENCAPSULATED_DATA frames of ``payload`` bytes each."""
+
+    type: int
+    size: int
+    width: int
+    height: int
+    packets: int
+    payload: int
+    jpg_quality: int
+
+
+@dataclass(frozen=True)
+class EncapsulatedData:
+    """ENCAPSULATED_DATA (id 131): chunk ``seqnr`` of the image announced last."""
+
+    seqnr: int
+    data: bytes
+
+
+def param_id_bytes(name: str) -> bytes:
+    """A parameter name as the 16-byte ``param_id`` field (NUL-padded, not NUL-terminated at
+    16 characters); ValueError for a longer or non-ASCII name."""
+    raw = name.encode("ascii")
+    if not raw or len(raw) > PARAM_ID_LEN:
+        raise ValueError(f"a parameter name has 1..{PARAM_ID_LEN} ASCII characters, got {name!r}")
+    return raw.ljust(PARAM_ID_LEN, b"\0")
+
+
+def param_id_str(raw: bytes) -> str:
+    """The name in a 16-byte ``param_id`` field (up to the first NUL)."""
+    return raw.split(b"\0", 1)[0].decode("ascii", errors="replace")
+
+
+def _decode_param(msgid: int, payload: bytes):
+    if msgid == MSG_ID_PARAM_VALUE:
+        value, count, index, raw, ptype = _PARAM_VALUE.unpack_from(payload, 0)
+        return ParamValue(param_id_str(raw), value, ptype, count, index)
+    if msgid == MSG_ID_PARAM_SET:
+        value, system, component, raw, ptype = _PARAM_SET.unpack_from(payload, 0)
+        return ParamSet(system, component, param_id_str(raw), value, ptype)
+    if msgid == MSG_ID_PARAM_REQUEST_READ:
+        index, system, component, raw = _PARAM_REQUEST_READ.unpack_from(payload, 0)
+        return ParamRequestRead(system, component, param_id_str(raw), index, raw)
+    if msgid == MSG_ID_PARAM_REQUEST_LIST:
+        return ParamRequestList(*_PARAM_REQUEST_LIST.unpack_from(payload, 0))
+    return None
+
+
+def _decode_image(msgid: int, payload: bytes):
+    if msgid == MSG_ID_DATA_TRANSMISSION_HANDSHAKE:
+        size, width, height, packets, kind, chunk, quality = _HANDSHAKE.unpack_from(payload, 0)
+        return DataTransmissionHandshake(kind, size, width, height, packets, chunk, quality)
+    if msgid == MSG_ID_ENCAPSULATED_DATA:
+        return EncapsulatedData(_ENCAPSULATED_SEQ.unpack_from(payload, 0)[0],
+                                bytes(payload[2:2 + ENCAPSULATED_DATA_LEN]))
+    return None
+
+
+@dataclass(frozen=True)
 class MavlinkFrame:
     """One CRC-valid frame.
 
@@ -202,7 +338,8 @@ class MavlinkFrame:
     :ivar lost_before: messages missing from this (sysid, compid) since its previous frame of
         the same message id, from the sequence numbers (0 = none lost, a repeated sequence
         number, or the first frame of this id from that source).
-    :ivar message: the decoded message for ids 0, 100, 106; None for other known ids.
+    :ivar message: the decoded message for ids 0, 20-23, 100, 106, 130, 131; None for other
+        known ids.
     :ivar offset: position of the frame's start byte in the stream, counted over every byte
         passed to :meth:`MavlinkFlowParser.feed` since the parser was made (also across
         :meth:`MavlinkFlowParser.reset`).
@@ -219,13 +356,14 @@ class MavlinkFrame:
     rx_time: float | None
     lost_before: int
     signed: bool = False
-    message: OpticalFlow | OpticalFlowRad | Heartbeat | None = None
+    message: object = None
     offset: int = 0
     size: int = 0
 
 
 def decode_payload(msgid: int, payload: bytes, version: int):
-    """Decode a full-length payload of id 0, 100 or 106; None for any other id."""
+    """Decode a full-length payload of id 0, 20-23, 100, 106, 130 or 131; None for any other
+    id."""
     if msgid == MSG_ID_OPTICAL_FLOW:
         base = _OPTICAL_FLOW_BASE.unpack_from(payload, 0)
         if version == 2 and len(payload) >= _OPTICAL_FLOW_BASE.size + _OPTICAL_FLOW_EXT.size:
@@ -237,7 +375,9 @@ def decode_payload(msgid: int, payload: bytes, version: int):
         return OpticalFlowRad(*_OPTICAL_FLOW_RAD.unpack_from(payload, 0))
     if msgid == MSG_ID_HEARTBEAT:
         return Heartbeat(*_HEARTBEAT.unpack_from(payload, 0))
-    return None
+    if msgid in IMAGE_MSG_IDS:
+        return _decode_image(msgid, payload)
+    return _decode_param(msgid, payload)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -531,3 +671,76 @@ def pack_heartbeat(seq: int, sysid: int = PX4FLOW_SYSID, compid: int = PX4FLOW_C
     """A HEARTBEAT as the PX4Flow sends it (type generic, autopilot generic, active)."""
     payload = _HEARTBEAT.pack(0, 0, 0, 0, 4, 3)
     return encode_frame(MSG_ID_HEARTBEAT, payload, seq, sysid, compid, version)
+
+
+def pack_param_set(name: str, value: float, seq: int, target_system: int = PX4FLOW_SYSID,
+                   target_component: int = PX4FLOW_COMPID, sysid: int = HOST_SYSID,
+                   compid: int = HOST_COMPID) -> bytes:
+    """PARAM_SET of a float parameter (v1), host to sensor."""
+    payload = _PARAM_SET.pack(value, target_system, target_component, param_id_bytes(name),
+                              PARAM_TYPE_REAL32)
+    return encode_frame(MSG_ID_PARAM_SET, payload, seq, sysid, compid)
+
+
+def pack_param_request_read(seq: int, name: str = "", index: int = -1,
+                            target_system: int = PX4FLOW_SYSID,
+                            target_component: int = PX4FLOW_COMPID, sysid: int = HOST_SYSID,
+                            compid: int = HOST_COMPID) -> bytes:
+    """PARAM_REQUEST_READ (v1) by name (``index`` -1) or by index (``name`` empty)."""
+    raw = param_id_bytes(name) if name else bytes(PARAM_ID_LEN)
+    payload = _PARAM_REQUEST_READ.pack(index, target_system, target_component, raw)
+    return encode_frame(MSG_ID_PARAM_REQUEST_READ, payload, seq, sysid, compid)
+
+
+def pack_param_request_list(seq: int, target_system: int = PX4FLOW_SYSID,
+                            target_component: int = PX4FLOW_COMPID, sysid: int = HOST_SYSID,
+                            compid: int = HOST_COMPID) -> bytes:
+    """PARAM_REQUEST_LIST (v1), host to sensor."""
+    payload = _PARAM_REQUEST_LIST.pack(target_system, target_component)
+    return encode_frame(MSG_ID_PARAM_REQUEST_LIST, payload, seq, sysid, compid)
+
+
+def pack_param_value(name: str, value: float, count: int, index: int, seq: int,
+                     sysid: int = PX4FLOW_SYSID, compid: int = PX4FLOW_COMPID) -> bytes:
+    """PARAM_VALUE (v1) as the PX4Flow sends it (type REAL32)."""
+    payload = _PARAM_VALUE.pack(value, count, index, param_id_bytes(name), PARAM_TYPE_REAL32)
+    return encode_frame(MSG_ID_PARAM_VALUE, payload, seq, sysid, compid)
+
+
+def pack_handshake(msg: DataTransmissionHandshake, seq: int, sysid: int = PX4FLOW_SYSID,
+                   compid: int = PX4FLOW_COMPID) -> bytes:
+    """DATA_TRANSMISSION_HANDSHAKE (v1)."""
+    payload = _HANDSHAKE.pack(msg.size, msg.width, msg.height, msg.packets, msg.type,
+                              msg.payload, msg.jpg_quality)
+    return encode_frame(MSG_ID_DATA_TRANSMISSION_HANDSHAKE, payload, seq, sysid, compid)
+
+
+def pack_encapsulated_data(seqnr: int, data: bytes, seq: int, sysid: int = PX4FLOW_SYSID,
+                           compid: int = PX4FLOW_COMPID) -> bytes:
+    """ENCAPSULATED_DATA (v1): ``data`` zero-padded (or cut) to 253 bytes."""
+    chunk = bytes(data[:ENCAPSULATED_DATA_LEN]).ljust(ENCAPSULATED_DATA_LEN, b"\0")
+    return encode_frame(MSG_ID_ENCAPSULATED_DATA, _ENCAPSULATED_SEQ.pack(seqnr) + chunk, seq,
+                        sysid, compid)
+
+
+def pack_debug_vect(name: str, time_usec: int, xyz, seq: int, sysid: int = PX4FLOW_SYSID,
+                    compid: int = PX4FLOW_COMPID) -> bytes:
+    """DEBUG_VECT (v1), e.g. the firmware's "GYRO" rates."""
+    payload = _DEBUG_VECT.pack(time_usec, float(xyz[0]), float(xyz[1]), float(xyz[2]),
+                               name.encode("ascii")[:10])
+    return encode_frame(MSG_ID_DEBUG_VECT, payload, seq, sysid, compid)
+
+
+def pack_local_position_ned(time_boot_ms: int, position, velocity, seq: int,
+                            sysid: int = PX4FLOW_SYSID, compid: int = PX4FLOW_COMPID) -> bytes:
+    """LOCAL_POSITION_NED (v1), the firmware's rough position estimate (SYS_SEND_LPOS)."""
+    payload = _LOCAL_POSITION_NED.pack(time_boot_ms & 0xFFFFFFFF, *map(float, position),
+                                       *map(float, velocity))
+    return encode_frame(MSG_ID_LOCAL_POSITION_NED, payload, seq, sysid, compid)
+
+
+def pack_statustext(text: str, seq: int, severity: int = 0, sysid: int = PX4FLOW_SYSID,
+                    compid: int = PX4FLOW_COMPID) -> bytes:
+    """STATUSTEXT (v1), the firmware's debug messages."""
+    payload = _STATUSTEXT.pack(severity, text.encode("ascii", errors="replace")[:50])
+    return encode_frame(MSG_ID_STATUSTEXT, payload, seq, sysid, compid)

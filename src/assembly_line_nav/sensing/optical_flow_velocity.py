@@ -246,6 +246,8 @@ class FlowVelocityConverter:
         """Velocity from an OPTICAL_FLOW_RAD message (its own integration time is used)."""
         self._last_time_usec = msg.time_usec
         period_s = msg.integration_time_us * 1e-6
+        if msg.quality <= 0:   # no frame of the interval matched: the firmware sends T = 0
+            return self._invalid("low_quality", period_s, msg.quality)
         if not 0 < period_s <= self.config.max_period_s:
             return self._invalid("bad_period", period_s, msg.quality)
         h = self.config.mount_height_m

@@ -27,16 +27,16 @@ class ReadablePort(Protocol):
     def close(self) -> None: ...
 
 
-def pyserial_opener(port: str, baud: int, read_timeout_s: float = 0.05
-                    ) -> Callable[[], ReadablePort]:
+def pyserial_opener(port: str, baud: int, read_timeout_s: float = 0.05,
+                    write_timeout_s: float = 0.1) -> Callable[[], ReadablePort]:
     """``open_port`` callable that opens ``port`` with pyserial, 8N1, no flow control."""
     import serial  # pyserial; imported here so the core imports without it
 
     def open_port() -> ReadablePort:
         return serial.Serial(port=port, baudrate=baud, bytesize=serial.EIGHTBITS,
                              parity=serial.PARITY_NONE, stopbits=serial.STOPBITS_ONE,
-                             timeout=read_timeout_s, xonxoff=False, rtscts=False,
-                             dsrdtr=False)
+                             timeout=read_timeout_s, write_timeout=write_timeout_s,
+                             xonxoff=False, rtscts=False, dsrdtr=False)
 
     return open_port
 
@@ -63,6 +63,7 @@ class LinkStats:
     bytes_read: int = 0
     last_error: str = ""
     last_data_time: float | None = None
+    bytes_written: int = 0
 
 
 class ReconnectingSerialReader:
@@ -184,6 +185,20 @@ class ReconnectingSerialReader:
                 self._close()
                 self._next_attempt = now  # reopen at once: the port was fine, just silent
         return b""
+
+    def write(self, data: bytes) -> bool:
+        """Write ``data`` to the open port (commands to the device). False, without raising,
+        while disconnected or when the write fails (the next read notices a lost link)."""
+        port = self._port
+        if port is None or not hasattr(port, "write"):
+            return False
+        try:
+            port.write(data)
+        except OSError as exc:   # pyserial's SerialException and SerialTimeoutException
+            self.stats.last_error = f"write: {exc}"
+            return False
+        self.stats.bytes_written += len(data)
+        return True
 
     def seconds_since_data(self) -> float | None:
         """Monotonic seconds since the last byte arrived (None before any data)."""

@@ -7,13 +7,12 @@ rate). Writes never block the simulator: the master is non-blocking, bytes the k
 take wait in a bounded queue, and whole frames that do not fit are dropped and counted
 (``bytes_dropped``), as a USB device's buffer would overflow when nobody reads.
 
-:class:`SimulatedPX4Flow` reproduces what a real PX4Flow mounted as described in
-:mod:`optical_flow_velocity` sends: OPTICAL_FLOW (or OPTICAL_FLOW_RAD) frames whose flow is the
-integral of the ground's velocity relative to the sensor over each message period, plus noise,
-quantised to deci-pixels, with the firmware's quality quantisation (0 when 10 of 25 tiles or
-fewer match, else ``matched * 255 // 25``), flow forced to 0 at quality 0, an invalid sonar
-(the sonar cannot read 0.18 m: ``ground_distance`` 0, ``flow_comp_m`` 0) and a 1 Hz HEARTBEAT.
-Closing and re-creating a device on the same ``link_path`` is an unplug and replug.
+:class:`SimulatedPX4Flow` is a PX4Flow mounted as described in :mod:`optical_flow_velocity`,
+with the firmware of :mod:`~assembly_line_nav.sim.px4flow_firmware` behind its USB port: at boot
+10 Hz OPTICAL_FLOW + OPTICAL_FLOW_RAD from the same integration, the 32-bit microsecond clock,
+the sonar out of range, HEARTBEAT, the image stream, and the parameters a host sets and reads by
+PARAM_SET / PARAM_VALUE. Closing and re-creating a device on the same ``link_path`` is an unplug
+and replug, and the new board boots with the firmware's defaults.
 """
 
 from __future__ import annotations
@@ -27,15 +26,11 @@ import tty
 
 import numpy as np
 
-from assembly_line_nav.sensing import mavlink_flow as mav
 from assembly_line_nav.sensing.encoder_protocol import format_boot_line, format_sample_line
 from assembly_line_nav.sensing.optical_flow_velocity import DEFAULT_FOCAL_LENGTH_PX
+from assembly_line_nav.sensing.px4flow_params import PARAM_NAMES
 from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
-
-#: Tiles the PX4Flow firmware matches per frame (5x5) and how many must match for a flow.
-PX4FLOW_TILES = 25
-PX4FLOW_MIN_TILES = 11
-INT16_MAX = 32767
+from assembly_line_nav.sim.px4flow_firmware import Px4FlowFirmware
 
 
 def description_optic_height() -> float:
@@ -183,37 +178,48 @@ class _PtyBackedDevice:
 
 
 class SimulatedPX4Flow(_PtyBackedDevice):
-    """A PX4Flow on a pty, driven by the simulator's true relative velocity.
+    """A PX4Flow on a pty as its firmware behaves (:mod:`~assembly_line_nav.sim.px4flow_firmware`),
+    driven by the simulator's true relative velocity. Making one is booting the board: its
+    parameters are the firmware's defaults (10 Hz, image stream on), whatever a host set on the
+    previous one is gone; the host changes them at run time by PARAM_SET.
 
     :param link_path: where to put the symlink to the pty slave.
     :param seed: seed of the noise and quality draws.
-    :param rate_hz: OPTICAL_FLOW messages per second of sim time (the 2013 firmware sent about
-        125 Hz).
+    :param rate_hz: BFLOW_RATE at boot, Hz (the firmware's default: 10).
     :param focal_length_px: focal length in binned pixels.
     :param mount_height_m: height of the lens above the floor, m; None: the height of the
         optic frames in the package's robot description (line_sim passes the height of each
         sensor's own frame).
-    :param noise_sigma_mps: velocity noise per axis (1 sigma) at full texture, m/s (default:
-        the paper's measurement sigma; line_sim passes its ``~px4flow_noise_sigma_mps``).
-    :param mavlink_version: 1 (as the firmware) or 2 (with the flow_rate extension fields,
-        trailing zeros truncated).
-    :param send_rad: send OPTICAL_FLOW_RAD instead of OPTICAL_FLOW.
-    :param sensor_id: the sensor_id field.
-    :param heartbeat_hz: HEARTBEAT rate (0: none).
+    :param noise_sigma_mps: velocity noise per axis (1 sigma) at full texture of a message
+        covering 10 ms, m/s (default: the paper's measurement sigma; line_sim passes its
+        ``~px4flow_noise_sigma_mps``); independent per camera frame, so a longer message is
+        less noisy.
+    :param mavlink_version: 1 (as the firmware) or 2 (flow messages and heartbeats in v2).
+    :param send_rad: True: OPTICAL_FLOW_RAD only (shorthand for ``messages="rad"``).
+    :param messages: ``both`` (the firmware: OPTICAL_FLOW and OPTICAL_FLOW_RAD every cycle),
+        ``optical_flow`` (older firmware) or ``rad``.
+    :param sensor_id: unused (the firmware's SYS_SENSOR_ID, 77, is the sensor_id field).
+    :param heartbeat_hz: HEARTBEAT rate (0: none; the firmware: 1).
     :param scale_error: relative error of the flow's scale that the host does not know, e.g.
         0.095: the flow reads 9.5 % high (a lens refocused to an effective focal length 9.5 %
         longer than the nominal one).
     :param board_yaw_deg: the board turned about its z axis (down) relative to its optic
         frame, deg: the board's x axis points along optic (cos a, sin a), so the sensor reports
         the flow in axes turned by ``a`` (90: the board's x points to optic +y, robot right).
+    :param boot_time_us: the sensor clock at its first update (None: random, 2-60 s of uptime);
+        near 2**32 to exercise the wrap.
+    :param frame_rate_hz: camera frames per second (one main-loop iteration each).
+    :param sonar_reading_m: what the sonar reads (None: nothing valid, as under a robot).
     """
 
-    def __init__(self, link_path: str, seed: int = 0, rate_hz: float = 100.0,
+    def __init__(self, link_path: str, seed: int = 0, rate_hz: float = 10.0,
                  focal_length_px: float = DEFAULT_FOCAL_LENGTH_PX,
                  mount_height_m: float | None = None,
                  noise_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS, mavlink_version: int = 1,
                  send_rad: bool = False, sensor_id: int = 77, heartbeat_hz: float = 1.0,
-                 scale_error: float = 0.0, board_yaw_deg: float = 0.0):
+                 scale_error: float = 0.0, board_yaw_deg: float = 0.0,
+                 boot_time_us: int | None = None, frame_rate_hz: float = 400.0,
+                 messages: str = "both", sonar_reading_m: float | None = None):
         if mount_height_m is None:
             mount_height_m = description_optic_height()
         if not rate_hz > 0:
@@ -233,108 +239,72 @@ class SimulatedPX4Flow(_PtyBackedDevice):
         self.focal_length_px = focal_length_px
         self.mount_height_m = mount_height_m
         self.noise_sigma_mps = noise_sigma_mps
-        self.mavlink_version = mavlink_version
-        self.send_rad = send_rad
         self.sensor_id = sensor_id
-        self.heartbeat_hz = heartbeat_hz
-        self._rng = np.random.default_rng(seed)
-        # the sensor's clock counts from its own boot, not from sim time zero
-        self._boot_offset_us = int(self._rng.integers(2_000_000, 60_000_000))
-        self._pty = PtyDevice(link_path)
-        self._seq = 0
+        rng = np.random.default_rng(seed)
+        if boot_time_us is None:   # the sensor's clock counts from its own boot
+            boot_time_us = 10 * int(rng.integers(200_000, 6_000_000))
+        self.firmware = Px4FlowFirmware(
+            rng, focal_length_px, mount_height_m, noise_sigma_mps, boot_time_us, rate_hz,
+            frame_rate_hz, "rad" if send_rad else messages, mavlink_version, heartbeat_hz,
+            scale_error, board_yaw_deg, sonar_reading_m)
+        # the board's USB transmit buffer (APP_RX_DATA_SIZE in the firmware: 32 kB)
+        self._pty = PtyDevice(link_path, max_pending_bytes=32768)
         self._t_last: float | None = None
-        self._next_frame_t = 0.0
-        self._next_heartbeat_t = 0.0
-        self._disp = np.zeros(2)  # ground displacement relative to the sensor since last frame
-        self._corrupt_next = 0
-        self.corrupt_all = False  # every flow frame with a broken checksum (a bad cable)
-        self.frames_sent = 0
 
     # public state -------------------------------------------------------------------------
+    @property
+    def frames_sent(self) -> int:
+        """Output cycles sent (each: OPTICAL_FLOW and OPTICAL_FLOW_RAD)."""
+        return self.firmware.cycles_sent
+
+    @property
+    def params(self) -> dict:
+        """The firmware's parameters now, {name: value}."""
+        return dict(zip(PARAM_NAMES, self.firmware.params))
+
+    @property
+    def corrupt_all(self) -> bool:
+        """Every flow frame with a broken checksum (a bad cable)."""
+        return self.firmware.corrupt_all
+
+    @corrupt_all.setter
+    def corrupt_all(self, value: bool) -> None:
+        self.firmware.corrupt_all = bool(value)
+
     def corrupt_next_frames(self, count: int = 1) -> None:
         """Flip one payload byte in each of the next ``count`` flow frames (CRC errors)."""
-        self._corrupt_next += count
+        self.firmware.corrupt_next += count
+
+    def board_flow(self, disp_optic) -> np.ndarray:
+        """What the board measures of a ground displacement given in its optic frame: turned
+        into the board's axes (``board_yaw_deg``) and scaled by ``1 + scale_error``."""
+        return self.firmware.board @ np.asarray(disp_optic, dtype=float).reshape(2)
 
     # simulation ---------------------------------------------------------------------------
-    def update(self, t: float, velocity_xy, texture_quality: float = 1.0) -> None:
+    def update(self, t: float, velocity_xy, texture_quality: float = 1.0,
+               yaw_rate: float = 0.0) -> None:
         """Advance the device to sim time ``t`` (s).
 
         :param velocity_xy: velocity of the ground relative to the sensor in the sensor's
             optic frame (x forward, y right), m/s, held since the previous call.
         :param texture_quality: 0..1, share of image tiles with enough texture; lowers the
             quality field, raises the noise, and below ~0.4 makes the sensor report quality 0.
+        :param yaw_rate: the board's rate about its z axis, rad/s (integrated_zgyro).
         """
-        v = np.asarray(velocity_xy, dtype=float).reshape(2)
-        if self._t_last is None:
+        fw = self.firmware
+        if self._t_last is None or t < self._t_last:   # first call, or sim time reset
             self._t_last = t
-            self._next_frame_t = t + 1.0 / self.rate_hz
-            self._next_heartbeat_t = t
+            if fw._t0 is None:
+                fw.start(t)
+            else:
+                fw._next_frame = t + fw.frame_dt
             return
-        if t < self._t_last:  # sim time went backwards (reset): restart the schedule
-            self._t_last = None
-            self._disp[:] = 0.0
-            return self.update(t, velocity_xy, texture_quality)
-        cursor = self._t_last
-        while self.heartbeat_hz > 0 and self._next_heartbeat_t <= t:
-            self._pty.write(mav.pack_heartbeat(self._next_seq(), version=self.mavlink_version))
-            self._next_heartbeat_t += 1.0 / self.heartbeat_hz
-        while self._next_frame_t <= t:
-            self._disp += v * (self._next_frame_t - cursor)
-            cursor = self._next_frame_t
-            self._send_frame(cursor, float(np.clip(texture_quality, 0.0, 1.0)))
-            self._next_frame_t += 1.0 / self.rate_hz
-        self._disp += v * (t - cursor)
+        fw.host_bytes(self._pty.read_from_host())
+        texture = min(1.0, max(0.0, float(texture_quality)))
+        frames = fw.frames_until(t, velocity_xy, yaw_rate, texture)
+        if frames:   # one write per update: a pty write costs far more than its bytes
+            self._pty.write(b"".join(frames))
         self._t_last = t
-
-    def board_flow(self, disp_optic) -> np.ndarray:
-        """What the board measures of a ground displacement given in its optic frame: turned
-        into the board's axes (``board_yaw_deg``) and scaled by ``1 + scale_error``."""
-        a = math.radians(self.board_yaw_deg)
-        c, s = math.cos(a), math.sin(a)
-        dx, dy = float(disp_optic[0]), float(disp_optic[1])
-        return (1.0 + self.scale_error) * np.array([c * dx + s * dy, -s * dx + c * dy])
-
-    def _next_seq(self) -> int:
-        seq = self._seq
-        self._seq = (self._seq + 1) & 0xFF
-        return seq
-
-    def _send_frame(self, t_frame: float, texture: float) -> None:
-        period_s = 1.0 / self.rate_hz
-        matched = int(self._rng.binomial(PX4FLOW_TILES, texture))
-        disp, self._disp = self._disp.copy(), np.zeros(2)
-        if matched < PX4FLOW_MIN_TILES:
-            quality, flow_px = 0, np.zeros(2)
-        else:
-            quality = matched * 255 // PX4FLOW_TILES
-            sigma = self.noise_sigma_mps * math.sqrt(PX4FLOW_TILES / matched)
-            noisy = disp + self._rng.normal(0.0, sigma * period_s, size=2)
-            flow_px = self.board_flow(noisy) * self.focal_length_px / self.mount_height_m
-        time_usec = self._boot_offset_us + int(round(t_frame * 1e6))
-        if self.send_rad:
-            msg = mav.OpticalFlowRad(
-                time_usec=time_usec, integration_time_us=int(round(period_s * 1e6)),
-                integrated_x=float(flow_px[1] / self.focal_length_px),
-                integrated_y=float(-flow_px[0] / self.focal_length_px),
-                integrated_xgyro=0.0, integrated_ygyro=0.0, integrated_zgyro=0.0,
-                time_delta_distance_us=0, distance=-1.0, temperature=2500,
-                sensor_id=self.sensor_id, quality=quality)
-            frame = mav.pack_optical_flow_rad(msg, self._next_seq(), version=self.mavlink_version)
-        else:
-            dpix = np.clip(np.round(flow_px * 10.0), -INT16_MAX, INT16_MAX).astype(int)
-            rate = flow_px / (self.focal_length_px * period_s)  # rad/s, sensor convention
-            msg = mav.OpticalFlow(
-                time_usec=time_usec, flow_comp_m_x=0.0, flow_comp_m_y=0.0, ground_distance=0.0,
-                flow_x=int(dpix[0]), flow_y=int(dpix[1]), sensor_id=self.sensor_id,
-                quality=quality, flow_rate_x=float(rate[1]), flow_rate_y=float(-rate[0]))
-            frame = mav.pack_optical_flow(msg, self._next_seq(), version=self.mavlink_version)
-        if self.corrupt_all or self._corrupt_next > 0:
-            self._corrupt_next = max(0, self._corrupt_next - 1)
-            frame = bytearray(frame)
-            frame[len(frame) // 2] ^= 0x5A
-            frame = bytes(frame)
-        self._pty.write(frame)
-        self.frames_sent += 1
 
 
 class SimulatedEncoderDevice(_PtyBackedDevice):
