@@ -19,6 +19,7 @@ from assembly_line_nav.sensing.line_edge_estimation import (
     FlowSample,
     LineEdgeEstimator,
     SwitchDetector,
+    line_from_edge_fields,
     line_from_edges,
 )
 
@@ -53,7 +54,7 @@ def crossing(estimator, line, speed=0.10, robot_speed=0.3, y0=-1.6, y1=1.6, x=0.
     period = 1.0 / rate
     for k in range(1, int(duration * rate)):
         t = t0 + k * period
-        for name, (bx, by) in MOUNTS.items():
+        for name, (bx, _by) in MOUNTS.items():
             # robot x axis is map +y: sensor at map (x - by, y + bx)
             ya = y0 + robot_speed * (t - period - t0) + bx      # the frame's ground, map y
             yb = ya + robot_speed * period
@@ -181,7 +182,7 @@ def test_switch_detector_localizes_the_step_within_a_frame():
     cfg = EdgeEstimatorConfig()
     rng = np.random.default_rng(9)
     errors = []
-    for trial in range(50):
+    for _trial in range(50):
         det = SwitchDetector('s', cfg)
         t_switch = 1.0 + 0.01 * rng.uniform()
         found = None
@@ -230,3 +231,25 @@ def test_line_from_edges_refuses_crossed_edges():
     moved = line_from_edges(MAP_LINE, 0.80, -0.70)
     assert moved.width == pytest.approx(1.5) and moved.center[1] == pytest.approx(0.05)
     assert ACCEPTED and RIGHT
+
+
+def test_line_from_edge_fields_as_the_message_carries_them():
+    line = line_from_edge_fields((0.0, 0.0), 0.0, 40.0, 1.5, ['left', 'right'], [0.80, -0.70],
+                                 [0.0, 0.0])
+    assert line.center[1] == pytest.approx(0.05) and line.width == pytest.approx(1.5)
+    only_left = line_from_edge_fields((0.0, 0.0), 0.0, 40.0, 1.5, ['left'], [0.85], [0.0])
+    assert only_left.width == pytest.approx(1.6) and only_left.center[1] == pytest.approx(0.05)
+    with pytest.raises(ValueError, match='finite'):
+        line_from_edge_fields((0.0, 0.0), 0.0, 40.0, 1.5, ['left'], [math.nan], [0.0])
+
+
+def test_the_surface_estimator_takes_the_estimated_line():
+    """A wheel 3 cm inside the map's right edge but 2 cm outside the true one: on the line
+    with the map, off it once the estimated edges are set."""
+    from assembly_line_nav.sensing.surface_estimation import SurfaceVelocityEstimator
+    core = SurfaceVelocityEstimator(('w',), [[0.0, 0.0]], MAP_LINE)
+    core.add_robot_state(0.0, (0.0, -0.72, 0.0), (0.0, 0.0, 0.0))
+    assert core.update(0.0).on_line[0]
+    core.set_line(line_from_edges(MAP_LINE, 0.80, -0.70))
+    core.add_robot_state(0.02, (0.0, -0.72, 0.0), (0.0, 0.0, 0.0))
+    assert not core.update(0.02).on_line[0]

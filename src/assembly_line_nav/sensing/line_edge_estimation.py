@@ -611,3 +611,20 @@ class LineEdgeEstimator:
         left, right = self.edges[LEFT].x, self.edges[RIGHT].x
         return line_from_edges(self.map_line, float(left[0]), float(right[0]),
                                float(left[1]), float(right[1]))
+
+
+def line_from_edge_fields(center_xy, yaw, length, width, names, offsets, slopes):
+    """The line of a LineEdges message's fields: the reference line's centre (m), yaw (rad),
+    length (m), the map's width (m, only for edges the message lacks) and per edge name its
+    offset (m) and slope (m/m). ValueError when a value is not finite or the edges cross."""
+    ref = LineGeometry(center=np.asarray(center_xy, dtype=float).reshape(2),
+                       length=float(length), width=float(width), yaw=float(yaw))
+    edges = {LEFT: (0.5 * ref.width, 0.0), RIGHT: (-0.5 * ref.width, 0.0)}
+    for name, offset, slope in zip(names, offsets, slopes):
+        if name in edges:
+            edges[name] = (float(offset), float(slope))
+    values = [*ref.center, ref.yaw, ref.length, *edges[LEFT], *edges[RIGHT]]
+    if not (_finite(*values) and ref.length > 0):
+        raise ValueError(f'line edges not finite: {values}')
+    return line_from_edges(ref, edges[LEFT][0], edges[RIGHT][0], edges[LEFT][1],
+                           edges[RIGHT][1])

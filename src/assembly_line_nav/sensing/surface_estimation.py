@@ -386,6 +386,15 @@ class SurfaceVelocityEstimator:
     def has_sensor_pose(self, name):
         return name in self._mounts
 
+    def set_line(self, line):
+        """Replace the line's geometry (line_world.LineGeometry), e.g. by the edges estimated
+        online (sensing/line_edge_estimation): which wheels and sensors stand on the line is
+        decided on it from the next measurement and update on."""
+        self.line = line
+        self._line_center = (float(line.center[0]), float(line.center[1]))
+        self._line_dir = tuple(float(v) for v in line.direction)
+        self._line_normal = tuple(float(v) for v in line.normal)
+
     def reset(self):
         """Forget every measurement, robot state, the filter and the detector; keep the config
         and the mounting poses (for a clock that jumped backwards)."""
