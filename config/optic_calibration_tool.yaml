@@ -27,8 +27,9 @@ record_s: 40.0
 applied_calibration_file: ''
 
 fit:
-  # time lag of the sensor's stamps behind the reference, searched in [min, max] in steps, s
-  min_lag_s: -0.05
+  # time lag of a sensor's stamp behind the middle of its integration interval on the
+  # reference's clock, searched in [min, max] (a grid of 5 steps, then steps), s
+  min_lag_s: -0.2
   max_lag_s: 0.3
   lag_step_s: 0.005
   # outliers: residual above outlier_k robust sigmas, in outlier_rounds refits; refuse when

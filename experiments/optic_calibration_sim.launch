@@ -5,7 +5,7 @@
        against the ground truth, recording record_s (less than the scenario's duration_s, so that
        it writes before the run ends). device_dir must equal the scenario's line_sim/device_dir. -->
   <arg name="device_dir" default="/tmp/assembly_line_nav_devices_optic_calibration"/>
-  <arg name="record_s" default="58.0"/>
+  <arg name="record_s" default="52.0" doc="s: the drive ends at about 50 s; the fit takes seconds of wall (real) time"/>
   <arg name="output"
        default="$(find assembly_line_nav)/results/optic_calibration_drive/optic_calibration.yaml"/>
   <include file="$(find assembly_line_nav)/launch/px4flow.launch">

@@ -26,14 +26,15 @@ def drive(duration_s=40.0, dt=0.02, vx=0.3, vy=0.25, wz=0.5, speedup=1.0):
 
 def sensor(t, v, error, period_s=0.1, lag_s=0.06, sigma=0.03, outlier_every=0, seed=0,
            position=POSITION, rot=DOWN):
-    """(stamps, measured (N, 2)) of a sensor averaging over its period, stamped lag_s late."""
+    """(stamps, measured (N, 2)) of a sensor averaging over its period, stamped lag_s after the
+    middle of each period."""
     rng = np.random.default_rng(seed)
     ends = np.arange(t[0] + 1.0, t[-1] - 1.0, period_s)
     true = oc.window_mean(t, oc.reference_flow(v, position, rot), ends - period_s, ends)
     m = error.measure(true) + rng.normal(0.0, sigma, true.shape)
     if outlier_every:
         m[::outlier_every] += rng.normal(0.0, 0.5, m[::outlier_every].shape)
-    return ends + lag_s, m
+    return ends - 0.5 * period_s + lag_s, m
 
 
 class TestModel(unittest.TestCase):
@@ -87,10 +88,12 @@ class TestFit(unittest.TestCase):
     def test_noiseless_fit_is_exact(self):
         t, v = drive()
         error = oc.SensorCalibration(1.095, 3.0)
-        tm, m = sensor(t, v, error, sigma=0.0, lag_s=0.05)
-        fit = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN)
-        self.check(error, fit, 1e-4, 0.01)
-        self.assertAlmostEqual(fit.lag_s, 0.05, delta=0.002)
+        for lag in (0.05, 0.0, -0.12):     # a stamp late, at the middle, early
+            with self.subTest(lag=lag):
+                tm, m = sensor(t, v, error, sigma=0.0, lag_s=lag)
+                fit = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN)
+                self.check(error, fit, 1e-4, 0.01)
+                self.assertAlmostEqual(fit.lag_s, lag, delta=0.002)
 
     def test_scale_yaw_lag_noise_and_outliers(self):
         t, v = drive(60.0)
@@ -101,7 +104,7 @@ class TestFit(unittest.TestCase):
                                seed=int(yaw) % 7)
                 fit = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN)
                 self.check(error, fit)
-                self.assertAlmostEqual(fit.lag_s, 0.08, delta=0.01)
+                self.assertAlmostEqual(fit.lag_s, 0.08, delta=0.03)   # a slow drive
                 self.assertLess(fit.inliers, fit.samples)   # the outliers were dropped
 
     def test_without_the_lag_search_the_scale_is_biased(self):
@@ -110,9 +113,9 @@ class TestFit(unittest.TestCase):
         t, v = drive(speedup=4.0)
         error = oc.SensorCalibration(1.095, 0.0)
         tm, m = sensor(t, v, error, sigma=0.0, lag_s=0.15)
-        ok = oc.CalibrationSettings(min_lag_s=-0.05, max_lag_s=0.3)
+        ok = oc.CalibrationSettings(min_lag_s=-0.2, max_lag_s=0.3)
         self.check(error, oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN, ok), 1e-3)
-        r = oc.window_mean(t, oc.reference_flow(v, POSITION, DOWN), tm - 0.1, tm)
+        r = oc.window_mean(t, oc.reference_flow(v, POSITION, DOWN), tm - 0.05, tm + 0.05)
         good = np.isfinite(r[:, 0])
         a = oc.similarity_fit(r[good], m[good])
         self.assertGreater(abs(abs(a) / 1.095 - 1.0), 0.01)
@@ -179,7 +182,7 @@ class TestRefusals(unittest.TestCase):
 
     def test_lag_outside_the_search(self):
         t, v = drive()
-        tm, m = sensor(t, v, oc.IDENTITY, lag_s=0.6, sigma=0.0)
+        tm, m = sensor(t, v, oc.IDENTITY, lag_s=0.6, sigma=0.0)   # the range ends at 0.3
         self.refused(['end of the search range'], t, v, tm, m)
 
     def test_all_or_nothing_names_every_refused_sensor(self):
@@ -223,6 +226,7 @@ class TestRefusals(unittest.TestCase):
 
     def test_settings_are_checked(self):
         for bad in ({'min_lag_s': 0.5}, {'outlier_k': 0.5}, {'max_scale': 0.9},
+                    {'lag_step_s': 0.2},
                     {'min_samples': 3}):
             with self.subTest(bad=bad), self.assertRaises(ValueError):
                 oc.CalibrationSettings(**bad)

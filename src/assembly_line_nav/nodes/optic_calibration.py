@@ -22,7 +22,7 @@ logs one line per refused sensor saying what to do and exits 1. A bad parameter 
   ``~output_file`` (str, required): where to write the calibration (YAML).
   ``~applied_calibration_file`` (str, ''): the calibration the px4flow_nodes applied while
   recording (their ``~calibration_file``; '' = none): the result is composed with it.
-  ``~fit/{min_lag_s -0.05, max_lag_s 0.3, lag_step_s 0.005, outlier_k 4.0, outlier_rounds 4,
+  ``~fit/{min_lag_s -0.2, max_lag_s 0.3, lag_step_s 0.005, outlier_k 4.0, outlier_rounds 4,
   max_outlier_fraction 0.2, min_samples 100, min_axis_rms_mps 0.05, min_yaw_rate_rms_radps
   0.1, max_residual_ratio 0.5, min_scale 0.5, max_scale 2.0}``: the fit's knobs
   (sensing.optic_calibration.CalibrationSettings).

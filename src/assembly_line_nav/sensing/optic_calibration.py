@@ -23,11 +23,12 @@ is closed form, ``sum(conj(r) m) / sum(|r|^2)`` (the 2-D similarity / Procrustes
 translation: zero flow at zero velocity). Around it:
 
 * **Time alignment**: the measurement is the mean flow over the sensor's integration interval
-  and arrives late (its stamp is a receive time, or the middle of the interval); the reference
-  is averaged over a window of the sensor's median period ending ``lag`` before the stamp and
-  ``lag`` is searched on a grid (``lag_step_s`` in ``[min_lag_s, max_lag_s]``) for the least
-  residual, refined by a parabola through the best three. A best lag at either end of the grid
-  is refused (the true lag lies outside it).
+  and its stamp need not be that interval's middle (px4flow_node stamps the middle through its
+  clock filter; a receive time is half a period and the transport later); the reference is
+  averaged over one median period of the sensor centred ``lag`` before the stamp, and ``lag``
+  is searched in ``[min_lag_s, max_lag_s]`` for the least residual (a grid of 5 ``lag_step_s``,
+  then ``lag_step_s`` around its best, refined by a parabola). A best lag at either end of the
+  range is refused (the true lag lies outside it).
 * **Outlier rejection**: refit without the samples whose residual exceeds ``outlier_k`` times
   the robust residual sigma (from the median residual norm), a few rounds; more than
   ``max_outlier_fraction`` rejected is refused.
@@ -50,6 +51,7 @@ Plain Python and numpy; times are passed in (s). Python 3.8 / numpy 1.17 compati
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -133,7 +135,7 @@ IDENTITY = SensorCalibration()
 class CalibrationSettings:
     """The fit's knobs (defaults in config/optic_calibration_tool.yaml; units in the names)."""
 
-    min_lag_s: float = -0.05
+    min_lag_s: float = -0.2
     max_lag_s: float = 0.3
     lag_step_s: float = 0.005
     outlier_k: float = 4.0
@@ -149,8 +151,8 @@ class CalibrationSettings:
     def __post_init__(self):
         checks = (
             (self.min_lag_s < self.max_lag_s, 'min_lag_s must be < max_lag_s'),
-            (0 < self.lag_step_s <= (self.max_lag_s - self.min_lag_s) / 2,
-             'lag_step_s must be > 0 and at most half of max_lag_s - min_lag_s'),
+            (0 < self.lag_step_s <= (self.max_lag_s - self.min_lag_s) / 10,
+             'lag_step_s must be > 0 and at most a tenth of max_lag_s - min_lag_s'),
             (self.outlier_k > 1, 'outlier_k must be > 1'),
             (self.outlier_rounds >= 0, 'outlier_rounds must be >= 0'),
             (0 <= self.max_outlier_fraction < 1, 'max_outlier_fraction must be in [0, 1)'),
@@ -203,36 +205,39 @@ def reference_flow(v_base: np.ndarray, position_xy, rotation_3x3) -> np.ndarray:
     return (-point @ rot)[:, :2]     # rot.T @ (-v_point) for each row
 
 
-def window_mean(t: np.ndarray, values: np.ndarray, start: np.ndarray,
-                end: np.ndarray) -> np.ndarray:
-    """Mean of the piecewise-linear ``values(t)`` ((N, k)) over each ``[start, end]``; NaN rows
-    where a window leaves ``[t[0], t[-1]]``."""
-    t = np.asarray(t, dtype=float)
-    values = np.asarray(values, dtype=float).reshape(len(t), -1)
-    steps = 0.5 * (values[1:] + values[:-1]) * np.diff(t)[:, None]
-    cumulative = np.vstack([np.zeros((1, values.shape[1])), np.cumsum(steps, axis=0)])
+class WindowAverager:
+    """Means of a piecewise-linear signal ``values(t)`` ((N, k), ``t`` increasing) over windows,
+    from its running integral (computed once)."""
 
-    def integral(x):
-        out = np.empty((len(x), values.shape[1]))
-        for k in range(values.shape[1]):
-            # exact for the piecewise-linear signal: the integral is piecewise quadratic, so
-            # add the partial trapezoid from the last sample before x
-            i = np.clip(np.searchsorted(t, x, side='right') - 1, 0, len(t) - 2)
-            dt = x - t[i]
-            slope = (values[i + 1, k] - values[i, k]) / (t[i + 1] - t[i])
-            out[:, k] = cumulative[i, k] + values[i, k] * dt + 0.5 * slope * dt ** 2
+    def __init__(self, t, values):
+        self.t = np.asarray(t, dtype=float)
+        self.values = np.asarray(values, dtype=float).reshape(len(self.t), -1)
+        steps = 0.5 * (self.values[1:] + self.values[:-1]) * np.diff(self.t)[:, None]
+        self.cumulative = np.vstack([np.zeros((1, self.values.shape[1])),
+                                     np.cumsum(steps, axis=0)])
+        self.slopes = np.diff(self.values, axis=0) / np.diff(self.t)[:, None]
+
+    def integral(self, x):
+        """The integral from ``t[0]`` to each ``x`` (exact: a partial trapezoid in the last
+        interval)."""
+        i = np.clip(np.searchsorted(self.t, x, side='right') - 1, 0, len(self.t) - 2)
+        dt = (x - self.t[i])[:, None]
+        return self.cumulative[i] + self.values[i] * dt + 0.5 * self.slopes[i] * dt ** 2
+
+    def mean(self, start, end):
+        """(M, k) means over each ``[start, end]``; NaN rows for windows that leave the
+        signal's span."""
+        start = np.asarray(start, dtype=float)
+        end = np.asarray(end, dtype=float)
+        width = np.maximum(end - start, 1e-12)
+        out = (self.integral(end) - self.integral(start)) / width[:, None]
+        out[(start < self.t[0]) | (end > self.t[-1])] = np.nan
         return out
 
-    start = np.asarray(start, dtype=float)
-    end = np.asarray(end, dtype=float)
-    width = np.maximum(end - start, 1e-12)
-    mean = (integral(end) - integral(start)) / width[:, None]
-    point = end - start < 1e-9
-    if np.any(point):
-        mean[point] = np.column_stack([np.interp(end[point], t, values[:, k])
-                                       for k in range(values.shape[1])])
-    mean[(start < t[0]) | (end > t[-1])] = np.nan
-    return mean
+
+def window_mean(t, values, start, end) -> np.ndarray:
+    """:meth:`WindowAverager.mean` of ``values(t)`` over each ``[start, end]``."""
+    return WindowAverager(t, values).mean(start, end)
 
 
 def similarity_fit(r: np.ndarray, m: np.ndarray) -> complex:
@@ -268,36 +273,46 @@ def _apply(a: complex, r: np.ndarray) -> np.ndarray:
                             a.imag * r[:, 0] + a.real * r[:, 1]])
 
 
-def _aligned(t_meas, period_s, t_ref, r_ref, lag_s):
-    """Reference flow averaged over each measurement's window, ``lag_s`` before its stamp."""
-    end = t_meas - lag_s
-    return window_mean(t_ref, r_ref, end - period_s, end)
+def _aligned(t_meas, period_s, reference, lag_s):
+    """The reference flow averaged over each measurement's integration interval: one period
+    centred ``lag_s`` before its stamp."""
+    middle = t_meas - lag_s
+    return reference.mean(middle - 0.5 * period_s, middle + 0.5 * period_s)
 
 
-def _lag_search(t_meas, m, period_s, t_ref, r_ref, settings):
-    """(best lag s, its residual RMS) on the grid, refined by a parabola through the best 3."""
-    lags = np.arange(settings.min_lag_s, settings.max_lag_s + 0.5 * settings.lag_step_s,
-                     settings.lag_step_s)
+def _lag_costs(lags, t_meas, m, period_s, reference, settings):
+    quick = dataclasses.replace(settings, outlier_rounds=1)
     costs = np.full(len(lags), np.inf)
     for k, lag in enumerate(lags):
-        r = _aligned(t_meas, period_s, t_ref, r_ref, lag)
+        r = _aligned(t_meas, period_s, reference, lag)
         ok = np.isfinite(r[:, 0])
-        if ok.sum() < settings.min_samples:
-            continue
-        _, _, costs[k] = robust_fit(r[ok], m[ok], settings)
+        if ok.sum() >= settings.min_samples:
+            costs[k] = robust_fit(r[ok], m[ok], quick)[2]
+    return costs
+
+
+def _lag_search(t_meas, m, period_s, reference, settings):
+    """Best lag (s): a coarse grid (5 steps) over the range, then ``lag_step_s`` around its
+    best, refined by a parabola through the best three."""
+    step = settings.lag_step_s
+    coarse = np.arange(settings.min_lag_s, settings.max_lag_s + 0.5 * step, 5 * step)
+    costs = _lag_costs(coarse, t_meas, m, period_s, reference, settings)
     best = int(np.argmin(costs))
     if not np.isfinite(costs[best]):
         raise CalibrationRefusedError(f'fewer than {settings.min_samples} samples overlap the '
-                                 'reference')
-    if best in (0, len(lags) - 1):
+                                      'reference')
+    if best in (0, len(coarse) - 1):
         raise CalibrationRefusedError(
-            f'the best time lag {lags[best]:.3f} s lies at the end of the search range '
-            f'[{settings.min_lag_s}, {settings.max_lag_s}] s: widen ~min_lag_s/~max_lag_s, or '
-            'check the sensor and reference clocks')
-    c0, c1, c2 = costs[best - 1:best + 2]
+            f'the best time lag {coarse[best]:.3f} s lies at the end of the search range '
+            f'[{settings.min_lag_s}, {settings.max_lag_s}] s: widen ~fit/min_lag_s and '
+            '~fit/max_lag_s, or check the sensor and reference clocks')
+    fine = coarse[best] + step * np.arange(-5, 6)
+    costs = _lag_costs(fine, t_meas, m, period_s, reference, settings)
+    k = int(np.clip(np.argmin(costs), 1, len(fine) - 2))
+    c0, c1, c2 = costs[k - 1:k + 2]
     curvature = c0 - 2 * c1 + c2
-    shift = 0.5 * (c0 - c2) / curvature if curvature > 0 else 0.0
-    return float(lags[best] + np.clip(shift, -1, 1) * settings.lag_step_s), float(c1)
+    shift = 0.5 * (c0 - c2) / curvature if curvature > 0 and np.isfinite(curvature) else 0.0
+    return float(fine[k] + np.clip(shift, -1, 1) * step)
 
 
 def check_excitation(name: str, r: np.ndarray, yaw_rate: np.ndarray,
@@ -349,12 +364,13 @@ def calibrate_sensor(name: str, t_meas, m, t_ref, v_base, position_xy, rotation_
     r_ref = reference_flow(v_base, position_xy, rotation_3x3)
     span = (t_ref >= t_meas[0] - period) & (t_ref <= t_meas[-1])
     weak = check_excitation(name, r_ref[span], v_base[span, 2], settings)
-    lag, _ = _lag_search(t_meas, m, period, t_ref, r_ref, settings)
-    return _finish_fit(name, t_meas, m, period, t_ref, r_ref, lag, weak, settings, applied)
+    reference = WindowAverager(t_ref, r_ref)
+    lag = _lag_search(t_meas, m, period, reference, settings)
+    return _finish_fit(name, t_meas, m, period, reference, lag, weak, settings, applied)
 
 
-def _finish_fit(name, t_meas, m, period, t_ref, r_ref, lag, weak, settings, applied):
-    r = _aligned(t_meas, period, t_ref, r_ref, lag)
+def _finish_fit(name, t_meas, m, period, reference, lag, weak, settings, applied):
+    r = _aligned(t_meas, period, reference, lag)
     ok = np.isfinite(r[:, 0])
     r, m = r[ok], m[ok]
     a, keep, rms = robust_fit(r, m, settings)
