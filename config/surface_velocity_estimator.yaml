@@ -20,8 +20,9 @@ odom_timeout_s: 0.2
 use_odom_covariance: true
 # The belt's edges estimated online (assembly_line_nav/LineEdges from line_edge_estimator,
 # launch/line_edge_estimator.launch publishes /line_edges): each message replaces the line the
-# on-line tests of wheels and sensors use. Empty: the map's line from ~world_file.
-line_edges_topic: ""
+# on-line tests of wheels and sensors use. Default empty: the map's line from ~world_file. (Left
+# out here so that a scenario's surface_velocity_estimator: section can set it.)
+# line_edges_topic: /line_edges
 
 # --- steady-state Kalman filter of the belt speed (paper Sec. VI-A)
 # Process noise: 3 sigma = 1 cm/s over one process period (the nominal sensor period), m/s, s.
