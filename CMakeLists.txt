@@ -32,6 +32,7 @@ catkin_package(
 catkin_install_python(PROGRAMS
   experiments/experiment_recorder
   experiments/localization_recorder
+  scripts/car_tracker
   scripts/ground_truth_encoder
   scripts/line_edge_estimator
   scripts/line_sim

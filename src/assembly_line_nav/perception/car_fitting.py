@@ -51,6 +51,9 @@ class FitConfig:
     max_end_gap_m: float = 0.25        # a free end with a wider beam spacing is not fixed
     spike_m: float = 0.1               # an isolated point this far from both neighbours
     edge_rank: int = 2                 # the side's edge is the (rank+1)-th outermost point
+    static_margin_m: float = 0.1       # growth of the hall's walls and obstacles
+    along_floor_m: float = 0.005        # sigma floor of a fixed end (edge points, quantization)
+    across_floor_m: float = 0.002      # sigma floor of the seen side's offset
 
 
 @dataclass(frozen=True)
@@ -188,6 +191,16 @@ def _along(u, v, side, v_near, origin_uv, beams, ranges, cfg):
     return u_end, var, sign, np.zeros(len(u), dtype=bool)
 
 
+def _face_width(v_face, beams, ranges, v_near, v_sign, width, cfg):
+    """The width from an end face whose far corner is free (see :func:`_side_ends`), else
+    nan; one that is less than 0.8 ``width`` is taken for a partial face (nan)."""
+    for v_end, var, s in _side_ends(v_face, beams, ranges, cfg):
+        if s == -v_sign and var < 0.02 ** 2:
+            observed = abs(v_near - v_end)
+            return observed if observed > 0.8 * width else math.nan
+    return math.nan
+
+
 def _second_end(u, side, sign, beams, ranges, cfg):
     """The side's free end opposite ``sign`` (for the observed length), or None."""
     for u_end, var, s in _side_ends(u[side], beams[side], ranges, cfg):
@@ -244,11 +257,12 @@ def _assemble(points, u, v, side, v_near, v_sign, var_v, yaw, suu, o_uv, beams, 
         if other is not None and other[1] < 0.02 ** 2:
             length_obs = abs(u_end - other[0])
         if np.count_nonzero(face) >= cfg.min_face_points:
-            far = float(v[face].min() if v_sign > 0 else v[face].max())
-            width_obs = abs(v_near - far) if abs(v_near - far) > 0.8 * width else math.nan
+            width_obs = _face_width(v[face], beams[face], ranges, v_near, v_sign, width, cfg)
     c_v = v_near - v_sign * width / 2
     rot = rotation_2d(yaw)
     center = rot @ np.array([c_u, c_v])
+    var_u = max(var_u, cfg.along_floor_m ** 2)
+    var_v = max(var_v, cfg.across_floor_m ** 2)
     var_yaw = cfg.range_noise_m ** 2 / suu + 1e-8 if math.isfinite(suu) else 0.05
     # a yaw error turns the centre about the seen side's middle: its lever arm in the cov
     lever = np.array([c_u - float(u[side].mean()), c_v - v_near])
@@ -263,12 +277,28 @@ def _assemble(points, u, v, side, v_near, v_sign, var_v, yaw, suu, o_uv, beams, 
                           stamp=float(stamp))
 
 
-def observe_cars(points, beam_index, ranges, origin, line, size_of, stamp, cfg):
+def in_boxes(points, boxes, margin):
+    """Mask of points (N, 2) inside any of ``boxes`` [(center (2,), size (2,), yaw)] grown by
+    ``margin`` m (the hall's walls and fixed obstacles that stand over the line)."""
+    out = np.zeros(len(points), dtype=bool)
+    for center, size, yaw in boxes:
+        local = (points - np.asarray(center, dtype=float)) @ rotation_2d(yaw)
+        half = 0.5 * np.asarray(size, dtype=float) + margin
+        out |= (np.abs(local[:, 0]) <= half[0]) & (np.abs(local[:, 1]) <= half[1])
+    return out
+
+
+def observe_cars(points, beam_index, ranges, origin, line, size_of, stamp, cfg,
+                 static_boxes=()):
     """CarObservations of one scan: ``points`` (M, 2) in map with their ``beam_index`` into
     ``ranges`` (the scan's ranges, m), ``origin`` the scanner's position; ``size_of(center)``
-    gives the (length, width) to use for a cluster near ``center`` (the tracker's estimate)."""
+    gives the (length, width) to use for a cluster near ``center`` (the tracker's estimate).
+    Points in ``static_boxes`` (the hall's walls and obstacles, grown by ``static_margin_m``)
+    are no car."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     mask = line_points(pts, line, cfg.line_margin_m)
+    if len(static_boxes) and mask.any():
+        mask[mask] = ~in_boxes(pts[mask], static_boxes, cfg.static_margin_m)
     pts, beams = pts[mask], np.asarray(beam_index)[mask]
     keep = ~spikes(pts, cfg)
     pts, beams = pts[keep], beams[keep]
