@@ -11,6 +11,9 @@ catkin_python_setup()
 
 add_message_files(
   FILES
+  Car.msg
+  CarGoal.msg
+  Cars.msg
   LineEdges.msg
   OpticalFlowRaw.msg
   SurfaceVelocityArray.msg
