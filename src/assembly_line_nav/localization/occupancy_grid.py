@@ -71,6 +71,7 @@ class LevelSnapshot:
     prob_smooth: np.ndarray = None   # M blurred for the degeneracy analysis (None: not kept)
     table: np.ndarray = None         # bilinear_table(prob), what interpolation reads
     table_smooth: np.ndarray = None  # bilinear_table(prob_smooth)
+    free_flat: np.ndarray = None     # known_free with a False ring, flattened (is_known_free)
 
 
 #: Columns of a :func:`bilinear_table` row: M = a + b fx + c fy + d fx fy inside a square of
@@ -107,18 +108,21 @@ class GridLevel:
     """One resolution level: log-odds cells plus the snapshot the matcher reads."""
 
     def __init__(self, origin_xy, resolution, shape, model, smoothing_sigma_cells=0.0,
-                 analysis_sigma_cells=0.0):
+                 analysis_sigma_cells=0.0, keep_free=True):
         self.origin = np.asarray(origin_xy, dtype=float).reshape(2)
         self.resolution = float(resolution)
         self.shape = (int(shape[0]), int(shape[1]))
         self.model = model
         self.smoothing_sigma_cells = float(smoothing_sigma_cells)
         self.analysis_sigma_cells = float(analysis_sigma_cells)
+        self.keep_free = bool(keep_free)       # keep the known-free mask (else all False)
         self.log_odds = np.zeros(self.shape, dtype=np.float32)
         # interpolation constants (cell_coordinates, interpolate_cells)
         self._inv_resolution = 1.0 / self.resolution
         self._table_offset = (self.origin / self.resolution - 0.5).tolist()
         self._table_bounds = np.array([[self.shape[1]], [self.shape[0]]], dtype=float)
+        self._free_offset = self.origin / self.resolution - 1.0
+        self._free_bounds = np.array([self.shape[1] + 1, self.shape[0] + 1], dtype=float)
         self._version = 0
         self.snapshot = None
         self.refresh()
@@ -169,7 +173,9 @@ class GridLevel:
         fx, fy = uv
         index = square[1] * (cols + 1)
         index += square[0]
-        coef = table.take(index.astype(np.intp), axis=0).T
+        # one gather of the (N, 5) rows, then one copy into contiguous float64 rows (the
+        # arithmetic below on strided float32 columns mixed with float64 is several times slower)
+        coef = table.take(index.astype(np.intp), axis=0).T.astype(np.float64, order='C')
         a, b, c, d = coef[0], coef[1], coef[2], coef[3]
         dv = d * fx
         dv += c                                        # dM/dv = c + d fx
@@ -191,35 +197,56 @@ class GridLevel:
     def is_known_free(self, points_xy, snapshot=None):
         """True for map points (N, 2) in cells observed free and clear of occupied cells."""
         snap = snapshot or self.snapshot
-        r, c, inside = self.cell_indices(points_xy)
-        out = np.zeros(len(r), dtype=bool)
-        out[inside] = snap.known_free[r[inside], c[inside]]
-        return out
+        p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        # cell index + 1 into the ringed mask, clipped onto the (False) ring outside the grid
+        q = p * self._inv_resolution
+        q -= self._free_offset
+        np.floor(q, out=q)
+        np.clip(q, 0.0, self._free_bounds, out=q)
+        index = q[:, 1] * (self.shape[1] + 2)
+        index += q[:, 0]
+        return snap.free_flat.take(index.astype(np.intp))
 
     # -- writing -------------------------------------------------------------------------
     def refresh(self):
-        """Recompute the snapshot (probabilities, free mask) from the log-odds."""
-        lo = self.log_odds.astype(np.float64)
-        prob = 1.0 / (1.0 + np.exp(-lo))
+        """Recompute the snapshot (probabilities, free mask, interpolation tables) from the
+        log-odds. The logistic in float32 (vectorised; the table is float32 anyway); the free
+        mask only on a level that keeps one (``keep_free``: the finest, the only one read)."""
+        lo = self.log_odds
+        prob32 = np.negative(lo, dtype=np.float32)
+        np.exp(prob32, out=prob32)
+        prob32 += 1.0
+        np.reciprocal(prob32, out=prob32)
         if self.smoothing_sigma_cells > 0:
-            prob = ndimage.gaussian_filter(prob, self.smoothing_sigma_cells, mode='nearest')
-        prob[0, :] = prob[-1, :] = 0.5
-        prob[:, 0] = prob[:, -1] = 0.5
+            prob32 = ndimage.gaussian_filter(prob32, self.smoothing_sigma_cells, mode='nearest')
+        prob32[0, :] = prob32[-1, :] = 0.5
+        prob32[:, 0] = prob32[:, -1] = 0.5
+        free_flat = np.zeros((self.shape[0] + 2, self.shape[1] + 2), dtype=bool)
+        if self.keep_free:
+            free_flat[1:-1, 1:-1] = self._known_free(lo)
+        known_free = free_flat[1:-1, 1:-1]
+        free_flat = free_flat.reshape(-1)
+        free_flat.setflags(write=False)
+        smooth = None
+        if self.analysis_sigma_cells > 0:
+            smooth = ndimage.gaussian_filter(prob32, self.analysis_sigma_cells, mode='nearest')
+        self._version += 1
+        self.snapshot = LevelSnapshot(
+            prob=prob32.astype(np.float64), known_free=known_free, version=self._version,
+            prob_smooth=smooth, table=bilinear_table(prob32),
+            table_smooth=None if smooth is None else bilinear_table(smooth),
+            free_flat=free_flat)
+
+    def _known_free(self, lo):
+        """Cells observed free (log-odds below ``free_threshold``) with no occupied cell within
+        ``free_clearance_m`` (a square window)."""
         occupied = lo > self.model.occupied_threshold
         radius = int(math.ceil(self.model.free_clearance_m / self.resolution))
         if radius > 0 and occupied.any():
             near = ndimage.maximum_filter(occupied, size=2 * radius + 1, mode='constant')
         else:
             near = occupied
-        known_free = (lo < self.model.free_threshold) & ~near
-        smooth = None
-        if self.analysis_sigma_cells > 0:
-            smooth = ndimage.gaussian_filter(prob, self.analysis_sigma_cells, mode='nearest')
-        self._version += 1
-        self.snapshot = LevelSnapshot(
-            prob=prob, known_free=known_free, version=self._version, prob_smooth=smooth,
-            table=bilinear_table(prob),
-            table_smooth=None if smooth is None else bilinear_table(smooth))
+        return (lo < self.model.free_threshold) & ~near
 
     def update(self, origins_xy, endpoints_xy, ray_origin_index, refresh=True):
         """Integrate rays: cells traversed get the free update, end cells the occupied one.
@@ -227,37 +254,66 @@ class GridLevel:
         ``origins_xy`` (K, 2) are ray origins (one per scanner), ``endpoints_xy`` (N, 2) the
         endpoints and ``ray_origin_index`` (N,) which origin each ray starts from. Every cell is
         updated at most once per call; a cell both traversed and hit counts as hit. Vectorised:
-        each ray is sampled at one-cell steps up to one cell before its end.
+        each ray is sampled at one-cell steps up to one cell before its end, and only while
+        inside the grid (a ray from outside the grid frees nothing; an endpoint outside it is
+        not marked).
         """
         endpoints_xy = np.asarray(endpoints_xy, dtype=float)
         if len(endpoints_xy) == 0:
             return
-        starts = np.asarray(origins_xy, dtype=float)[np.asarray(ray_origin_index)]
-        rows, cols = self.shape
-        res = self.resolution
-        delta = endpoints_xy - starts
-        length = np.hypot(delta[:, 0], delta[:, 1])
-        n_samples = np.maximum(np.floor(length / res).astype(np.int64) - 1, 0)
-        total = int(n_samples.sum())
         flat = self.log_odds.reshape(-1)
         r, c, inside = self.cell_indices(endpoints_xy)
-        occ_flat = r[inside] * cols + c[inside]
+        occ_flat = r[inside] * self.shape[1] + c[inside]
         occ_before = flat[occ_flat]
+        free_flat = self._free_cells(np.asarray(origins_xy, dtype=float),
+                                     np.asarray(ray_origin_index), endpoints_xy)
         m = self.model
-        if total:
-            ray = np.repeat(np.arange(len(length)), n_samples)
-            first = np.cumsum(n_samples) - n_samples
-            k = np.arange(total, dtype=np.float64) - np.repeat(first, n_samples)
-            frac = (k * res) / np.maximum(length[ray], 1e-9)
-            pts = starts[ray] + delta[ray] * frac[:, None]
-            r, c, inside = self.cell_indices(pts)
-            free_flat = r[inside] * cols + c[inside]
+        if free_flat is not None:
             # fancy assignment with repeated indices writes the same value: once per scan
             flat[free_flat] = np.maximum(flat[free_flat] + m.l_free, m.log_odds_min)
         # a cell traversed and hit in the same scan counts as hit only
         flat[occ_flat] = np.minimum(occ_before + m.l_occupied, m.log_odds_max)
         if refresh:
             self.refresh()
+
+    def _free_cells(self, origins_xy, ray_origin_index, endpoints_xy):
+        """Flat indices of the cells the rays traverse (with repeats), or None. In cell units
+        (col u, row v; a cell's centre at +0.5): sample k of a ray is at ``s + k * e`` for its
+        start ``s`` and unit direction ``e``, k < the ray's length in cells - 1, cut where the
+        ray leaves the grid."""
+        rows, cols = self.shape
+        inv = self._inv_resolution
+        s_cell = (origins_xy - self.origin) * inv              # (K, 2)
+        start = s_cell[ray_origin_index]                       # (N, 2)
+        delta = endpoints_xy * inv
+        delta -= self.origin * inv
+        delta -= start
+        length = np.hypot(delta[:, 0], delta[:, 1])
+        n = np.floor(length) - 1.0
+        e = delta / np.maximum(length, 1e-9)[:, None]
+        # samples inside the grid: k * e + s within [0, size) on both axes (the grid is convex)
+        size = np.array([cols, rows], dtype=float) - 1e-6
+        with np.errstate(divide='ignore', invalid='ignore'):
+            t_hi = np.where(e > 0, (size - start) / e, np.where(e < 0, -start / e, np.inf))
+        n = np.minimum(n, np.floor(t_hi.min(axis=1)) + 1.0)
+        start_in = (start >= 0).all(axis=1) & (start < size).all(axis=1)
+        n = np.where(start_in, np.maximum(n, 0.0), 0.0).astype(np.intp)
+        total = int(n.sum())
+        if not total:
+            return None
+        ray = np.repeat(np.arange(len(n)), n)
+        first = np.cumsum(n) - n
+        k = np.arange(total, dtype=np.float64)
+        # u = s_u + (g - first) e_u for the g-th sample overall: one gather per axis
+        base = start - first[:, None] * e
+        u = base[:, 0].take(ray)
+        u += k * e[:, 0].take(ray)
+        v = base[:, 1].take(ray)
+        v += k * e[:, 1].take(ray)
+        index = v.astype(np.intp)
+        index *= cols
+        index += u.astype(np.intp)
+        return index
 
     def set_probabilities(self, prob, unknown_mask=None):
         """Replace the cells by probabilities (rows, cols); ``unknown_mask`` cells get l = 0."""
@@ -301,9 +357,11 @@ class MultiResolutionGrid:
         for i in range(int(levels)):
             res = resolution * 2 ** i
             shape = (int(math.ceil(size_xy[1] / res)), int(math.ceil(size_xy[0] / res)))
+            # only the finest level's free mask is read (the matcher's rejection)
             self.levels.append(GridLevel(self.origin, res, shape, self.model,
                                          smoothing_sigma_cells,
-                                         analysis_sigma_cells if i == 0 else 0.0))
+                                         analysis_sigma_cells if i == 0 else 0.0,
+                                         keep_free=i == 0))
 
     @property
     def finest(self):
@@ -313,10 +371,16 @@ class MultiResolutionGrid:
     def resolution(self):
         return self.levels[0].resolution
 
-    def update(self, origins_xy, endpoints_xy, ray_origin_index):
-        """Integrate one set of rays into every level (see :meth:`GridLevel.update`)."""
+    def update(self, origins_xy, endpoints_xy, ray_origin_index, refresh=True):
+        """Integrate one set of rays into every level (see :meth:`GridLevel.update`); without
+        ``refresh`` the snapshots stay as they were until :meth:`refresh`."""
         for level in self.levels:
-            level.update(origins_xy, endpoints_xy, ray_origin_index)
+            level.update(origins_xy, endpoints_xy, ray_origin_index, refresh)
+
+    def refresh(self):
+        """Rebuild every level's snapshot from its log-odds."""
+        for level in self.levels:
+            level.refresh()
 
     def set_finest_probabilities(self, prob, unknown_mask=None):
         """Load a map (probabilities on the finest level's cells) into every level.

@@ -28,6 +28,7 @@ from assembly_line_nav.localization.correlative_search import (
     correlative_search,
 )
 from assembly_line_nav.localization.scan_geometry import transform_points
+from assembly_line_nav.localization.velocity_filter import inverse_3x3
 
 
 class MatcherConfigError(ValueError):
@@ -195,9 +196,12 @@ def lever_arm(points, weights):
     """RMS distance (m) of the used points from the robot: the length L that makes a yaw
     step comparable to a translation (a yaw of 1/L rad moves the points by about 1 m)."""
     used = weights > 0
-    if not used.any():
+    n = int(np.count_nonzero(used))
+    if not n:
         return 1.0
-    return max(float(np.sqrt(np.mean(np.sum(points[used] ** 2, axis=1)))), 0.1)
+    p = np.reshape(points, (-1, 2))
+    sq = np.einsum('ij,ij->i', p, p)
+    return max(math.sqrt(float(np.dot(sq, used)) / n), 0.1)
 
 
 def analyse_information(hessian, length_scale, ratio):
@@ -220,10 +224,10 @@ def _normal_equations(level, snap, pose, pts, base_w, cfg, smooth=False, need_va
     only if ``need_valid``) and the validity mask (None unless ``need_valid``). The Jacobian is
     taken per cell and scaled to metres on the 3 x 3 result (fewer array operations)."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    rot = np.dot(((c, -s), (s, c)), pts)      # the points rotated into map, before the shift
+    rot = np.dot(np.array(((c, -s), (s, c))), pts)   # the points rotated into map, unshifted
     uv = level.cell_coordinates(rot, pose[:2])
     m, gu, gv, valid = level.interpolate_cells(uv, snap, smooth, need_valid)
-    r = 1.0 - m
+    r = np.subtract(1.0, m, out=m)
     w = robust_weights(r, cfg.robust_loss, cfg.robust_scale)
     w *= base_w
     if need_valid:
@@ -232,11 +236,13 @@ def _normal_equations(level, snap, pose, pts, base_w, cfg, smooth=False, need_va
     jac[0] = gu
     jac[1] = gv
     np.multiply(gv, rot[0], out=jac[2])       # dM/dyaw = gv * rx - gu * ry (per cell)
-    jac[2] -= gu * rot[1]
+    rot[1] *= gu
+    jac[2] -= rot[1]
     jw = jac * w
-    h, g = jw @ jac.T, jw @ r
     inv = 1.0 / level.resolution              # the Jacobian per cell -> per metre
+    h = np.dot(jw, jac.T)
     h *= inv * inv
+    g = np.dot(jw, r)
     g *= inv
     return h, g, r, w, valid
 
@@ -276,7 +282,7 @@ def _constrained_step(hessian, gradient, cfg, length, weak, well_posed=False):
     found it so) skips the eigen-analysis: then the step is ``H^-1 g`` itself, which is what
     the analysis gives when every direction is strong."""
     if well_posed:
-        step, strong_all = np.linalg.solve(hessian, gradient), True
+        step, strong_all = inverse_3x3(hessian) @ gradient, True
     else:
         lam, vec, strong = analyse_information(hessian, length, cfg.degeneracy_ratio)
         if lam[-1] <= 0:
@@ -311,33 +317,42 @@ def reject_points(points_map, grid, cfg, zones=()):
     Points over a zone (the moving line, grown by ``line_margin_m``) get weight 0; points in
     known free space of the finest level get ``free_space_weight``.
     """
-    n = len(points_map)
-    over_line = np.zeros(n, dtype=bool)
+    over_line = None
     for zone in zones:
-        over_line |= zone.contains(points_map, margin=cfg.line_margin_m)
-    free = grid.finest.is_known_free(points_map) & ~over_line
-    w = np.ones(n)
-    w[free] = cfg.free_space_weight
+        inside = zone.contains(points_map, margin=cfg.line_margin_m)
+        over_line = inside if over_line is None else over_line | inside
+    free = grid.finest.is_known_free(points_map)
+    if over_line is None:
+        over_line = np.zeros(len(free), dtype=bool)
+    else:
+        free &= ~over_line
+    w = np.where(free, cfg.free_space_weight, 1.0)
     w[over_line] = 0.0
     return w, over_line, free
 
 
 def _gauss_newton(grid, rows, pose, base_w, cfg, length, weak, levels, well_posed_hint):
     """Gauss-Newton from ``pose`` on the finest ``levels`` levels (None: all), coarse to fine,
-    the steps held off the ``weak`` directions; returns (pose, iterations). Each level's first
-    step analyses H and later ones reuse it; ``well_posed_hint`` (the last match, a few
-    millimetres away, had nothing weak) skips even the first when matching one level."""
+    the steps held off the ``weak`` directions; returns (pose, iterations, evaluation).
+    Each level's first step analyses H and later ones reuse it; ``well_posed_hint`` (the last
+    match, a few millimetres away, had nothing weak) skips even the first when matching one
+    level. ``evaluation`` is the finest level's last :func:`_normal_equations` (with the
+    validity mask) when its step was below the convergence test, i.e. taken within
+    ``converge_m`` / ``converge_rad`` of the returned pose, else None."""
     n_levels = len(grid.levels)
     iters = list(cfg.iterations)[-n_levels:]
     iters = [iters[0]] * (n_levels - len(iters)) + iters
     total_iter = 0
+    evaluation = None
     first = n_levels if levels is None else max(1, min(int(levels), n_levels))
     for level_index in range(first - 1, -1, -1):
         level = grid.levels[level_index]
         snap = level.snapshot
         well_posed = well_posed_hint and first == 1
         for _ in range(iters[n_levels - 1 - level_index]):
-            h, b = _normal_equations(level, snap, pose, rows, base_w, cfg)[:2]
+            ev = _normal_equations(level, snap, pose, rows, base_w, cfg,
+                                   need_valid=level_index == 0)
+            h, b = ev[0], ev[1]
             total_iter += 1
             if h[0, 0] <= 0 or h[1, 1] <= 0:
                 break
@@ -345,8 +360,9 @@ def _gauss_newton(grid, rows, pose, base_w, cfg, length, weak, levels, well_pose
             pose = pose + step
             pose[2] = wrap(pose[2])
             if math.hypot(step[0], step[1]) < cfg.converge_m and abs(step[2]) < cfg.converge_rad:
+                evaluation = ev if level_index == 0 else None
                 break
-    return pose, total_iter
+    return pose, total_iter, evaluation
 
 
 def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak_prior=None,
@@ -387,8 +403,9 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
         weak, _ = weak_directions(grid, rows, pose, base_w, cfg, length)
     else:
         weak = _scaled_directions(weak_hint, length)
-    pose, total_iter = _gauss_newton(grid, rows, pose, base_w, cfg, length, weak, levels,
-                                     weak_hint is not None and len(weak_hint) == 0)
+    pose, total_iter, evaluation = _gauss_newton(grid, rows, pose, base_w, cfg, length, weak,
+                                                 levels, weak_hint is not None
+                                                 and len(weak_hint) == 0)
     if analyse_result or weak_hint is None:
         weak, lam_analysis = weak_directions(grid, rows, pose, base_w, cfg, length)
     else:
@@ -399,16 +416,22 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
         delta[2] = wrap(delta[2])
         pose = anchor + _remove_weak(delta, weak, length)
         pose[2] = wrap(pose[2])
+        evaluation = None                           # the pose moved along weak directions
     return _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones,
-                   length, weak, lam_analysis, rows, need_map_mask)
+                   length, weak, lam_analysis, rows, need_map_mask, evaluation)
 
 
 def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zones, length,
-            weak, lam_analysis, rows=None, need_map_mask=True):
+            weak, lam_analysis, rows=None, need_map_mask=True, evaluation=None):
+    """The :class:`MatchResult` at ``pose``: inliers, covariance and degeneracy from the
+    finest level's normal equations there, or from ``evaluation`` (the converged Gauss-Newton's
+    last, within the convergence test of ``pose``: the same to well below the noise)."""
     level = grid.finest
-    h, b, r, w, valid = _normal_equations(level, level.snapshot, pose,
-                                          _rows(pts) if rows is None else rows, base_w, cfg,
-                                          need_valid=True)
+    if evaluation is None:
+        evaluation = _normal_equations(level, level.snapshot, pose,
+                                       _rows(pts) if rows is None else rows, base_w, cfg,
+                                       need_valid=True)
+    h, _, r, w, valid = evaluation
     inlier = valid & (base_w > 0) & (r < cfg.inlier_residual)
     n_matched = int(inlier.sum())
     lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
@@ -421,29 +444,31 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
             over_final |= zone.contains(pts_map, margin=cfg.line_margin_m)
         map_mask = ~(over_line | over_final | free)
     wi = w * inlier
+    r2 = r * r
     dof = max(float(wi.sum()) - 3.0, 1.0)
-    sigma2 = float((wi * r ** 2).sum()) / dof
-    residual_rms = float(np.sqrt(np.mean(r[inlier] ** 2))) if n_matched else float('nan')
-    d = _scales(length)
-    weak_all = np.concatenate([weak, vec[:, ~strong]], axis=1)
-    common = dict(degenerate=bool(weak_all.shape[1] > 0),
-                  weak_directions=(weak_all / d[:, None]).T
-                  / np.linalg.norm(weak_all / d[:, None], axis=0)[:, None]
-                  if weak_all.shape[1] else np.zeros((0, 3)),
+    sigma2 = float(np.dot(wi, r2)) / dof
+    residual_rms = math.sqrt(float(np.dot(r2, inlier)) / n_matched) if n_matched \
+        else float('nan')
+    weak_all = weak if strong.all() else np.concatenate([weak, vec[:, ~strong]], axis=1)
+    if weak_all.shape[1]:
+        d = _scales(length)
+        unscaled = weak_all / d[:, None]
+        weak_dirs = unscaled.T / np.linalg.norm(unscaled, axis=0)[:, None]
+    else:
+        weak_dirs = np.zeros((0, 3))
+    n_line = int(np.count_nonzero(over_line))
+    common = dict(degenerate=bool(weak_all.shape[1] > 0), weak_directions=weak_dirs,
                   information_eigenvalues=lam_analysis, hessian=h, iterations=total_iter,
                   residual_rms=residual_rms, n_points=len(pts), n_matched=n_matched,
-                  n_rejected_line=int(over_line.sum()), n_rejected_free=int(free.sum()),
-                  map_mask=map_mask)
+                  n_rejected_line=n_line, n_rejected_free=int(np.count_nonzero(free)),
+                  map_mask=map_mask, inlier_ratio=n_matched / max(len(pts) - n_line, 1))
     if n_matched < cfg.min_points or lam[-1] <= 0:
         why = (f'only {n_matched} matched points (min_points {cfg.min_points})'
                if n_matched < cfg.min_points else 'the map gives no gradient at the points')
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
-                           message=why, inlier_ratio=n_matched / max(int((~over_line).sum()), 1),
-                           **common)
+                           message=why, **common)
     cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak)
-    result = MatchResult(ok=True, pose=pose, covariance=cov, **common)
-    result.inlier_ratio = n_matched / max(int((~over_line).sum()), 1)
-    return assess_match(result, cfg)
+    return assess_match(MatchResult(ok=True, pose=pose, covariance=cov, **common), cfg)
 
 
 def assess_match(result, cfg):
@@ -502,11 +527,21 @@ class MapUpdateJob:
 
 @dataclass(frozen=True)
 class MapUpdateGate:
-    """When mapping, update the map after this much motion or time since the last update."""
+    """When mapping, update the map after this much motion or time since the last update.
+    The rays go into the log-odds at once; the snapshots the matcher reads (the expensive
+    part: probabilities, tables, free mask over the whole grid) are rebuilt at most every
+    ``refresh_period_s`` (the node's map worker)."""
 
     distance_m: float = 0.1
     angle_rad: float = 0.05
     period_s: float = 2.0
+    refresh_period_s: float = 0.5
+
+    def __post_init__(self):
+        for name in ('distance_m', 'angle_rad', 'period_s', 'refresh_period_s'):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise MatcherConfigError(f'{name} must be a finite number >= 0, got '
+                                         f'{getattr(self, name)}')
 
 
 @dataclass

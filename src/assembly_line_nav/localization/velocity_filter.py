@@ -55,6 +55,21 @@ def _wrap(a):
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+def inverse_3x3(m):
+    """Inverse of a 3x3 matrix by its adjugate in Python floats (numpy.linalg's per-call cost
+    is several times that of the arithmetic at this size); numpy.linalg.inv's when the
+    determinant is not a normal number (it raises on a singular matrix, as numpy does)."""
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    co0, co1, co2 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * co0 + b * co1 + c * co2
+    if not (math.isfinite(det) and abs(det) > 1e-300):
+        return np.linalg.inv(m)
+    k = 1.0 / det
+    return np.array(((co0 * k, (c * h - b * i) * k, (b * f - c * e) * k),
+                     (co1 * k, (a * i - c * g) * k, (c * d - a * f) * k),
+                     (co2 * k, (b * g - a * h) * k, (a * e - b * d) * k)))
+
+
 def _gains(alpha, dt):
     """Singer-model integrals over ``dt``: decay of the acceleration, its effect on the
     velocity and on the position (dt^2 / 2 for a persistent acceleration)."""
@@ -272,16 +287,16 @@ class VelocityFilter:
         self.stamp = float(stamp)
         innov = pose - x[_POSE]
         innov[2] = _wrap(innov[2])
-        s = p[_POSE, _POSE] + r
-        d2 = float(innov @ np.linalg.solve(s, innov))
+        s_inv = inverse_3x3(p[_POSE, _POSE] + r)
+        d2 = float(innov @ s_inv @ innov)
         used = d2 <= self.gate
         if used:
             self.rejections = 0
             if d2 > self.robust:
                 # Huber: beyond the robust bound the pose counts with its influence capped
                 r = r * (d2 / self.robust)
-                s = p[_POSE, _POSE] + r
-            gain = np.linalg.solve(s, p[_POSE, :]).T           # P H^T S^-1
+                s_inv = inverse_3x3(p[_POSE, _POSE] + r)
+            gain = (s_inv @ p[_POSE, :]).T                     # P H^T S^-1
             x_post = x + gain @ innov
             x_post[2] = _wrap(x_post[2])
             ikh = np.eye(DIM)

@@ -41,7 +41,9 @@ written. Points over the moving line and points in known free space never reach 
   best pose found if it is not poor (logged, counted on ``/diagnostics``).
   ``~start_after_s`` (s ROS time, 0): scans stamped earlier are dropped, as if the node had
   started then (experiments on start-up timing).
-  ``~map_update/{distance_m, angle_rad, period_s}`` (0.1, 0.05, 2.0): mapping-mode gating.
+  ``~map_update/{distance_m, angle_rad, period_s}`` (0.1, 0.05, 2.0): mapping-mode gating;
+  ``~map_update/refresh_period_s`` (s, 0.5): the map worker puts each update's rays into the
+  log-odds at once and rebuilds the matcher's view of the map at most this often.
   ``~velocity_filter/{maneuver_accel_std (m/s^2), angular_maneuver_accel_std (rad/s^2),
   maneuver_time_s (s), smoothing_lag_s (s), gate_chi2, robust_chi2, max_rejections, max_gap_s
   (s), initial_velocity_std (m/s)}`` (0.5, 0.5, 0.6, 0.16, 25, 7.81, 5, 1.0, 0.3):
@@ -59,7 +61,7 @@ map bookkeeping (``map_dirty``, update count and timings) under ``self.map_lock`
 and the service copy the map under it and convert and write the copy outside. Lock order:
 ``lock`` then ``map_lock``, never the reverse. The matcher reads the grid's snapshots, which the
 worker replaces whole (occupancy_grid.LevelSnapshot), so matching never waits for a map update.
-Every buffer is bounded: one pending scan per scanner, one queued map job, 500 match and 200
+Every buffer is bounded: one pending scan per scanner, four queued map jobs, 500 match and 200
 update timings, pending transforms for 1 s, at most 8 scanner mounts.
 CPU accounting: each part's CPU time (``time.thread_time`` of the thread that ran it, so the
 other threads do not count) is summed over the run: the projection with its scanner mount
@@ -106,7 +108,11 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger, TriggerResponse
 
 from assembly_line_nav.common.robot_geometry import GeometryError
-from assembly_line_nav.common.se2 import planar_covariance_6x6
+from assembly_line_nav.common.se2 import (
+    PLANAR_INDICES,
+    planar_covariance_6x6,
+    quaternion_from_yaw,
+)
 from assembly_line_nav.localization.map_io import save_map
 from assembly_line_nav.localization.occupancy_grid import GridConfigError, MultiResolutionGrid
 from assembly_line_nav.localization.scan_geometry import project_scan
@@ -173,6 +179,19 @@ def build_grid(cfg):
         raise ConfigError(f'~map: {exc}') from None
 
 
+#: Row-major index in a 6x6 ROS covariance of each (x, y, yaw) pair, and its fixed diagonal.
+_COV_INDEX = tuple(6 * PLANAR_INDICES[i] + PLANAR_INDICES[j] for i in range(3) for j in range(3))
+_COV_TEMPLATE = tuple(planar_covariance_6x6(np.zeros((3, 3))))
+
+
+def covariance_36(cov3):
+    """se2.planar_covariance_6x6 of a 3x3 covariance, without numpy (per published message)."""
+    out = list(_COV_TEMPLATE)
+    for k, v in zip(_COV_INDEX, np.reshape(cov3, 9).tolist()):
+        out[k] = v
+    return out
+
+
 def saved_map_of(log_odds):
     """(probabilities, unknown mask) of a copy of the finest level's log-odds."""
     lo = log_odds.astype(float)
@@ -217,7 +236,7 @@ class ScanMatcherNode:
         self.last_tf_stamp = None
         self.last_map_odom = None
         self.pending_tf = []
-        self.map_jobs = queue.Queue(maxsize=1)
+        self.map_jobs = queue.Queue(maxsize=4)
         self.first_map_done = False            # under lock
         self.map_updates = 0                   # under map_lock, like the two below
         self.update_times = []
@@ -232,6 +251,10 @@ class ScanMatcherNode:
         self.tf_broadcaster = tf2_ros.TransformBroadcaster()
         self.pose_pub = rospy.Publisher('~pose', PoseWithCovarianceStamped, queue_size=10)
         self.vel_pub = rospy.Publisher('~velocity', TwistWithCovarianceStamped, queue_size=10)
+        self.pose_msg = PoseWithCovarianceStamped()          # refilled by publish()
+        self.pose_msg.header.frame_id = self.cfg.map_frame
+        self.vel_msg = TwistWithCovarianceStamped()
+        self.vel_msg.header.frame_id = self.cfg.base_frame
         self.degenerate_pub = rospy.Publisher('~degenerate', Bool, queue_size=10, latch=True)
         self.last_degenerate = None             # the last value published on ~degenerate
         self.map_pub = rospy.Publisher('~map', OccupancyGrid, queue_size=1, latch=True)
@@ -409,20 +432,22 @@ class ScanMatcherNode:
             self.counters['map_updates_dropped'] += 1
 
     def publish(self, out, stamp):
+        """~pose, ~velocity, ~degenerate on change, map -> odom. The two messages are built
+        once and refilled (rospy serializes a message in publish(), nothing keeps it)."""
         r = out.result
-        pose = PoseWithCovarianceStamped()
-        pose.header.stamp, pose.header.frame_id = stamp, self.cfg.map_frame
-        pose.pose.pose.position.x, pose.pose.pose.position.y = r.pose[0], r.pose[1]
-        pose.pose.pose.orientation = quaternion_msg(r.pose[2])
-        pose.pose.covariance = planar_covariance_6x6(r.covariance)
+        pose = self.pose_msg
+        pose.header.stamp = stamp
+        p = pose.pose.pose
+        p.position.x, p.position.y = float(r.pose[0]), float(r.pose[1])
+        p.orientation.z, p.orientation.w = quaternion_from_yaw(float(r.pose[2]))[2:]
+        pose.pose.covariance = covariance_36(r.covariance)
         self.pose_pub.publish(pose)
-        vel = TwistWithCovarianceStamped()
-        vel.header.frame_id = self.cfg.base_frame
+        vel = self.vel_msg
         vel.header.stamp = (stamp if out.velocity_stamp is None
                             else rospy.Time.from_sec(out.velocity_stamp))
-        vel.twist.twist.linear.x, vel.twist.twist.linear.y = out.velocity[0], out.velocity[1]
-        vel.twist.twist.angular.z = out.velocity[2]
-        vel.twist.covariance = planar_covariance_6x6(out.velocity_covariance)
+        t = vel.twist.twist
+        t.linear.x, t.linear.y, t.angular.z = (float(v) for v in out.velocity)
+        vel.twist.covariance = covariance_36(out.velocity_covariance)
         self.vel_pub.publish(vel)
         if r.degenerate != self.last_degenerate:
             self.degenerate_pub.publish(Bool(data=r.degenerate))
@@ -500,20 +525,32 @@ class ScanMatcherNode:
 
     # -- map (under self.map_lock) -----------------------------------------------------------------
     def map_worker(self):
+        """Each job's rays into the log-odds as it comes; the snapshots the matcher reads
+        rebuilt at most every ``~map_update/refresh_period_s`` (and once the jobs pause)."""
+        period = self.cfg.map_update.refresh_period_s
+        stale_since = None                   # monotonic s of the first update not refreshed
         while not rospy.is_shutdown():
+            wait = 0.5 if stale_since is None else max(0.0, stale_since + period
+                                                       - time.monotonic())
             try:
-                job = self.map_jobs.get(timeout=0.5)
+                job = self.map_jobs.get(timeout=wait) if wait > 0 else self.map_jobs.get_nowait()
             except queue.Empty:
-                continue
+                job = None
             with self.map_lock:
                 start = time.thread_time()
-                self.grid.update(job.origins, job.endpoints, job.origin_index)
+                if job is not None:
+                    self.grid.update(job.origins, job.endpoints, job.origin_index, refresh=False)
+                    self.map_updates += 1
+                    self.map_dirty = True
+                    stale_since = time.monotonic() if stale_since is None else stale_since
+                if stale_since is not None and time.monotonic() - stale_since >= period:
+                    self.grid.refresh()
+                    stale_since = None
                 elapsed = time.thread_time() - start
-                self.update_times.append(elapsed)
-                del self.update_times[:-200]
+                if job is not None or elapsed > 1e-3:
+                    self.update_times.append(elapsed)
+                    del self.update_times[:-200]
                 self.map_cpu['map_update'] += elapsed
-                self.map_updates += 1
-                self.map_dirty = True
 
     def on_map_timer(self, _event):
         start = time.thread_time()
