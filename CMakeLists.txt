@@ -34,6 +34,7 @@ catkin_package(
 # ROS nodes (thin adapters over src/assembly_line_nav); catkin_lint checks none is forgotten.
 catkin_install_python(PROGRAMS
   experiments/experiment_recorder
+  experiments/line_edge_recorder
   experiments/localization_recorder
   scripts/car_tracker
   scripts/ground_truth_encoder
@@ -65,8 +66,8 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_nosetests(test/unit)
   # Every launch file resolves: packages, node executables, includes and args.
   # (demo_rviz.launch needs rviz, which only `make screenshot` installs.)
-  foreach(_launch controller description experiment ground_truth_encoder localization
-      preflight px4flow record sim surface_sensing surface_sensing_sim)
+  foreach(_launch controller description experiment ground_truth_encoder line_edge_estimator
+      localization preflight px4flow record sim surface_sensing surface_sensing_sim)
     roslaunch_add_file_check(launch/${_launch}.launch IGNORE_UNSET_ARGS)
   endforeach()
   # On the robot, cob_base.launch runs ros_control's spawner (controller_manager), which Debian
@@ -74,6 +75,7 @@ if(CATKIN_ENABLE_TESTING)
   roslaunch_add_file_check(launch/bringup.launch IGNORE_UNSET_ARGS cob_base:=false)
   roslaunch_add_file_check(launch/cob_base.launch IGNORE_UNSET_ARGS spawn:=false)
   roslaunch_add_file_check(experiments/flow_vs_truth_sim.launch IGNORE_UNSET_ARGS)
+  roslaunch_add_file_check(experiments/line_edge_sim.launch IGNORE_UNSET_ARGS)
   roslaunch_add_file_check(experiments/localization_sim.launch IGNORE_UNSET_ARGS)
   roslaunch_add_file_check(experiments/onboard_sim.launch IGNORE_UNSET_ARGS)
   file(GLOB _rostests RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)

@@ -36,7 +36,9 @@ min_crossing_speed_mps: 0.03 # m/s, the sensor's lateral speed across the edge, 
 max_edge_distance_m: 0.30    # m, an observation this far from both edges is not used
 line_end_margin_m: 0.5       # m, nor one this close to the line's ends
 observation_floor_sigma_m: 0.003   # m, the sensor's footprint
-flow_delay_s: 0.0            # s, a twist's stamp lags the floor it saw by this
+# s, a twist's stamp lags the end of the frame it integrates by this: px4flow_node stamps each
+# frame at the middle of its integration (10 ms at 100 Hz), i.e. half a frame before its end.
+flow_delay_s: -0.005
 state_timeout_s: 0.5         # s, a sample waits this long for the pose and the velocity
 default_pose_sigma_m: 0.01   # m, a pose without covariance
 default_yaw_sigma_rad: 0.005 # rad

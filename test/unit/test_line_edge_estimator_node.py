@@ -33,7 +33,7 @@ class Config(unittest.TestCase):
                   encoding='utf-8') as f:
             values = yaml.safe_load(f)
         cfg = read(**values)
-        self.assertEqual(cfg['core'], EdgeEstimatorConfig())
+        self.assertEqual(cfg['core'], EdgeEstimatorConfig(flow_delay_s=-0.005))
         self.assertEqual(cfg['line_velocity_topic'], '')
         self.assertEqual(read()['core'], EdgeEstimatorConfig())
         self.assertEqual(cfg['world'].line.width, 1.5)

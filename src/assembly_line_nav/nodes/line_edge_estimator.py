@@ -90,7 +90,7 @@ CORE_PARAMS = {
     'max_edge_distance_m': (float, _POSITIVE, 'm'),
     'line_end_margin_m': (float, _NON_NEGATIVE, 'm'),
     'observation_floor_sigma_m': (float, _NON_NEGATIVE, 'm'),
-    'flow_delay_s': (float, _NON_NEGATIVE, 's'),
+    'flow_delay_s': (float, {'low': -1.0, 'high': 1.0}, 's'),
     'state_timeout_s': (float, _POSITIVE, 's'),
     'default_pose_sigma_m': (float, _POSITIVE, 'm'),
     'default_yaw_sigma_rad': (float, _POSITIVE, 'rad'),

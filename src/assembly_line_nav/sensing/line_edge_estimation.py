@@ -82,21 +82,25 @@ class EdgeEstimatorConfig:
     max_edge_distance_m: float = 0.30     # an observation this far from both edges: FAR
     line_end_margin_m: float = 0.5        # no observation this close to the line's ends
     observation_floor_sigma_m: float = 0.003  # the sensor's footprint on the floor
-    flow_delay_s: float = 0.0             # the flow's stamp lags the floor it saw by this
+    flow_delay_s: float = 0.0             # s, a flow's stamp lags the end of its frame by this
     state_timeout_s: float = 0.5          # a sample waits this long for the robot state
     default_pose_sigma_m: float = 0.01    # a pose without covariance
     default_yaw_sigma_rad: float = 0.005
     rest_sigma_mps: float = 0.02          # line speed this certain below min: known at rest
 
     def __post_init__(self):
-        non_negative = ('prior_slope_sigma', 'process_sigma_m', 'flow_delay_s',
-                        'observation_floor_sigma_m', 'line_end_margin_m')
+        non_negative = ('prior_slope_sigma', 'process_sigma_m', 'observation_floor_sigma_m',
+                        'line_end_margin_m')
+        signed = ('flow_delay_s',)
         for name, value in vars(self).items():
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f'{name} must be a number, got {value!r}')
             if not math.isfinite(value):
                 raise ValueError(f'{name} must be finite, got {value!r}')
-            if value < 0 or (value == 0 and name not in non_negative):
+            if name in signed:
+                if abs(value) > 1.0:
+                    raise ValueError(f'{name} must lie within [-1, 1] s, got {value!r}')
+            elif value < 0 or (value == 0 and name not in non_negative):
                 raise ValueError(f'{name} must be > 0, got {value!r}')
         if self.min_state_samples < 1 or int(self.min_state_samples) != self.min_state_samples:
             raise ValueError('min_state_samples must be an integer >= 1')
