@@ -33,6 +33,7 @@ catkin_package(
 
 # ROS nodes (thin adapters over src/assembly_line_nav); catkin_lint checks none is forgotten.
 catkin_install_python(PROGRAMS
+  experiments/car_goal_recorder
   experiments/experiment_recorder
   experiments/line_edge_recorder
   experiments/localization_recorder
@@ -66,7 +67,7 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_nosetests(test/unit)
   # Every launch file resolves: packages, node executables, includes and args.
   # (demo_rviz.launch needs rviz, which only `make screenshot` installs.)
-  foreach(_launch controller description experiment ground_truth_encoder line_edge_estimator
+  foreach(_launch car_tracker controller description experiment ground_truth_encoder line_edge_estimator
       localization preflight px4flow record sim surface_sensing surface_sensing_sim)
     roslaunch_add_file_check(launch/${_launch}.launch IGNORE_UNSET_ARGS)
   endforeach()
@@ -76,6 +77,7 @@ if(CATKIN_ENABLE_TESTING)
   roslaunch_add_file_check(launch/cob_base.launch IGNORE_UNSET_ARGS spawn:=false)
   roslaunch_add_file_check(experiments/flow_vs_truth_sim.launch IGNORE_UNSET_ARGS)
   roslaunch_add_file_check(experiments/line_edge_sim.launch IGNORE_UNSET_ARGS)
+  roslaunch_add_file_check(experiments/car_goal_sim.launch IGNORE_UNSET_ARGS)
   roslaunch_add_file_check(experiments/localization_sim.launch IGNORE_UNSET_ARGS)
   roslaunch_add_file_check(experiments/onboard_sim.launch IGNORE_UNSET_ARGS)
   file(GLOB _rostests RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/test/rostest/*.test)

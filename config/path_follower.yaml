@@ -18,3 +18,9 @@ goal_tolerance: 0.01               # m, reported "goal reached" (the goal is hel
 progress_window: 1.0               # m, [ADVANCED] forward search window of the projection
 actual_path_period: 0.5            # s, sampling of the driven path published for rviz
 actual_path_max_poses: 600         # the driven path keeps the newest this many (5 min at 0.5 s)
+# A goal relative to a tracked car (control/car_goal.py; replaces the waypoints when set):
+# car_goal: {car: nearest, x_m: 1.1, y_m: 0.8, yaw_deg: 0.0}   # car: an id or nearest; the
+#                                  # offset in the car's frame (centre, +x its heading, +y left)
+car_goal_topic: ''                 # assembly_line_nav/CarGoal messages set the car goal ('' = none)
+cars_topic: /cars                  # the car tracker's output (launch/car_tracker.launch)
+car_timeout_s: 1.0                 # s, a car not seen this long stops the goal's twists

@@ -8,6 +8,7 @@ name is a :class:`ConfigError` that names it.
 import math
 from dataclasses import dataclass
 
+from assembly_line_nav.control.car_goal import NEAREST, CarGoal
 from assembly_line_nav.control.path_following import FollowerConfig, Path, PathError
 from assembly_line_nav.ros.params import ConfigError, coerce
 
@@ -51,6 +52,10 @@ class FollowerNodeConfig:
     start_time: float             # s sim
     actual_path_period: float     # s sim
     actual_path_max_poses: int
+    car_goal: object = None       # a CarGoal from ~car_goal; None: none (or from the topic)
+    car_goal_topic: str = ''      # '' = none
+    cars_topic: str = '/cars'
+    car_timeout_s: float = 1.0    # s, a car not seen this long ends its goal's twists
 
 
 def read_waypoints(value):
@@ -70,6 +75,25 @@ def read_waypoints(value):
         raise ConfigError(f'~waypoints: {exc}') from None
 
 
+def read_car_goal(value):
+    """A :class:`CarGoal` from ``~car_goal`` ({car: id or nearest, x_m, y_m, yaw_deg});
+    ConfigError naming the key."""
+    if not isinstance(value, dict):
+        raise ConfigError(f'~car_goal must be a mapping {{car, x_m, y_m, yaw_deg}}, got {value!r}')
+    unknown = sorted(set(value) - {'car', 'x_m', 'y_m', 'yaw_deg'})
+    if unknown:
+        raise ConfigError(f'unknown parameter ~car_goal/{unknown[0]} (known: car, x_m, y_m, '
+                          'yaw_deg)')
+    car = value.get('car', NEAREST)
+    if isinstance(car, bool) or not (isinstance(car, int) and car >= 0
+                                     or car == NEAREST or str(car).isdigit()):
+        raise ConfigError(f'~car_goal/car must be a car id (an integer >= 0) or {NEAREST!r}, '
+                          f'got {car!r}')
+    x, y, yaw = (coerce(f'car_goal/{k}', value.get(k, 0.0), float)
+                 for k in ('x_m', 'y_m', 'yaw_deg'))
+    return CarGoal(str(car), x, y, math.radians(yaw))
+
+
 def _read_follower(params):
     defaults = FollowerConfig()
     return FollowerConfig(**{
@@ -82,8 +106,11 @@ def read_config(params):
     (built with ``ignore=IGNORED``); then checks that nothing else was set (typos)."""
     waypoints = params.get('waypoints', None, list)
     path_topic = params.get('path_topic', '', str, allow_empty=True)
-    if waypoints is None and not path_topic:
-        raise ConfigError('set ~waypoints ([[x_m, y_m, yaw_deg], ...]) or ~path_topic')
+    car_goal = params.get('car_goal', None, dict)
+    car_goal_topic = params.get('car_goal_topic', '', str, allow_empty=True)
+    if waypoints is None and not path_topic and car_goal is None and not car_goal_topic:
+        raise ConfigError('set ~waypoints ([[x_m, y_m, yaw_deg], ...]), ~path_topic, '
+                          '~car_goal or ~car_goal_topic')
     config = FollowerNodeConfig(
         follower=_read_follower(params),
         path=None if waypoints is None else read_waypoints(waypoints),
@@ -93,6 +120,10 @@ def read_config(params):
         frame_id=params.get('frame_id', 'map', str),
         start_time=params.get('start_time', 0.0, float, unit='s'),
         actual_path_period=params.get('actual_path_period', 0.5, float, unit='s', **_POSITIVE),
-        actual_path_max_poses=params.get('actual_path_max_poses', 600, int, low=1))
+        actual_path_max_poses=params.get('actual_path_max_poses', 600, int, low=1),
+        car_goal=None if car_goal is None else read_car_goal(car_goal),
+        car_goal_topic=car_goal_topic,
+        cars_topic=params.get('cars_topic', '/cars', str),
+        car_timeout_s=params.get('car_timeout_s', 1.0, float, unit='s', **_POSITIVE))
     params.check_unknown()
     return config

@@ -68,6 +68,8 @@ or URDF stops the node at start-up with one line naming the parameter (exit stat
     ``ground_truth/line_velocity`` (geometry_msgs/TwistStamped, map);
     ``ground_truth/wheel_effort`` (sensor_msgs/JointState, effort N m);
     ``ground_truth/surface_velocity`` (assembly_line_nav/SurfaceVelocityArray, base_footprint);
+    ``ground_truth/cars`` (geometry_msgs/PoseArray, map: each car's centre and heading, in the
+    order of ``~cars``; only with cars, evaluation only);
     ``~markers`` (visualization_msgs/MarkerArray, map): walls, obstacles and the moving cars
     (the line and the surface-velocity arrows come from rviz_markers);
     ``/tf`` (ground truth, see above); ``/diagnostics``.
@@ -83,7 +85,7 @@ import rospy
 import tf2_ros
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Quaternion, TransformStamped, TwistStamped
+from geometry_msgs.msg import Pose, PoseArray, Quaternion, TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, LaserScan
@@ -165,6 +167,7 @@ class LineSimNode:
         self.pub_line = pub('ground_truth/line_velocity', TwistStamped)
         self.pub_effort = pub('ground_truth/wheel_effort', JointState)
         self.pub_surface = pub('ground_truth/surface_velocity', SurfaceVelocityArray)
+        self.pub_cars = pub('ground_truth/cars', PoseArray) if self.sim.cars else None
         self.pub_markers = pub('~markers', MarkerArray, 2) if settings.publish_markers else None
         self.tf = tf2_ros.TransformBroadcaster() if settings.publish_ground_truth_tf else None
 
@@ -251,6 +254,8 @@ class LineSimNode:
         self._publish_line(stamp)
         self._publish_effort(stamp)
         self._publish_surface(stamp)
+        if self.pub_cars is not None:
+            self._publish_cars(stamp)
         if self.tf is not None:
             self._send_tf(stamp, pos, quat)
         if self.cycle % self.scan_every == 0:
@@ -309,6 +314,17 @@ class LineSimNode:
             e.stale = False
             sv.wheels.append(e)
         self.pub_surface.publish(sv)
+
+    def _publish_cars(self, stamp):
+        out = PoseArray()
+        out.header.stamp, out.header.frame_id = stamp, self.sim.world.frame_id
+        orientation = quaternion_msg(self.sim.world.line.yaw)
+        for xy in self.sim.car_positions():
+            p = Pose()
+            p.position.x, p.position.y = float(xy[0]), float(xy[1])
+            p.orientation = orientation
+            out.poses.append(p)
+        self.pub_cars.publish(out)
 
     def _publish_scans(self, stamp):
         for frame, pub in self.pub_scans.items():

@@ -21,12 +21,20 @@ command timeout then stops the base). Its gains do not depend on which controlle
     ``~k_yaw`` (1/s, 1.5), ``~lookahead`` (m, 0.2), ``~max_linear_speed`` (m/s, 0.6),
     ``~max_angular_speed`` (rad/s, 0.6), ``~goal_tolerance`` (m, 0.01),
     ``~progress_window`` (m, 1.0).
+    ``~car_goal`` ({car: id or ``nearest``, x_m, y_m, yaw_deg}, unset): a goal relative to a
+    tracked car (control.car_goal): approach it across static floor and the line, then ride
+    along; it replaces the waypoints. ``~car_goal_topic`` (str, ``''``): if set,
+    assembly_line_nav/CarGoal messages set (replace) the car goal. ``~cars_topic`` (str,
+    ``/cars``): the car tracker's output. ``~car_timeout_s`` (s, 1.0): a car not seen this long
+    stops the goal's twists.
     ``~actual_path_period`` (s sim, 0.5): sampling of the driven path for rviz;
     ``~actual_path_max_poses`` (int, 600): the driven path keeps the newest this many poses
     (5 min at 0.5 s), and is only built into a message while someone subscribes.
 
 :ROS Subscribers:
-    ``~pose_topic`` (see above); ``~path_topic`` (nav_msgs/Path, optional).
+    ``~pose_topic`` (see above); ``~path_topic`` (nav_msgs/Path, optional);
+    ``~cars_topic`` (assembly_line_nav/Cars) and ``~car_goal_topic`` (assembly_line_nav/CarGoal)
+    with a car goal.
 
 :ROS Publishers:
     ``base/twist_controller/command`` (geometry_msgs/Twist): the body twist.
@@ -50,6 +58,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, Twist, Twi
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 
+from assembly_line_nav.control.car_goal import CarGoal, CarGoalFollower, CarState
 from assembly_line_nav.control.follower_params import IGNORED, read_config
 from assembly_line_nav.control.path_following import (
     DrivenPath,
@@ -57,6 +66,8 @@ from assembly_line_nav.control.path_following import (
     Path,
     PathError,
 )
+from assembly_line_nav.msg import CarGoal as CarGoalMsg
+from assembly_line_nav.msg import Cars
 from assembly_line_nav.ros.conversions import quaternion_msg, yaw_of
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
@@ -84,9 +95,20 @@ def path_msg(poses, frame, stamp):
     return msg
 
 
+def car_states(msg):
+    """CarStates of an assembly_line_nav/Cars message (each at the message's stamp)."""
+    t = msg.header.stamp.to_sec()
+    return [CarState(int(c.id), t, (c.pose.position.x, c.pose.position.y,
+                                    yaw_of(c.pose.orientation)),
+                     (c.velocity.x, c.velocity.y, c.velocity.z)) for c in msg.cars]
+
+
 class PathFollowerNode:
     def __init__(self, config):
+        self.config = config
         self.frame_id = config.frame_id
+        self.car_follower = None
+        self.robot_xy = (0.0, 0.0)
         self.lock = threading.Lock()
         self.session = FollowingSession(config.follower, config.start_time)
         self.driven = DrivenPath(config.actual_path_period, config.actual_path_max_poses)
@@ -104,8 +126,39 @@ class PathFollowerNode:
             self.set_path(config.path, None)
         if config.path_topic:
             rospy.Subscriber(config.path_topic, PathMsg, self.on_path, queue_size=1)
+        if config.car_goal is not None:
+            self.set_car_goal(config.car_goal)
+        if config.car_goal is not None or config.car_goal_topic:
+            rospy.Subscriber(config.cars_topic, Cars, self.on_cars, queue_size=1)
+        if config.car_goal_topic:
+            rospy.Subscriber(config.car_goal_topic, CarGoalMsg, self.on_car_goal, queue_size=1)
         rospy.Subscriber(config.pose_topic, POSE_MESSAGES[config.pose_type], self.on_pose,
                          queue_size=1)
+
+    def set_car_goal(self, goal):
+        with self.lock:
+            self.car_follower = CarGoalFollower(goal, self.config.follower,
+                                                self.config.start_time,
+                                                self.config.car_timeout_s)
+        rospy.loginfo(f'path_follower: car goal {goal}')
+
+    def on_car_goal(self, msg):
+        try:
+            goal = CarGoal(msg.car.strip(), msg.x, msg.y, msg.yaw)
+        except PathError as exc:
+            rospy.logerr(f'car goal refused: {exc}')
+            return
+        self.set_car_goal(goal)
+
+    def on_cars(self, msg):
+        if msg.header.frame_id and msg.header.frame_id != self.frame_id:
+            rospy.logerr_throttle(5.0, f'cars in frame {msg.header.frame_id!r} refused: '
+                                  f'expected {self.frame_id!r}')
+            return
+        cars = car_states(msg)
+        with self.lock:
+            if self.car_follower is not None:
+                self.car_follower.set_cars(cars, self.robot_xy)
 
     def set_path(self, path, start_time):
         with self.lock:
@@ -130,17 +183,18 @@ class PathFollowerNode:
         pose = (position.x, position.y, yaw_of(msg.pose.pose.orientation))
         t = msg.header.stamp.to_sec()
         with self.lock:
+            self.robot_xy = pose[:2]
             try:
-                out = self.session.update(t, pose)
+                twist = self.twist_at(t, pose)
             except PathError as exc:
                 rospy.logwarn_throttle(5.0, f'pose refused: {exc}')
                 return
-            kept = out is not None and self.driven.add(t, pose)
+            kept = twist is not None and self.driven.add(t, pose)
             driven = list(self.driven.poses) if kept else None
-        if out is None:
+        if twist is None:
             return
         cmd = Twist()
-        cmd.linear.x, cmd.linear.y, cmd.angular.z = out.twist
+        cmd.linear.x, cmd.linear.y, cmd.angular.z = twist
         stamped = TwistStamped(twist=cmd)
         stamped.header.stamp = msg.header.stamp
         stamped.header.frame_id = 'base_footprint'
@@ -151,9 +205,22 @@ class PathFollowerNode:
             self.pub_actual.publish(path_msg(driven, self.frame_id, msg.header.stamp))
         self.updater.update()
 
+    def twist_at(self, t, pose):
+        """The body twist for the pose at t (under self.lock): the car goal's when one is set
+        (None until its car is tracked), else the path's."""
+        if self.car_follower is not None:
+            return self.car_follower.update(t, pose)
+        out = self.session.update(t, pose)
+        return None if out is None else out.twist
+
     def diagnose(self, stat):
         with self.lock:
             last, path, refused = self.session.last, self.session.path, self.session.refused
+            car = self.car_follower
+            if car is not None:
+                last, path = car.last, car.path
+                stat.add('car goal', str(car.goal))
+                stat.add('car id', str(car.car_id))
         if last is None:
             stat.summary(DiagnosticStatus.WARN, 'no pose yet')
         else:

@@ -1,0 +1,86 @@
+"""The car-relative goal (control.car_goal) on a kinematic robot beside a car that moves,
+stops and starts again."""
+import math
+
+import numpy as np
+import pytest
+
+from assembly_line_nav.control.car_goal import (
+    CarGoal,
+    CarGoalFollower,
+    CarState,
+    compose,
+    relative_pose,
+    select_car,
+)
+from assembly_line_nav.control.path_following import FollowerConfig, PathError
+
+
+def car_speed(t):
+    if t < 12.0:
+        return 0.15
+    if t < 13.0:
+        return 0.15 * (13.0 - t)
+    if t < 17.0:
+        return 0.0
+    return 0.15 * min(1.0, t - 17.0)
+
+
+def simulate(goal, t_end=30.0, dt=0.02, start=(0.0, 3.75, 0.0)):
+    follower = CarGoalFollower(goal, FollowerConfig(), start_time=1.0)
+    robot = np.array(start, dtype=float)
+    car_x = -4.0
+    rows = []
+    for k in range(int(t_end / dt)):
+        t = k * dt
+        v = car_speed(t)
+        follower.set_cars([CarState(7, t, (car_x, 0.0, 0.0), (v, 0.0, 0.0))], robot[:2])
+        twist = follower.update(t, robot)
+        if twist is not None:
+            c, s = math.cos(robot[2]), math.sin(robot[2])
+            robot += dt * np.array([c * twist[0] - s * twist[1], s * twist[0] + c * twist[1],
+                                    twist[2]])
+        rows.append((t, *relative_pose((car_x, 0.0, 0.0), robot)))
+        car_x += v * dt
+    return np.array(rows), follower
+
+
+def test_approach_then_ride_with_stops():
+    goal = CarGoal('nearest', 1.1, 0.8, 0.0)
+    rows, follower = simulate(goal)
+    assert follower.car_id == 7
+    err = np.hypot(rows[:, 1] - goal.x, rows[:, 2] - goal.y)
+    reached = np.flatnonzero(err < 0.01)
+    assert len(reached) and rows[reached[0], 0] < 25.0
+    riding = rows[:, 0] > rows[reached[0], 0] + 1.0
+    assert err[riding].max() < 0.005            # kinematic: the feed-forward holds it
+    assert np.degrees(np.abs(rows[riding, 3])).max() < 0.1
+
+
+def test_car_lost_stops_the_twists():
+    follower = CarGoalFollower(CarGoal('3', 0.0, 1.0, 0.0), FollowerConfig(), car_timeout_s=0.5)
+    follower.set_cars([CarState(3, 0.0, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0))], (0.0, 2.0))
+    assert follower.update(0.1, np.array([0.0, 2.0, 0.0])) is not None
+    assert follower.update(0.7, np.array([0.0, 2.0, 0.0])) is None
+
+
+def test_select_by_id_nearest_and_locked():
+    cars = [CarState(1, 0.0, (-5.0, 0.0, 0.0), (0, 0, 0)),
+            CarState(2, 0.0, (2.0, 0.0, 0.0), (0, 0, 0))]
+    assert select_car(cars, CarGoal('nearest', 0, 0, 0), (1.0, 2.0)).car_id == 2
+    assert select_car(cars, CarGoal('1', 0, 0, 0), (1.0, 2.0)).car_id == 1
+    assert select_car(cars, CarGoal('nearest', 0, 0, 0), (1.0, 2.0), locked_id=1).car_id == 1
+    assert select_car(cars, CarGoal('9', 0, 0, 0), (1.0, 2.0)) is None
+
+
+def test_compose_inverts_relative_pose():
+    car = (1.0, -2.0, 0.7)
+    robot = np.array([2.5, 0.3, -0.4])
+    assert np.allclose(compose(car, relative_pose(car, robot)), robot)
+
+
+def test_bad_goals_refused():
+    with pytest.raises(PathError):
+        CarGoal('first', 0.0, 0.0, 0.0)
+    with pytest.raises(PathError):
+        CarGoal('nearest', math.nan, 0.0, 0.0)
