@@ -80,7 +80,8 @@ encoder_device: false              # <device_dir>/surface_encoder (the treadmill
 device_dir: /tmp/assembly_line_nav_devices
 # Each simulated PX4Flow sits at the height of its optic frame in the robot description.
 px4flow_noise_sigma_mps: 0.03      # m/s, velocity noise per axis (1 sigma) at full texture
-px4flow_rate_hz: 100.0             # Hz, each sensor's message rate at boot
+px4flow_rate_hz: 10.0              # Hz, each sensor's BFLOW_RATE at boot (the firmware's default;
+                                   # px4flow_node sets its own by PARAM_SET on connect)
 # Per sensor {optic_fl: value, ...}; a sensor left out is ideal. px4flow_node does not know these.
 px4flow_scale_error: {}            # relative, e.g. 0.095: the flow reads 9.5 % high (focal length)
 px4flow_board_yaw_deg: {}          # deg, the board turned about its z axis from its optic frame

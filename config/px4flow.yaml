@@ -33,6 +33,38 @@ max_period_s: 0.5
 # +-1 ms on an 8 ms period is +-12 % of velocity).
 period_mode: measured
 
+# PX4Flow firmware parameters, set by PARAM_SET once the sensor's first frame arrives after
+# every (re)connect and every sensor reboot: the board keeps them in RAM only and boots with
+# BFLOW_RATE 10 Hz, USB_SEND_VIDEO 1 (a 64x64 image every 50 ms, ~90 kB/s per sensor over USB)
+# and BFLOW_GYRO_COM 0. Each is confirmed by the PARAM_VALUE the firmware answers with (the
+# read-back; /diagnostics "param NAME", WARN until all are confirmed). Writable firmware names
+# only (sensing/px4flow_params.py has the firmware's table).
+# BFLOW_RATE (Hz, (0, 400]): the firmware sends on the first camera frame (400 frames/s) MORE
+# than 1/BFLOW_RATE after its last message, so the rate is 400/n for a whole number of frames
+# n, and a BFLOW_RATE that divides 400 exactly (100: 4 frames of 2.5 ms = 10 ms, not > 10 ms)
+# gets one frame more (80 Hz), or flips between the two with the clock's jitter. 110 asks for
+# 9.09 ms, half-way between 3 and 4 frames: 100 Hz, steadily. 100 Hz rather than more: the
+# UART (115200 baud) carries at most ~130 Hz of OPTICAL_FLOW + OPTICAL_FLOW_RAD (86 B a cycle),
+# and each message still integrates 4 frames (RAD's flow is summed over the matched frames).
+# USB_SEND_VIDEO 0: the image stream is only useful for focusing the lens (QGroundControl).
+# BFLOW_GYRO_COM 0: no gyro compensation (on a flat floor the board does not tilt, and the
+# firmware does not compensate yaw).
+configure_firmware: true           # false: leave the sensor as it booted
+firmware_params:
+  BFLOW_RATE: 110.0                # Hz asked; 100 Hz sent (every 4th camera frame)
+  USB_SEND_VIDEO: 0.0
+  BFLOW_GYRO_COM: 0.0
+# [ADVANCED] A PARAM_SET not confirmed within this long is sent again (the firmware reads its
+# input once per second), s.
+param_retry_s: 1.5
+# [ADVANCED] Which message of each cycle is used: auto (OPTICAL_FLOW_RAD when the sensor sends
+# it, with its own integration time; else OPTICAL_FLOW), rad, optical_flow. The other message
+# of the cycle is a duplicate: counted and dropped.
+flow_message: auto
+# [ADVANCED] Window of the sensor-to-host clock filter (the least-delayed frame in it gives the
+# offset), s. Messages are stamped at the middle of the interval they integrate.
+clock_window_s: 10.0
+
 # Reconnection after unplugging: first retry after min, doubling up to max, s.
 reconnect_backoff_min_s: 0.1
 reconnect_backoff_max_s: 5.0

@@ -66,6 +66,8 @@ COUNT_KEYS = ("flow_frames", "published", "low_quality", "no_period", "bad_perio
 #: send OPTICAL_FLOW only.
 RAD_LOST_AFTER = 3
 FLOW_MESSAGES = ("auto", "rad", "optical_flow")
+#: Image frames this long after USB_SEND_VIDEO 0 was confirmed mean the stream is still on, s.
+IMAGE_GRACE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -166,7 +168,7 @@ class Px4FlowDriver:
             self.params.saw_sensor(frame.sysid, frame.compid)
         elif isinstance(msg, mav.ParamValue):
             self.counts["param_values"] += 1
-            self.params.on_param_value(msg)
+            self.params.on_param_value(msg, wall)
         elif frame.msgid in mav.IMAGE_MSG_IDS:
             self.counts["image_frames"] += 1
             self.counts["image_bytes"] += frame.size
@@ -297,6 +299,15 @@ class Px4FlowDriver:
                 ("clock wraps", self.clock.wraps), ("clock restarts", self.clock.restarts)]
         return rows + self.params.rows()
 
+    def _video_still_on(self) -> bool:
+        """Image frames keep coming although USB_SEND_VIDEO 0 was read back (a second
+        after it: the bytes already on their way are not held against it)."""
+        video = self.params.params.get(VIDEO_PARAM)
+        if video is None or video.state != CONFIRMED or video.wanted != 0.0:
+            return False
+        last, since = self.last_image_wall, video.confirmed_at
+        return last is not None and since is not None and last > since + IMAGE_GRACE_S
+
     def _summary(self, link, age, delta) -> tuple[int, str]:
         """Level and message: the first of these that holds."""
         min_q = self.flow.min_quality
@@ -313,9 +324,7 @@ class Px4FlowDriver:
             return ERROR, f"{stamped} flow frames but no velocity ({reasons})"
         if not self.params.confirmed:
             return WARN, "firmware parameters " + self.param_summary()
-        video = self.params.params.get(VIDEO_PARAM)
-        if video is not None and video.state == CONFIRMED and video.wanted == 0.0 \
-                and delta["image_frames"] > 0:
+        if self._video_still_on():
             return WARN, f"image stream still on ({delta['image_frames']} image frames)"
         if delta["frames_ok"] > 0 and delta["repeats"] > STUCK_SEQUENCE_SHARE * delta["frames_ok"]:
             return WARN, (f"sequence number not advancing ({delta['repeats']} of "

@@ -76,6 +76,7 @@ class ParamStatus:
     sets_sent: int = 0
     refusals: int = 0
     last_sent: float | None = None
+    confirmed_at: float | None = None      # when the wanted value was read back (s, monotonic)
 
     def describe(self) -> str:
         got = "no answer" if self.reported is None else f"reads {self.reported:g}"
@@ -143,14 +144,16 @@ class FirmwareConfigurator:
             p.sets_sent += 1
         return out
 
-    def on_param_value(self, msg: mav.ParamValue) -> None:
-        """A PARAM_VALUE from the sensor: the read-back of a parameter we want, or another."""
+    def on_param_value(self, msg: mav.ParamValue, now: float | None = None) -> None:
+        """A PARAM_VALUE from the sensor (at time ``now``, s): the read-back of a parameter we
+        want, or another."""
         p = self.params.get(msg.param_id)
         if p is None:
             return
         p.reported = float(msg.param_value)
         if as_float32(p.reported) == p.wanted:
-            p.state = CONFIRMED
+            if p.state != CONFIRMED:
+                p.state, p.confirmed_at = CONFIRMED, now
             return
         if p.state == WAITING:           # the answer to our PARAM_SET: not taken
             p.refusals += 1

@@ -89,7 +89,7 @@ class NodeSettings:
     texture_patches: tuple = ()
     device_faults: tuple = ()                   # DeviceFault, in the order given
     px4flow_noise_sigma_mps: float = PAPER_MEASUREMENT_SIGMA_MPS   # m/s, at full texture
-    px4flow_rate_hz: float = 100.0              # Hz, each sensor's rate at boot
+    px4flow_rate_hz: float = 10.0               # Hz, each sensor's BFLOW_RATE at boot
     # {optic name: value}; a name left out is 0 (an ideal sensor). The node does not know them.
     px4flow_scale_error: dict = field(default_factory=dict)     # e.g. 0.095: reads 9.5 % high
     px4flow_board_yaw_deg: dict = field(default_factory=dict)   # deg, board about its z axis
