@@ -63,6 +63,27 @@ reset_on_change: true
 # Output zero velocity while the line is detected at rest.
 gate_output_by_line_state: true
 
+# --- the line's starts and stops from the belt's displacement (line_motion_model.py): the scan
+# matcher's per-scan pose (~scan_pose_topic, default /scan_matcher/pose; "" = off) plus each
+# over-line sensor's integrated flow. A sequential test (GLR) at the newest scan detects the
+# known ramp and backdates its onset; the speed then follows the ramp, refitted to every scan,
+# until settled, then the filter takes over. Fully on the line, the relative flow cannot see a
+# start: without this, the estimate waits for the scan matcher's smoothed velocity (0.16 s late).
+motion_enabled: true
+# Noise of one displacement sample (scan pose, m); the flow integral's own random walk is added
+# from each flow's variance. The simulated scan matcher's is ~0.9 mm.
+motion_pose_sigma_m: 0.0012
+# Decision threshold, nats: no false start or stop in 4 x 60 s of synthetic rest and motion
+# (largest statistic 7.5), a start found 0.2-0.3 s after its onset (test/unit/test_line_motion_model.py).
+motion_threshold: 12.0
+# Defaults until a cycle is learned: the line's on-speed (m/s) and ramp time (start and stop, s).
+motion_on_speed_mps: 0.20
+motion_ramp_s: 1.0
+# The ramp's model is followed this long after its end before the filter takes over, s.
+motion_settle_s: 0.5
+# Sigma of the belt speed while the model is followed (the output covariance says the mode), m/s.
+motion_model_speed_sigma_mps: 0.01
+
 # --- geometry
 # On-line hysteresis band around the line's edge for the wheel contact points, m.
 wheel_hysteresis_m: 0.02

@@ -31,6 +31,15 @@ line is flagged ``stale`` (the controller then stops).
     ``~odom_topic`` carries the rectified odometry's twist (``/localization/odom``): that twist
     is computed from this node's output, and eq. 2b on it cannot see its own error. Empty with
     ground truth (simulation).
+    ``~scan_pose_topic`` (str, default ``/scan_matcher/pose``; empty: off): the scan matcher's
+    per-scan pose (geometry_msgs/PoseWithCovarianceStamped in map); with the integrated flow of
+    the sensors over the line it is the belt's displacement, on which a sequential test detects
+    the line's starts and stops at the newest scan and the speed follows the ramp
+    (sensing/line_motion_model.py). ``~motion_enabled`` (bool, true), ``~motion_pose_sigma_m``
+    (float, 0.0012, m), ``~motion_threshold`` (float, 12, nats), ``~motion_on_speed_mps``
+    (float, 0.20, m/s) and ``~motion_ramp_s`` (float, 1.0, s: the defaults until a cycle is
+    learned), ``~motion_settle_s`` (float, 0.5, s), ``~motion_model_speed_sigma_mps`` (float,
+    0.01, m/s): see config/surface_velocity_estimator.yaml.
     ``~velocity_timeout_s`` (float, default 0.4): a ``~velocity_topic`` sample is held for at
     most this long (the scan matcher's smoothed velocity is stamped about 0.16 s back), s.
     ``~base_frame`` (str, default ``base_footprint``): frame of the output and the twist.
@@ -84,6 +93,7 @@ line is flagged ``stale`` (the controller then stops).
     (only with the quality gate on).
     ``~odom_topic`` (nav_msgs/Odometry): robot pose in map, twist in ``~base_frame``.
     ``~velocity_topic`` (geometry_msgs/TwistWithCovarianceStamped, if set): robot twist.
+    ``~scan_pose_topic`` (geometry_msgs/PoseWithCovarianceStamped, if set): scan poses.
     ``~line_edges_topic`` (assembly_line_nav/LineEdges, if set): the estimated belt edges.
 
 :ROS Publishers:
@@ -104,7 +114,7 @@ import diagnostic_updater
 import numpy as np
 import rospy
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import TwistWithCovarianceStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 
 from assembly_line_nav.common.se2 import planar_covariance_3x3
@@ -160,13 +170,11 @@ class SurfaceVelocityEstimatorNode:
         self.updater = diagnostic_updater.Updater()
         self.updater.setHardwareID('surface_velocity_estimator')
         self.updater.add('line state', self._diag_line)
+        self.updater.add('line motion (scan poses)', self._diag_motion)
         for name in self.sensors:
             self.updater.add(f'sensor {name}', lambda stat, n=name: self._diag_sensor(stat, n))
         self.subs = [rospy.Subscriber(cfg.odom_topic, Odometry, self._on_odom,
-                                      queue_size=20)]
-        if cfg.velocity_topic:
-            self.subs.append(rospy.Subscriber(cfg.velocity_topic, TwistWithCovarianceStamped,
-                                              self._on_velocity, queue_size=20))
+                                      queue_size=20)] + self._robot_subscribers(cfg)
         if cfg.line_edges_topic:
             self.subs.append(rospy.Subscriber(cfg.line_edges_topic, LineEdges,
                                               self._on_line_edges, queue_size=1))
@@ -186,6 +194,17 @@ class SurfaceVelocityEstimatorNode:
                       f'{cfg.velocity_topic or cfg.odom_topic}, output at '
                       f'{cfg.rate_hz:g} Hz')
 
+    def _robot_subscribers(self, cfg):
+        """The separate velocity and the scan poses, those that are set."""
+        subs = []
+        if cfg.velocity_topic:
+            subs.append(rospy.Subscriber(cfg.velocity_topic, TwistWithCovarianceStamped,
+                                         self._on_velocity, queue_size=20))
+        if cfg.scan_pose_topic and cfg.estimator.motion.enabled:
+            subs.append(rospy.Subscriber(cfg.scan_pose_topic, PoseWithCovarianceStamped,
+                                         self._on_scan_pose, queue_size=20))
+        return subs
+
     # ------------------------------------------------------------------------- inputs
     def _on_opt_flow(self, msg, name):
         self._quality[name] = int(msg.quality)
@@ -204,6 +223,19 @@ class SurfaceVelocityEstimatorNode:
         quality = self._quality[name]
         with self._lock:
             self.core.add_measurement(name, msg.header.stamp.to_sec(), (v.x, v.y), cov, quality)
+
+    def _on_scan_pose(self, msg):
+        frame = msg.header.frame_id.lstrip('/')
+        if frame and frame != self.world.frame_id:
+            self._drop_robot_state(f'scan pose is in {frame!r}, expected '
+                                   f'{self.world.frame_id!r}: dropped')
+            return
+        p = msg.pose.pose
+        with self._lock:
+            ok = self.core.add_scan_pose(msg.header.stamp.to_sec(),
+                                         (p.position.x, p.position.y, yaw_of(p.orientation)))
+        if not ok:
+            self._drop_robot_state('non-finite scan pose dropped')
 
     def _on_line_edges(self, msg):
         try:
@@ -346,6 +378,28 @@ class SurfaceVelocityEstimatorNode:
         else:
             stat.summary(DiagnosticStatus.OK, 'line ' + ('moving' if est.line_state_moving
                                                         else 'at rest'))
+        return stat
+
+    def _diag_motion(self, stat):
+        with self._lock:
+            tracker, poses = self.core.tracker, self.core.scan_poses
+            ramp, learner = tracker.ramp, tracker.learner
+            values = (poses, len(tracker.belt.t), tracker.belt.gaps, tracker.detections,
+                      tracker.last_statistic, learner.on_speed, learner.start_ramp_s,
+                      learner.stop_ramp_s, learner.cycles)
+            mode = 'filter' if ramp is None else f'{ramp.kind} ramp from {ramp.t0:.3f} s'
+        names = ('scan poses', 'displacement samples', 'displacement gaps', 'detections',
+                 'test statistic (nats)', 'learned on-speed (m/s)', 'learned start ramp (s)',
+                 'learned stop ramp (s)', 'learned cycles')
+        for key, value in zip(names, values):
+            stat.add(key, f'{value:.4f}' if isinstance(value, float) else str(value))
+        stat.add('mode', mode)
+        if not self.cfg.scan_pose_topic or not self.cfg.estimator.motion.enabled:
+            stat.summary(DiagnosticStatus.OK, 'off')
+        elif poses == 0:
+            stat.summary(DiagnosticStatus.WARN, f'no scan pose on {self.cfg.scan_pose_topic}')
+        else:
+            stat.summary(DiagnosticStatus.OK, mode)
         return stat
 
     def _diag_sensor(self, stat, name):

@@ -13,6 +13,7 @@ import yaml
 from assembly_line_nav.common.line_world import World, WorldConfigError
 from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, GeometryError, parse_urdf
 from assembly_line_nav.ros.params import REQUIRED, ConfigError
+from assembly_line_nav.sensing.line_motion_model import LineMotionConfig
 from assembly_line_nav.sensing.surface_estimation import EstimatorConfig
 from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
 
@@ -22,6 +23,8 @@ from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
 #: (ground truth) is set by launch/surface_sensing_sim.launch.
 DEFAULT_ODOM_TOPIC = '/localization/odom'
 DEFAULT_VELOCITY_TOPIC = '/scan_matcher/velocity'
+#: The scan matcher's per-scan pose, for the line's starts and stops (line_motion_model).
+DEFAULT_SCAN_POSE_TOPIC = '/scan_matcher/pose'
 DEFAULT_BASE_FRAME = 'base_footprint'
 DEFAULT_PUBLISH_RATE_HZ = 50.0
 MAX_PUBLISH_RATE_HZ = 1000.0
@@ -51,6 +54,16 @@ ESTIMATOR_PARAMS = {
     'quality_weight_zero_below': (int, _QUALITY, ''),
     'quality_weight_full_at': (int, _QUALITY, ''),
 }
+#: ``~motion_<name>`` parameter -> LineMotionConfig field <name>, (type, checks, unit).
+MOTION_PARAMS = {
+    'enabled': (bool, {}, ''),
+    'pose_sigma_m': (float, _POSITIVE, 'm'),
+    'threshold': (float, _POSITIVE, 'nats'),
+    'on_speed_mps': (float, _POSITIVE, 'm/s'),
+    'ramp_s': (float, _POSITIVE, 's'),
+    'settle_s': (float, _NON_NEGATIVE, 's'),
+    'model_speed_sigma_mps': (float, _POSITIVE, 'm/s'),
+}
 #: SurfaceFilterConfig field -> (type, checks, unit).
 FILTER_PARAMS = {
     'process_sigma_mps': (float, _POSITIVE, 'm/s'),
@@ -72,6 +85,8 @@ class EstimatorNodeConfig:
     velocity_topic: str          # '' : eq. 2b on the odometry's own twist
     base_frame: str
     use_odom_covariance: bool
+    scan_pose_topic: str = DEFAULT_SCAN_POSE_TOPIC   # '' : no start/stop test on the belt's
+    #                                                  displacement
     line_edges_topic: str = ''   # '' : the map's line; else LineEdges (line_edge_estimator)
 
 
@@ -80,6 +95,14 @@ def _read_fields(params, table, dataclass_type):
     for name, (kind, checks, unit) in table.items():
         values[name] = params.get(name, getattr(dataclass_type, name), kind, unit=unit,
                                   **checks)
+    return values
+
+
+def _read_motion(params):
+    values = {}
+    for name, (kind, checks, unit) in MOTION_PARAMS.items():
+        values[name] = params.get(f'motion_{name}', getattr(LineMotionConfig, name), kind,
+                                  unit=unit, **checks)
     return values
 
 
@@ -144,6 +167,9 @@ def read_config(params, robot_description, lookup_frames=None):
     sensors = read_sensors(params)
     est_values = _read_fields(params, ESTIMATOR_PARAMS, EstimatorConfig)
     filter_values = _read_fields(params, FILTER_PARAMS, SurfaceFilterConfig)
+    motion_values = _read_motion(params)
+    scan_pose_topic = params.get('scan_pose_topic', DEFAULT_SCAN_POSE_TOPIC, str,
+                                 allow_empty=True)
     rate = params.get('publish_rate_hz', DEFAULT_PUBLISH_RATE_HZ, float, unit='Hz', low=0.0,
                       low_inclusive=False, high=MAX_PUBLISH_RATE_HZ)
     odom_topic = params.get('odom_topic', DEFAULT_ODOM_TOPIC, str)
@@ -154,6 +180,7 @@ def read_config(params, robot_description, lookup_frames=None):
     params.check_unknown()
     try:
         estimator = EstimatorConfig(filter=SurfaceFilterConfig(**filter_values),
+                                    motion=LineMotionConfig(**motion_values),
                                     velocity_from_odom=not velocity_topic, **est_values)
     except ValueError as exc:        # a combination the single checks cannot see
         raise ConfigError(_one_line(exc)) from None
@@ -163,4 +190,5 @@ def read_config(params, robot_description, lookup_frames=None):
         sensors=sensors,
         rate_hz=rate, odom_topic=odom_topic, velocity_topic=velocity_topic,
         base_frame=base_frame, use_odom_covariance=use_odom_covariance,
+        scan_pose_topic=scan_pose_topic,
         line_edges_topic=line_edges_topic)

@@ -85,6 +85,14 @@ class LineStateDetector:
             return True
         return False
 
+    def set_state(self, t, moving, direction=0):
+        """Impose the state another detector decided at t (s): the statistics restart from 0,
+        ``change_mean`` is left unset. ``direction`` is +1 / -1 when moving, else ignored."""
+        if moving and direction not in (1, -1):
+            raise ValueError(f'direction must be +1 or -1 when moving, got {direction!r}')
+        self._set(t, 'rest', moving=bool(moving), direction=direction if moving else 0)
+        self.change_mean = None
+
     def _accumulate(self, key, g, increment, z, r):
         sums = self._sums[key]
         g = g + increment

@@ -53,6 +53,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from assembly_line_nav.common.se2 import rotation_2d, wrap_angle
+from assembly_line_nav.sensing.line_motion_model import START, LineMotionConfig, RampTracker
 from assembly_line_nav.sensing.line_state import LineStateDetector
 from assembly_line_nav.sensing.surface_kalman import (
     PAPER_MEASUREMENT_SIGMA_MPS,
@@ -90,6 +91,7 @@ class EstimatorConfig:
     """Parameters of :class:`SurfaceVelocityEstimator` (SI units; see the node's docstring)."""
 
     filter: SurfaceFilterConfig = field(default_factory=SurfaceFilterConfig)
+    motion: LineMotionConfig = field(default_factory=LineMotionConfig)
     detect_speed_mps: float = 0.05
     detect_threshold: float = 16.0
     bidirectional: bool = True
@@ -370,6 +372,9 @@ class SurfaceVelocityEstimator:
         self._last_update_t = None
         self.updates = 0
         self.time_resets = 0         # resets because update's time jumped backwards
+        self.tracker = RampTracker(self.config.motion)
+        self._cusum_hold_until = -math.inf   # s, the detector is fed later stamps only
+        self.scan_poses = 0
 
     # ----------------------------------------------------------------------------- inputs
     def set_sensor_pose(self, name, rotation, position):
@@ -526,6 +531,8 @@ class SurfaceVelocityEstimator:
                                       else 0.9 * status.mean_interval_s + 0.1 * dt)
         status.last_stamp = t if status.last_stamp is None else max(status.last_stamp, t)
         status.last_quality = quality
+        if self.config.motion.enabled:
+            self._feed_flow(name, t, v_rel, cov, quality)
         if not self.config.velocity_from_odom and (not self._vel_t or t > self._vel_t[-1]):
             if len(self._deferred) >= MAX_DEFERRED:
                 dropped = self._deferred.pop(0)
@@ -534,6 +541,43 @@ class SurfaceVelocityEstimator:
             status.last_status = DEFERRED
             return DEFERRED
         return self._use_measurement(name, t, v_rel, cov, quality)
+
+    def _feed_flow(self, name, t, v_rel, cov, quality):
+        """The relative flow along the line in map, for the belt's displacement (no robot
+        velocity needed: it does not wait). Its variance is floored and down-weighted as in
+        :meth:`_reading_in_base`."""
+        cfg = self.config
+        mount = self._mounts.get(name)
+        pose = self._odom_state_at(t) if mount is not None else None
+        weight = quality_weight(quality, cfg.quality_weight_zero_below,
+                                cfg.quality_weight_full_at)
+        cov_sensor = reading_covariance(cov, cfg.default_measurement_sigma_mps)
+        if pose is None or weight <= 0.0 or cov_sensor is None:
+            return
+        # the line's direction in the sensor's frame: R_mount^T R(yaw)^T d
+        c, s = math.cos(self.line.yaw - pose[2]), math.sin(self.line.yaw - pose[2])
+        u = mount[0][:2, :2].T @ np.array([c, s])
+        along = float(u[0] * float(v_rel[0]) + u[1] * float(v_rel[1]))
+        var = max(float(u @ cov_sensor @ u), cfg.min_measurement_sigma_mps ** 2) / weight
+        if math.isfinite(along) and math.isfinite(t):
+            self.tracker.belt.add_flow(name, t, along, var)
+
+    def add_scan_pose(self, t, pose):
+        """The scan matcher's pose (x, y, yaw) in map at t, one per scan, for the belt's
+        displacement (line_motion_model). Returns False (keeping nothing) for non-finite input.
+        """
+        values = (float(t), *map(float, pose))
+        if not all(math.isfinite(v) for v in values):
+            return False
+        d = self.line.direction
+        positions = {}
+        for name, (_, sensor_xy) in self._mounts.items():
+            p = sensor_position_in_map(values[1:], sensor_xy)
+            if classify_over_line(self.line, p, self.config.sensor_margin_m) == OVER_LINE:
+                positions[name] = p[0] * float(d[0]) + p[1] * float(d[1])
+        self.tracker.belt.add_pose(values[0], positions)
+        self.scan_poses += 1
+        return True
 
     @staticmethod
     def _reject(status, reason):
@@ -610,8 +654,9 @@ class SurfaceVelocityEstimator:
             return self._reject(status, INCONSISTENT)
         self._pending.append((t, along, r_along))
         # the detector sees every measurement (the same evidence as the fused batch, but a
-        # change point to the measurement, not to the update period)
-        if self.detector.update(t, along, r_along):
+        # change point to the measurement, not to the update period), except those taken
+        # during a ramp the belt's displacement detected (their velocity lags it)
+        if t >= self._cusum_hold_until and self.detector.update(t, along, r_along):
             self._changed = True
         status.accepted += 1
         status.last_used_stamp = t
@@ -635,10 +680,17 @@ class SurfaceVelocityEstimator:
         self._last_update_t = t
         self._expire_deferred(t)
         raw, raw_var = self._step_filter(t)
+        self._step_motion(t)
         self.updates += 1
-        speed_var = self.filter.variance(t)
         moving = self.detector.moving
-        speed = self.filter.speed if (moving or not cfg.gate_output_by_line_state) else 0.0
+        ramp = self.tracker.ramp
+        if ramp is not None:
+            # following the detected ramp: its model, with the model's (larger) variance
+            line_speed = speed = ramp.speed(t)
+            speed_var = cfg.motion.model_speed_sigma_mps ** 2
+        else:
+            line_speed, speed_var = self.filter.speed, self.filter.variance(t)
+            speed = line_speed if (moving or not cfg.gate_output_by_line_state) else 0.0
         # measurements wait for the separate velocity: their age counts from its newest stamp
         # (whose own age robot_state_at bounds by velocity_timeout_s)
         ref_t = t if cfg.velocity_from_odom or not self._vel_t else min(t, self._vel_t[-1])
@@ -654,7 +706,7 @@ class SurfaceVelocityEstimator:
         return SurfaceEstimate(
             stamp=t, wheel_names=self.wheel_names, velocity=velocity, covariance=covariance,
             on_line=on_line, line_moving=on_line & moving, stale=stale,
-            line_state_moving=moving, line_speed=self.filter.speed, line_speed_var=speed_var,
+            line_state_moving=moving, line_speed=line_speed, line_speed_var=speed_var,
             raw_speed=raw, raw_speed_var=raw_var, line_direction=direction,
             odom_fresh=robot is not None, line_fresh=line_fresh, line_age_s=line_age)
 
@@ -685,8 +737,35 @@ class SurfaceVelocityEstimator:
             det = self.detector
             self.filter.reset(det.change_mean if det.moving and det.change_mean is not None
                               else 0.0)
+        if self._changed:
+            self.tracker.restart(self.detector.t_change)
         self._changed = False
         return z, r
+
+    def _step_motion(self, t):
+        """New samples of the belt's displacement: the start/stop test, or the refit of the
+        ramp being followed; a settled ramp hands over to the filter."""
+        if not self.config.motion.enabled:
+            return
+        tracker, det = self.tracker, self.detector
+        if tracker.belt.process(t):
+            if tracker.ramp is None:
+                ramp = tracker.test(det.moving, self.filter.speed if det.moving else 0.0)
+                if ramp is not None:
+                    toward = ramp.dv if ramp.kind == START else ramp.v_from
+                    det.set_state(t, True, 1 if toward >= 0 else -1)
+                    self._cusum_hold_until = math.inf
+            else:
+                tracker.refit()
+        ramp = tracker.ramp
+        if ramp is not None and ramp.settled(t, self.config.motion.settle_s):
+            ramp = tracker.finish()
+            self.filter.reset(ramp.v_to if ramp.kind == START else 0.0)
+            if ramp.kind == START:
+                det.set_state(t, True, 1 if ramp.v_to >= 0 else -1)
+            else:
+                det.set_state(t, False)
+            self._cusum_hold_until = t
 
     def _wheel_output(self, robot, speed, speed_var):
         """Per-wheel velocity (N, 2), covariance (N, 2, 2) and the line's direction in base
