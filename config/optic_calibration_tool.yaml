@@ -32,6 +32,9 @@ fit:
   min_lag_s: -0.2
   max_lag_s: 0.3
   lag_step_s: 0.005
+  # the lag searched again in windows of this length (a sensor clock filter still settling
+  # moves the stamps; a lag error on a turning robot biases the yaw), s; 0: one lag
+  lag_window_s: 8.0
   # outliers: residual above outlier_k robust sigmas, in outlier_rounds refits; refuse when
   # more than max_outlier_fraction of the samples are outliers
   outlier_k: 4.0

@@ -5,7 +5,7 @@
 # fits and writes the calibration. Format: experiments/README.md.
 experiment:
   description: "Calibration drive on static floor: 4 laps of a 1.2 m square, turning"
-  duration_s: 62.0                 # s sim; the node records 52 s (optic_calibration_sim.launch)
+  duration_s: 68.0                 # s sim; the node records 52 s (optic_calibration_sim.launch)
   evaluation: optic_calibration    # src/assembly_line_nav/evaluation/optic_calibration.py
   controllers: [compensated]
   # real time: px4flow_node stamps frames with their receive time

@@ -120,6 +120,24 @@ class TestFit(unittest.TestCase):
         a = oc.similarity_fit(r[good], m[good])
         self.assertGreater(abs(abs(a) / 1.095 - 1.0), 0.01)
 
+    def test_a_drifting_lag_is_followed_window_by_window(self):
+        # stamps that move by 0.1 s over the drive (a clock filter settling) while the robot
+        # turns one way first, then the other: one lag for the whole drive biases the yaw
+        t, v = drive(60.0, speedup=2.0)
+        v[:, 2] = 0.5 * np.sign(np.sin(2 * np.pi * t / 60.0))
+        error = oc.SensorCalibration(1.095, 93.0)
+        tm, m = sensor(t, v, error, period_s=0.02, lag_s=0.0, sigma=0.01)
+        drift = -0.12 + 0.1 * (tm - tm[0]) / (tm[-1] - tm[0])
+        tm = tm + drift
+        one = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN,
+                                  oc.CalibrationSettings(lag_window_s=0.0))
+        windowed = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN)
+        self.check(error, windowed, 0.005, 0.3)
+        self.assertLess(windowed.info['lag_min_s'], -0.09)
+        self.assertGreater(windowed.info['lag_max_s'], -0.05)
+        self.assertGreater(abs(oc.wrap_deg(one.calibration.yaw_deg - 93.0)),
+                           2 * abs(oc.wrap_deg(windowed.calibration.yaw_deg - 93.0)))
+
     def test_calibrate_all_sensors_and_the_file(self):
         t, v = drive()
         frames = {'a': (POSITION, DOWN), 'b': ((-0.4, -0.3), DOWN)}

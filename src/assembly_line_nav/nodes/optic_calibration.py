@@ -22,9 +22,10 @@ logs one line per refused sensor saying what to do and exits 1. A bad parameter 
   ``~output_file`` (str, required): where to write the calibration (YAML).
   ``~applied_calibration_file`` (str, ''): the calibration the px4flow_nodes applied while
   recording (their ``~calibration_file``; '' = none): the result is composed with it.
-  ``~fit/{min_lag_s -0.2, max_lag_s 0.3, lag_step_s 0.005, outlier_k 4.0, outlier_rounds 4,
-  max_outlier_fraction 0.2, min_samples 100, min_axis_rms_mps 0.05, min_yaw_rate_rms_radps
-  0.1, max_residual_ratio 0.5, min_scale 0.5, max_scale 2.0}``: the fit's knobs
+  ``~fit/{min_lag_s -0.2, max_lag_s 0.3, lag_step_s 0.005, lag_window_s 8.0, outlier_k 4.0,
+  outlier_rounds 4, max_outlier_fraction 0.2, min_samples 100, min_axis_rms_mps 0.05,
+  min_yaw_rate_rms_radps 0.1, max_residual_ratio 0.5, min_scale 0.5, max_scale 2.0}``: the
+  fit's knobs
   (sensing.optic_calibration.CalibrationSettings).
   ``~diagnostic_period_s`` (float, 1.0).
 :ROS Subscribers:
@@ -57,6 +58,7 @@ from assembly_line_nav.sensing.estimator_params import read_geometry, read_senso
 REFUSED_EXIT_STATUS = 1
 
 _FIT_FIELDS = (('min_lag_s', float), ('max_lag_s', float), ('lag_step_s', float),
+               ('lag_window_s', float),
                ('outlier_k', float), ('outlier_rounds', int), ('max_outlier_fraction', float),
                ('min_samples', int), ('min_axis_rms_mps', float),
                ('min_yaw_rate_rms_radps', float), ('max_residual_ratio', float),

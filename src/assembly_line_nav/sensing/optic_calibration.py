@@ -28,7 +28,9 @@ translation: zero flow at zero velocity). Around it:
   averaged over one median period of the sensor centred ``lag`` before the stamp, and ``lag``
   is searched in ``[min_lag_s, max_lag_s]`` for the least residual (a grid of 5 ``lag_step_s``,
   then ``lag_step_s`` around its best, refined by a parabola). A best lag at either end of the
-  range is refused (the true lag lies outside it).
+  range is refused (the true lag lies outside it). The lag is then searched again in each
+  ``lag_window_s`` of the drive (:func:`window_lags`): a clock filter still settling moves the
+  stamps, and on a turning robot a lag error turns the flow, i.e. biases the yaw.
 * **Outlier rejection**: refit without the samples whose residual exceeds ``outlier_k`` times
   the robust residual sigma (from the median residual norm), a few rounds; more than
   ``max_outlier_fraction`` rejected is refused.
@@ -59,6 +61,9 @@ import numpy as np
 
 #: The file's schema version (``version:``).
 FILE_VERSION = 1
+#: m/s, the least robust residual sigma of the outlier test (a near noiseless flow would
+#: otherwise make every sample an outlier; a PX4Flow's noise is centimetres per second)
+RESIDUAL_SIGMA_FLOOR_MPS = 0.002
 
 
 class CalibrationRefusedError(ValueError):
@@ -138,6 +143,7 @@ class CalibrationSettings:
     min_lag_s: float = -0.2
     max_lag_s: float = 0.3
     lag_step_s: float = 0.005
+    lag_window_s: float = 8.0
     outlier_k: float = 4.0
     outlier_rounds: int = 4
     max_outlier_fraction: float = 0.2
@@ -153,6 +159,7 @@ class CalibrationSettings:
             (self.min_lag_s < self.max_lag_s, 'min_lag_s must be < max_lag_s'),
             (0 < self.lag_step_s <= (self.max_lag_s - self.min_lag_s) / 10,
              'lag_step_s must be > 0 and at most a tenth of max_lag_s - min_lag_s'),
+            (self.lag_window_s >= 0, 'lag_window_s must be >= 0'),
             (self.outlier_k > 1, 'outlier_k must be > 1'),
             (self.outlier_rounds >= 0, 'outlier_rounds must be >= 0'),
             (0 <= self.max_outlier_fraction < 1, 'max_outlier_fraction must be in [0, 1)'),
@@ -259,7 +266,7 @@ def robust_fit(r: np.ndarray, m: np.ndarray, settings: CalibrationSettings):
     for _ in range(settings.outlier_rounds):
         e = np.hypot(*(m - _apply(a, r)).T)
         sigma = float(np.median(e[keep])) / math.sqrt(2.0 * math.log(2.0))
-        new_keep = e <= settings.outlier_k * max(sigma, 1e-9)
+        new_keep = e <= settings.outlier_k * max(sigma, RESIDUAL_SIGMA_FLOOR_MPS)
         if np.array_equal(new_keep, keep) or new_keep.sum() < 3:
             break
         keep = new_keep
@@ -366,13 +373,40 @@ def calibrate_sensor(name: str, t_meas, m, t_ref, v_base, position_xy, rotation_
     weak = check_excitation(name, r_ref[span], v_base[span, 2], settings)
     reference = WindowAverager(t_ref, r_ref)
     lag = _lag_search(t_meas, m, period, reference, settings)
-    return _finish_fit(name, t_meas, m, period, reference, lag, weak, settings, applied)
+    lags = window_lags(t_meas, m, period, reference, settings, lag)
+    return _finish_fit(name, t_meas, m, period, reference, lags, weak, settings, applied)
 
 
-def _finish_fit(name, t_meas, m, period, reference, lag, weak, settings, applied):
-    r = _aligned(t_meas, period, reference, lag)
+def window_lags(t_meas, m, period, reference, settings, lag):
+    """(N,) lag of each sample: searched again in each ``lag_window_s`` of the drive (the
+    sensor's clock filter may still be settling: px4flow_node's stamps moved by 90 ms over a
+    50 s drive), ``lag`` (the whole drive's) for a window with fewer than
+    ``min_samples / 4`` samples, a flow below ``min_axis_rms_mps`` or no clear best lag."""
+    lags = np.full(len(t_meas), lag)
+    if settings.lag_window_s <= 0:
+        return lags
+    index = np.floor((t_meas - t_meas[0]) / settings.lag_window_s).astype(int)
+    for k in np.unique(index):
+        sel = index == k
+        r = _aligned(t_meas[sel], period, reference, lag)
+        moving = np.sqrt(np.nanmean(np.sum(r ** 2, axis=1))) if sel.sum() else 0.0
+        if sel.sum() < settings.min_samples // 4 or not moving >= settings.min_axis_rms_mps:
+            continue
+        quick = dataclasses.replace(   # around the whole drive's lag: +-0.1 s
+            settings, min_samples=max(10, settings.min_samples // 4),
+            min_lag_s=max(settings.min_lag_s, lag - 0.1),
+            max_lag_s=min(settings.max_lag_s, lag + 0.1))
+        try:
+            lags[sel] = _lag_search(t_meas[sel], m[sel], period, reference, quick)
+        except CalibrationRefusedError:
+            pass                                   # keep the whole drive's lag
+    return lags
+
+
+def _finish_fit(name, t_meas, m, period, reference, lags, weak, settings, applied):
+    r = _aligned(t_meas, period, reference, lags)
     ok = np.isfinite(r[:, 0])
-    r, m = r[ok], m[ok]
+    r, m, lags = r[ok], m[ok], lags[ok]
     a, keep, rms = robust_fit(r, m, settings)
     rejected = 1.0 - keep.mean()
     if rejected > settings.max_outlier_fraction:
@@ -392,8 +426,10 @@ def _finish_fit(name, t_meas, m, period, reference, lag, weak, settings, applied
         raise CalibrationRefusedError(
             f'{name}: scale {whole.scale:.3f} outside [{settings.min_scale}, '
             f'{settings.max_scale}]: check ~focal_length_px and the mount height')
-    return SensorFit(name, whole, residual, lag, int(len(r)), int(keep.sum()), rms, signal,
-                     weak, {'period_s': period})
+    return SensorFit(name, whole, residual, float(np.median(lags)), int(len(r)),
+                     int(keep.sum()), rms, signal, weak,
+                     {'period_s': period, 'lag_min_s': float(lags.min()),
+                      'lag_max_s': float(lags.max())})
 
 
 def calibrate(measurements: dict, t_ref, v_base, frames: dict,
@@ -426,9 +462,12 @@ def calibration_yaml(fits: dict, header: str = '') -> str:
     for name, fit in fits.items():
         cal = fit.calibration
         lines.append(f'  {name}: {{scale: {cal.scale:.5f}, yaw_deg: {cal.yaw_deg:.3f}}}')
-    lines.append('fit:   # lag s, samples used / recorded, residual and flow RMS m/s')
+    lines.append('fit:   # lag s (median, range over the drive), samples used / recorded, '
+                 'residual and flow RMS m/s')
     for name, fit in fits.items():
-        lines.append(f'  {name}: {{lag_s: {fit.lag_s:.4f}, inliers: {fit.inliers}, '
+        lag_range = [round(fit.info.get(k, fit.lag_s), 4) for k in ('lag_min_s', 'lag_max_s')]
+        lines.append(f'  {name}: {{lag_s: {fit.lag_s:.4f}, lag_range_s: {lag_range}, '
+                     f'inliers: {fit.inliers}, '
                      f'samples: {fit.samples}, residual_rms_mps: {fit.residual_rms_mps:.4f}, '
                      f'flow_rms_mps: {fit.signal_rms_mps:.4f}, '
                      f'weak_axis_rms_mps: {fit.weak_axis_rms_mps:.4f}}}')
