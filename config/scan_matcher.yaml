@@ -81,8 +81,9 @@ map_update:                      # mapping mode only
   distance_m: 0.1
   angle_rad: 0.05
   period_s: 2.0
-  refresh_period_s: 0.5          # s, the matcher's view of the map (snapshots) rebuilt at most
-                                 # this often; every due update's rays go in at once
+  refresh_period_s: 0.0          # s, the matcher's view of the map (snapshots) rebuilt at most
+                                 # this often (0: after each batch of queued updates; every
+                                 # update's rays go in at once; 0.5 s stale failed matches)
 
 velocity_filter:                 # velocity_filter.VelocityFilter (Singer manoeuvre model)
   maneuver_accel_std: 0.5        # m/s^2, RMS body acceleration (the path follower's cap)

@@ -529,13 +529,14 @@ class MapUpdateJob:
 class MapUpdateGate:
     """When mapping, update the map after this much motion or time since the last update.
     The rays go into the log-odds at once; the snapshots the matcher reads (the expensive
-    part: probabilities, tables, free mask over the whole grid) are rebuilt at most every
-    ``refresh_period_s`` (the node's map worker)."""
+    part: probabilities, tables, free mask over the whole grid) are rebuilt after the queued
+    updates are in and at most every ``refresh_period_s`` (the node's map worker; 0: after
+    each batch of updates; a view 0.5 s stale made matches in a loop at 0.5 m/s fail)."""
 
     distance_m: float = 0.1
     angle_rad: float = 0.05
     period_s: float = 2.0
-    refresh_period_s: float = 0.5
+    refresh_period_s: float = 0.0
 
     def __post_init__(self):
         for name in ('distance_m', 'angle_rad', 'period_s', 'refresh_period_s'):

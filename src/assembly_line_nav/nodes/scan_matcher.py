@@ -42,8 +42,10 @@ written. Points over the moving line and points in known free space never reach 
   ``~start_after_s`` (s ROS time, 0): scans stamped earlier are dropped, as if the node had
   started then (experiments on start-up timing).
   ``~map_update/{distance_m, angle_rad, period_s}`` (0.1, 0.05, 2.0): mapping-mode gating;
-  ``~map_update/refresh_period_s`` (s, 0.5): the map worker puts each update's rays into the
-  log-odds at once and rebuilds the matcher's view of the map at most this often.
+  ``~map_update/refresh_period_s`` (s, 0): the map worker puts each update's rays into the
+  log-odds at once and rebuilds the matcher's view of the map once the queued updates are in,
+  at most this often (0: after every update, or every batch of them; a stale view costs
+  accuracy: 0.5 s gave failed matches in a loop at 0.5 m/s).
   ``~velocity_filter/{maneuver_accel_std (m/s^2), angular_maneuver_accel_std (rad/s^2),
   maneuver_time_s (s), smoothing_lag_s (s), gate_chi2, robust_chi2, max_rejections, max_gap_s
   (s), initial_velocity_std (m/s)}`` (0.5, 0.5, 0.6, 0.16, 25, 7.81, 5, 1.0, 0.3):
@@ -147,6 +149,9 @@ DIAGNOSTICS_TICKS = 10
 CPU_PARTS = ('projection', 'match', 'publish', 'scan_callback', 'map_inline', 'tf_callback',
              'diagnostics')
 MAP_CPU_PARTS = ('map_update', 'map_timer')
+#: s, the map worker rebuilds the matcher's view of the map at least this often while updates
+#: keep it busy.
+MAX_STALE_S = 1.0
 
 
 def transform_to_matrix(tf):
@@ -526,7 +531,8 @@ class ScanMatcherNode:
     # -- map (under self.map_lock) -----------------------------------------------------------------
     def map_worker(self):
         """Each job's rays into the log-odds as it comes; the snapshots the matcher reads
-        rebuilt at most every ``~map_update/refresh_period_s`` (and once the jobs pause)."""
+        rebuilt once the queued jobs are in (at least every MAX_STALE_S while they keep
+        coming), and at most every ``~map_update/refresh_period_s``."""
         period = self.cfg.map_update.refresh_period_s
         stale_since = None                   # monotonic s of the first update not refreshed
         while not rospy.is_shutdown():
@@ -543,7 +549,9 @@ class ScanMatcherNode:
                     self.map_updates += 1
                     self.map_dirty = True
                     stale_since = time.monotonic() if stale_since is None else stale_since
-                if stale_since is not None and time.monotonic() - stale_since >= period:
+                stale = None if stale_since is None else time.monotonic() - stale_since
+                if stale is not None and stale >= period and (self.map_jobs.empty()
+                                                              or stale >= MAX_STALE_S):
                     self.grid.refresh()
                     stale_since = None
                 elapsed = time.thread_time() - start
