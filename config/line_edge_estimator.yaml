@@ -17,7 +17,7 @@ publish_rate_hz: 10.0                   # Hz, processing and line_edges
 marker_period_s: 0.5                    # s, rviz markers (and at every new observation)
 
 # --- the edges' filters
-prior_sigma_m: 0.10          # m, how far off the map's edges may be (1 sigma)
+prior_sigma_m: 0.05          # m, how far off the map's edges may be (1 sigma): centimetres
 prior_slope_sigma: 0.005     # m/m, the map's edge yaw (1 sigma); 0: offsets only
 process_sigma_m: 0.0001      # m per sqrt(s), random walk of a fixed edge
 gate_sigma: 4.0              # Mahalanobis gate of an observation
@@ -33,7 +33,7 @@ detect_window_s: 0.5         # s, change points searched this far back
 
 # --- from a switch to an observation
 min_crossing_speed_mps: 0.03 # m/s, the sensor's lateral speed across the edge, at least
-max_edge_distance_m: 0.30    # m, an observation this far from both edges is not used
+max_edge_distance_m: 0.15    # m, an observation this far from both edges is not used (3 prior sigma)
 line_end_margin_m: 0.5       # m, nor one this close to the line's ends
 observation_floor_sigma_m: 0.003   # m, the sensor's footprint
 # s, a twist's stamp lags the end of the frame it integrates by this: px4flow_node stamps each

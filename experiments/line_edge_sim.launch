@@ -3,7 +3,7 @@
        (config/scenarios/line_edge.yaml includes it with launch_args extra_launch): line_sim
        simulates the true hall (its ~world), every node of the stack gets world_file, the copy
        whose line is 5 cm off, and line_edge_estimator learns the edges from the optic flow;
-       line_edge_recorder logs /line_edges. The
+       line_edge_recorder logs /line_edges, localization_recorder the poses. The
        scenario's surface_velocity_estimator: section sets line_edges_topic: /line_edges for the
        estimator to take its line from the estimate (left out: the wrong map, a baseline). -->
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall_line_off.yaml"
@@ -28,5 +28,8 @@
     <arg name="output" value="screen"/>
   </include>
   <node pkg="assembly_line_nav" type="line_edge_recorder" name="line_edge_recorder"
+        output="screen"/>
+  <!-- the localization's outputs beside it, to tell the pose's error from the edges' -->
+  <node pkg="assembly_line_nav" type="localization_recorder" name="localization_recorder"
         output="screen"/>
 </launch>

@@ -8,6 +8,7 @@ from assembly_line_nav.common.line_world import LineGeometry
 from assembly_line_nav.sensing.line_edge_estimation import (
     ACCEPTED,
     BELT,
+    FAR,
     FLOOR,
     GATED,
     LEFT,
@@ -148,11 +149,11 @@ def test_outlier_is_rejected_by_the_gate():
 
 
 def test_outlier_crossing_is_gated():
-    """A crossing of a belt that looks 20 cm off after the estimate has converged."""
+    """A crossing of a belt that looks 7 cm off after the estimate has converged."""
     est = make_estimator()
     end = crossing(est, true_line(), rng=np.random.default_rng(4))
     converged = est.estimate()[LEFT].offset
-    crossing(est, true_line(left_shift=0.25), t0=end + 1.0, y0=0.0, y1=2.0,
+    crossing(est, true_line(left_shift=0.12), t0=end + 1.0, y0=0.0, y1=2.0,
              rng=np.random.default_rng(5))
     outcomes = [o.outcome for o in est.history if o.edge == LEFT and o.t > end + 1.0]
     assert outcomes and all(o == GATED for o in outcomes)
@@ -166,7 +167,7 @@ def test_standing_still_while_the_line_starts_is_no_edge():
     rng = np.random.default_rng(0)
     for k in range(300):
         t = k / 100.0
-        est.add_pose(t, (0.0, 0.0, math.pi / 2))
+        est.add_pose(t, (0.0, 0.27, math.pi / 2))     # the front sensors near the left edge
         est.add_velocity(t, (0.0, 0.0, 0.0))
         speed = 0.0 if t < 1.5 else 0.1
         for name in MOUNTS:
@@ -174,7 +175,7 @@ def test_standing_still_while_the_line_starts_is_no_edge():
         est.process()
     assert sum(c.switches for c in est.counts.values()) >= 3
     assert est.estimate()[LEFT].observations == 0 and est.estimate()[RIGHT].observations == 0
-    assert est.unassigned[SLOW] >= 3
+    assert est.unassigned[SLOW] >= 2 and est.unassigned[SLOW] + est.unassigned[FAR] >= 3
     assert cfg.min_crossing_speed_mps > 0
 
 

@@ -24,11 +24,11 @@ map's (``~world_file``) with ``~prior_sigma_m``. Consumers (surface_velocity_est
     ``~publish_rate_hz`` (float, default 10): processing and ``line_edges`` rate, Hz.
     ``~marker_period_s`` (float, default 0.5): rviz markers every so often, s.
     The core's parameters (EdgeEstimatorConfig, config/line_edge_estimator.yaml): ``~prior_sigma_m``
-    (0.10 m), ``~prior_slope_sigma`` (0.005 m/m), ``~process_sigma_m`` (1e-4 m/sqrt(s)),
+    (0.05 m), ``~prior_slope_sigma`` (0.005 m/m), ``~process_sigma_m`` (1e-4 m/sqrt(s)),
     ``~gate_sigma`` (4), ``~min_line_speed_mps`` (0.05), ``~detect_threshold`` (16 nats),
     ``~default_flow_sigma_mps`` (0.03), ``~min_flow_sigma_mps`` (0.01), ``~max_sample_gap_s``
     (0.05), ``~min_state_samples`` (8), ``~detect_window_s`` (0.5), ``~min_crossing_speed_mps``
-    (0.03), ``~max_edge_distance_m`` (0.3), ``~line_end_margin_m`` (0.5),
+    (0.03), ``~max_edge_distance_m`` (0.15), ``~line_end_margin_m`` (0.5),
     ``~observation_floor_sigma_m`` (0.003), ``~flow_delay_s`` (0), ``~state_timeout_s``
     (0.5), ``~default_pose_sigma_m`` (0.01), ``~default_yaw_sigma_rad`` (0.005),
     ``~rest_sigma_mps`` (0.02).

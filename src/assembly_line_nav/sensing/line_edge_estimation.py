@@ -67,7 +67,7 @@ MAX_PENDING = 400                   # flow samples per sensor waiting for the ro
 class EdgeEstimatorConfig:
     """Parameters of :class:`LineEdgeEstimator` (SI units; see the node's docstring)."""
 
-    prior_sigma_m: float = 0.10           # m, the map's edge offsets are this uncertain
+    prior_sigma_m: float = 0.05           # m, the map's edge offsets are this uncertain
     prior_slope_sigma: float = 0.005      # m/m (rad), the map's edge yaw; 0: offset only
     process_sigma_m: float = 1e-4         # m per sqrt(s), random walk of a fixed edge
     gate_sigma: float = 4.0               # Mahalanobis gate of an observation
@@ -79,7 +79,7 @@ class EdgeEstimatorConfig:
     min_state_samples: int = 8            # samples of one level before a switch can follow
     detect_window_s: float = 0.5          # candidate change points searched this far back
     min_crossing_speed_mps: float = 0.03  # the sensor's lateral speed at a switch, at least
-    max_edge_distance_m: float = 0.30     # an observation this far from both edges: FAR
+    max_edge_distance_m: float = 0.15     # an observation this far from both edges: FAR
     line_end_margin_m: float = 0.5        # no observation this close to the line's ends
     observation_floor_sigma_m: float = 0.003  # the sensor's footprint on the floor
     flow_delay_s: float = 0.0             # s, a flow's stamp lags the end of its frame by this
