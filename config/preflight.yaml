@@ -6,14 +6,21 @@ topics:                            # [topic, minimum rate Hz]
   - [/joint_states, 40.0]                 # 50 Hz (cob's driver)
   - [/base_laser_front/scan, 20.0]        # 25 Hz (S300)
   - [/base_laser_rear/scan, 20.0]
-  - [/optic_fl/twist, 50.0]               # about 100 Hz (PX4Flow, quality-gated)
-  - [/optic_bl/twist, 50.0]
-  - [/optic_br/twist, 50.0]
-  - [/optic_fr/twist, 50.0]
   - [/scan_matcher/pose, 20.0]            # one per pair of scans
   - [/scan_matcher/velocity, 20.0]
   - [/localization/odom, 40.0]            # at the odometry's rate
   - [/base/surface_velocity, 40.0]        # 50 Hz (surface_velocity_estimator)
+# PX4Flows [px4flow_node, its twist topic]: every firmware parameter the node sets
+# (config/px4flow.yaml firmware_params) read back as set, from its /diagnostics; and the twist
+# rate against the rate it configured (its "configured rate (Hz)", BFLOW_RATE), not a fixed
+# number: the firmware sends on the first camera frame more than 1/BFLOW_RATE after its last
+# message, so the rate is at most BFLOW_RATE (110 -> 100 Hz at 400 frames/s); quality-gated.
+px4flow_sensors:
+  - [/optic_fl/px4flow, /optic_fl/twist]
+  - [/optic_bl/px4flow, /optic_bl/twist]
+  - [/optic_br/px4flow, /optic_br/twist]
+  - [/optic_fr/px4flow, /optic_fr/twist]
+px4flow_rate_ratio: [0.8, 1.05]    # measured / configured rate
 frames:                            # [parent, child]: tf must resolve each
   - [base_footprint, optic_fl]
   - [base_footprint, optic_bl]

@@ -52,3 +52,84 @@ class TestPreflight(unittest.TestCase):
 
 if __name__ == '__main__':
     unittest.main()
+
+
+class _KV:
+    def __init__(self, key, value):
+        self.key, self.value = key, value
+
+
+class _Status:
+    def __init__(self, name, values):
+        self.name = name
+        self.values = [_KV(k, str(v)) for k, v in values]
+
+
+def _driver_values(confirm=True):
+    """A px4flow_node's /diagnostics values, made by its own core (so the keys are its)."""
+    from assembly_line_nav.sensing import mavlink_flow as mav
+    from assembly_line_nav.sensing.optical_flow_velocity import FlowVelocityConfig
+    from assembly_line_nav.sensing.px4flow_driver import Px4FlowDriver
+
+    class Link:
+        connected, opens, disconnects, open_failures, silence_reopens = True, 1, 0, 0, 0
+        last_error = ''
+
+    driver = Px4FlowDriver(FlowVelocityConfig(mount_height_m=0.2),
+                           firmware_params={'BFLOW_RATE': 110.0, 'USB_SEND_VIDEO': 0.0})
+    driver.params.saw_sensor(81, 50)
+    driver.params.outgoing(0.0)
+    if confirm:
+        for name, value in (('BFLOW_RATE', 110.0), ('USB_SEND_VIDEO', 0.0)):
+            driver.params.on_param_value(mav.ParamValue(name, value, 9, 46, 0), 0.5)
+    return driver.status(1.0, 1.0, Link)[2]
+
+
+class TestPreflightPx4Flow(unittest.TestCase):
+    def setUp(self):
+        from assembly_line_nav.ros.preflight import parse_px4flow_checks
+        self.check = parse_px4flow_checks([['/optic_fl/px4flow', '/optic_fl/twist']],
+                                          [0.8, 1.05])[0]
+
+    def results(self, values, rate_hz, window_s=3.0):
+        from assembly_line_nav.ros.preflight import px4flow_results
+        arrivals = [k / rate_hz for k in range(int(rate_hz * window_s))]
+        return px4flow_results(self.check, values, arrivals, window_s)
+
+    def test_params_read_back_and_the_rate_against_the_configured_one(self):
+        from assembly_line_nav.ros.preflight import px4flow_status_values
+        status = _Status('optic_fl/px4flow: PX4Flow optic_fl', _driver_values())
+        other = _Status('optic_bl/px4flow: PX4Flow optic_bl', [('x', 1)])
+        values = px4flow_status_values([other, status], [self.check])['/optic_fl/px4flow']
+        results = self.results(values, 100.0)
+        self.assertTrue(all(r.ok for r in results), report(results))
+        names = [r.name for r in results]
+        self.assertIn('px4flow optic_fl BFLOW_RATE', names)
+        self.assertIn('px4flow optic_fl USB_SEND_VIDEO', names)
+        rate = results[-1]
+        self.assertEqual((rate.expected, rate.measured), ('88-116 Hz', '100.0 Hz'))
+        # a sensor left at the firmware's 10 Hz fails against the configured 110
+        self.assertFalse(self.results(values, 9.76)[-1].ok)
+
+    def test_unconfirmed_parameters_and_no_diagnostics_fail(self):
+        results = self.results(dict(_driver_values(confirm=False)), 100.0)
+        failed = [r for r in results if not r.ok]
+        self.assertEqual(len(failed), 2, report(results))
+        self.assertTrue(all(r.measured.startswith('waiting, no answer') for r in failed))
+        results = self.results(None, 100.0)
+        self.assertEqual([r.ok for r in results], [False, False])
+        self.assertEqual(results[0].measured, 'no diagnostics')
+
+    def test_a_node_that_sets_nothing_is_judged_at_the_boot_rate(self):
+        from assembly_line_nav.ros.preflight import configured_rate_hz
+        values = {'firmware params': 'none wanted', 'configured rate (Hz)': 'not set'}
+        self.assertEqual(configured_rate_hz(values), 10.0)
+        results = self.results(values, 9.76)
+        self.assertTrue(all(r.ok for r in results), report(results))
+
+    def test_bad_configuration(self):
+        from assembly_line_nav.ros.preflight import parse_px4flow_checks
+        for entries, ratio in (([['optic_fl/px4flow', '/t']], [0.8, 1.0]),
+                               ([['/n']], [0.8, 1.0]), ([], [1.0, 0.8]), ([], [0.8])):
+            with self.assertRaises(PreflightConfigError):
+                parse_px4flow_checks(entries, ratio)

@@ -19,10 +19,20 @@ before the first goal: ``roslaunch assembly_line_nav preflight.launch``.
     ``running`` must run and none of ``not_running`` (cob's twist_controller, issue 11).
     ``~single_parent_frames`` (list of str, default []): each must have exactly one tf parent
     over the window (/tf and /tf_static), e.g. base_footprint (not odom and odom_combined).
+    ``~px4flow_sensors`` (list of [node, twist_topic], default []): for each px4flow_node,
+    from its last ``/diagnostics`` status: every firmware parameter it sets must be read back
+    as set (``param NAME`` confirmed), and its twist topic must arrive at the rate it
+    configured (``configured rate (Hz)``, BFLOW_RATE; the firmware's 10 Hz if it sets none)
+    times ``~px4flow_rate_ratio``.
+    ``~px4flow_rate_ratio`` ([low, high], default [0.8, 1.05]): the measured twist rate over
+    the configured rate must lie in it (the firmware sends on the first camera frame after
+    1/BFLOW_RATE: BFLOW_RATE 110 gives 100 Hz at 400 frames/s).
 
 :ROS Subscribers:
-    every ``~topics`` topic (rospy.AnyMsg: counted, not deserialised);
-    ``~joint_states_topic`` (sensor_msgs/JointState); ``/tf``, ``/tf_static``.
+    every ``~topics`` topic and every ``~px4flow_sensors`` twist topic (rospy.AnyMsg:
+    counted, not deserialised); ``~joint_states_topic`` (sensor_msgs/JointState); ``/tf``,
+    ``/tf_static``; ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) with
+    ``~px4flow_sensors``.
 :ROS Service clients:
     ``<~controllers/namespace>/controller_manager/list_controllers``.
 """
@@ -32,6 +42,7 @@ import time
 
 import rospy
 import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
@@ -47,8 +58,11 @@ from assembly_line_nav.ros.preflight import (
     joints_result,
     parse_controller_check,
     parse_frame_checks,
+    parse_px4flow_checks,
     parse_single_parent_frames,
     parse_topic_checks,
+    px4flow_results,
+    px4flow_status_values,
     rate_result,
     report,
     single_parent_result,
@@ -57,10 +71,12 @@ from assembly_line_nav.ros.preflight import (
 
 class PreflightConfig(tuple):
     """(duration s, topic checks, frame checks, joint-states topic, joint names), and the
-    ``controllers`` check (or None) and the ``single_parent`` frames as attributes."""
+    ``controllers`` check (or None), the ``single_parent`` frames and the ``px4flow`` checks
+    as attributes."""
 
     controllers = None
     single_parent = ()
+    px4flow = ()
 
 
 def read_config(params, urdf):
@@ -72,6 +88,8 @@ def read_config(params, urdf):
     frames = parse_frame_checks(params.get('frames', [], list))
     controllers = parse_controller_check(params)
     single_parent = parse_single_parent_frames(params.get('single_parent_frames', [], list))
+    px4flow = parse_px4flow_checks(params.get('px4flow_sensors', [], list),
+                                   params.get('px4flow_rate_ratio', [0.8, 1.05], list))
     params.check_unknown()
     joints = []
     if joints_topic:
@@ -82,6 +100,7 @@ def read_config(params, urdf):
         joints = list(geometry.steer_joints) + list(geometry.drive_joints)
     config = PreflightConfig((duration, topics, frames, joints_topic, joints))
     config.controllers, config.single_parent = controllers, single_parent
+    config.px4flow = tuple(px4flow)
     return config
 
 
@@ -118,6 +137,31 @@ def frame_results(buffer, frames):
     return results
 
 
+class Px4FlowWatch:
+    """The px4flow_nodes' last /diagnostics values and their twist arrivals (thread-safe)."""
+
+    def __init__(self, checks, lock):
+        self.checks = checks
+        self.lock = lock
+        self.values = {}
+        self.arrivals = {c.topic: [] for c in checks}
+        self.subs = []
+        if checks:
+            self.subs.append(rospy.Subscriber('/diagnostics', DiagnosticArray, self.on_diag,
+                                              queue_size=50))
+
+    def on_diag(self, msg):
+        found = px4flow_status_values(msg.status, self.checks)
+        with self.lock:
+            self.values.update(found)
+
+    def results(self, window_s):
+        with self.lock:
+            return [r for c in self.checks for r in
+                    px4flow_results(c, self.values.get(c.node), self.arrivals[c.topic],
+                                    window_s)]
+
+
 @node_main
 def main():
     rospy.init_node('preflight')
@@ -127,7 +171,9 @@ def main():
         exit_on_config_error(exc)
     duration, topics, frames, joints_topic, joints = config
     lock = threading.Lock()
+    px4flow = Px4FlowWatch(config.px4flow, lock)
     arrivals = {c.topic: [] for c in topics}
+    arrivals.update(px4flow.arrivals)      # the same lists: px4flow's twists are counted here
     names = {'seen': None}
     listening = threading.Event()
 
@@ -141,7 +187,7 @@ def main():
     # one subscriber per topic (rospy shares a topic's connection between a node's
     # subscribers, so an AnyMsg one would leave the JointState one raw bytes): the joint
     # states typed, the others counted without deserialising
-    wanted = {c.topic for c in topics} | ({joints_topic} if joints_topic else set())
+    wanted = set(arrivals) | ({joints_topic} if joints_topic else set())
     subs = [rospy.Subscriber(t, JointState if t == joints_topic else rospy.AnyMsg, on_msg,
                              callback_args=t, queue_size=200) for t in sorted(wanted)]
     parents = {f: set() for f in config.single_parent}
@@ -169,7 +215,8 @@ def main():
     with lock:
         seen = {f: set(p) for f, p in parents.items()}
     results += cob_results(config, seen)
-    for s in subs:
+    results += px4flow.results(duration)
+    for s in subs + px4flow.subs:
         s.unregister()
     print(report(results), flush=True)
     sys.exit(0 if all(r.ok for r in results) else 1)

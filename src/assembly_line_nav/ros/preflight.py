@@ -169,3 +169,104 @@ def single_parent_result(frame, parents):
     parents = sorted(parents)
     measured = 'no parent seen' if not parents else ', '.join(parents)
     return CheckResult(f'tf parents of {frame}', 'exactly one', measured[:28], len(parents) == 1)
+
+
+# ---- PX4Flow sensors (issue 11): the parameters read back and the rate the node set --------
+#: The firmware's BFLOW_RATE at boot: what a sensor sends when nobody set another rate.
+PX4FLOW_BOOT_RATE_HZ = 10.0
+
+
+@dataclass(frozen=True)
+class Px4FlowCheck:
+    """A px4flow_node (``node``, e.g. ``/optic_fl/px4flow``) and the twist topic it publishes:
+    its firmware parameters must be read back as set, and ``topic`` must arrive at the rate the
+    node configured, within ``rate_ratio`` = (low, high) of it."""
+
+    node: str
+    topic: str
+    rate_ratio: tuple = (0.8, 1.05)
+
+    @property
+    def status_prefix(self):
+        """The start of the node's status names on /diagnostics (``optic_fl/px4flow: ``)."""
+        return self.node.strip('/') + ': '
+
+
+def parse_px4flow_checks(entries, rate_ratio):
+    """``~px4flow_sensors`` ([[node, twist topic], ...]) and ``~px4flow_rate_ratio``
+    ([low, high]: measured / configured rate) to :class:`Px4FlowCheck`."""
+    ok = (isinstance(rate_ratio, (list, tuple)) and len(rate_ratio) == 2
+          and all(isinstance(r, (int, float)) and not isinstance(r, bool) and math.isfinite(r)
+                  for r in rate_ratio) and 0 < rate_ratio[0] < rate_ratio[1])
+    if not ok:
+        raise PreflightConfigError(f'~px4flow_rate_ratio is [low, high] with 0 < low < high, '
+                                   f'got {rate_ratio!r}')
+    out = []
+    for entry in entries or []:
+        ok = (isinstance(entry, (list, tuple)) and len(entry) == 2
+              and all(isinstance(e, str) and e.startswith('/') for e in entry))
+        if not ok:
+            raise PreflightConfigError(f'~px4flow_sensors entries are [/node, /twist_topic] '
+                                       f'(absolute names), got {entry!r}')
+        out.append(Px4FlowCheck(entry[0], entry[1], (float(rate_ratio[0]),
+                                                      float(rate_ratio[1]))))
+    return out
+
+
+def px4flow_status_values(msg_status, checks):
+    """{node: {key: value}} of the px4flow_node statuses in one DiagnosticArray's ``status``
+    list (objects with ``name`` and ``values`` of ``key``/``value``)."""
+    out = {}
+    for status in msg_status:
+        for check in checks:
+            if status.name.startswith(check.status_prefix):
+                out[check.node] = {kv.key: kv.value for kv in status.values}
+    return out
+
+
+def configured_rate_hz(values):
+    """The BFLOW_RATE a px4flow_node set (its ``configured rate (Hz)``), or the firmware's
+    boot rate when it sets none; None when the value cannot be read."""
+    text = values.get('configured rate (Hz)')
+    if text is None:
+        return None
+    if text == 'not set':
+        return PX4FLOW_BOOT_RATE_HZ
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def px4flow_results(check, values, arrivals, window_s):
+    """Judge one sensor: each ``param NAME`` confirmed (the value read back is the one set)
+    and the twist rate over the window within ``rate_ratio`` of the configured rate.
+    ``values``: its last /diagnostics key/values (None: none seen)."""
+    name = check.node.strip('/').split('/')[0]
+    if values is None:
+        return [CheckResult(f'px4flow {name} params', 'read back', 'no diagnostics', False),
+                CheckResult(f'px4flow {name} rate', 'configured', 'no diagnostics', False)]
+    out = []
+    params = sorted(k for k in values if k.startswith('param '))
+    if not params:
+        out.append(CheckResult(f'px4flow {name} params', 'read back',
+                               values.get('firmware params', 'none reported')[:28],
+                               values.get('firmware params') == 'none wanted'))
+    for key in params:
+        text = str(values[key])
+        wanted = text.split('want ', 1)[-1].split(',', 1)[0] if 'want ' in text else '?'
+        state = text.split(':', 1)[0]
+        got = text.split(', ', 1)[-1].split(' (', 1)[0] if ', ' in text else text
+        out.append(CheckResult(f'px4flow {name} {key[6:]}', f'reads {wanted}',
+                               f'{state}, {got}'[:28], state == 'confirmed'))
+    rate = configured_rate_hz(values)
+    low, high = check.rate_ratio
+    measured = len(arrivals) / window_s
+    if rate is None:
+        out.append(CheckResult(f'px4flow {name} rate', 'configured', 'no configured rate',
+                               False))
+    else:
+        out.append(CheckResult(f'px4flow {name} rate {check.topic}',
+                               f'{low * rate:.0f}-{high * rate:.0f} Hz', f'{measured:.1f} Hz',
+                               low * rate <= measured <= high * rate))
+    return out

@@ -61,7 +61,7 @@ INT16_MAX = 32767
 STUCK_SEQUENCE_SHARE = 0.5
 COUNT_KEYS = ("flow_frames", "published", "low_quality", "no_period", "bad_period",
               "non_finite", "unstamped", "heartbeats", "bridged", "duplicates", "image_frames",
-              "image_bytes", "param_values", "sensor_reboots")
+              "image_bytes", "parameter_values", "sensor_reboots")
 #: OPTICAL_FLOW frames in a row without an OPTICAL_FLOW_RAD after which the sensor is taken to
 #: send OPTICAL_FLOW only.
 RAD_LOST_AFTER = 3
@@ -167,7 +167,7 @@ class Px4FlowDriver:
             self.counts["heartbeats"] += 1
             self.params.saw_sensor(frame.sysid, frame.compid)
         elif isinstance(msg, mav.ParamValue):
-            self.counts["param_values"] += 1
+            self.counts["parameter_values"] += 1
             self.params.on_param_value(msg, wall)
         elif frame.msgid in mav.IMAGE_MSG_IDS:
             self.counts["image_frames"] += 1
