@@ -10,6 +10,10 @@ tf_timeout_s: 0.05               # s, wait for map <- base_footprint at a scan's
 footprint_margin_m: 0.05         # m, growth of the body planform (the robot's own points)
 range_min_m: 0.05                # m
 marker_period_s: 0.2             # s, rviz markers (cars/markers) at most this often
+line_velocity_topic: ''          # the belt's velocity (a car rides it): on board the estimator's
+                                 # /surface_velocity_estimator/line_velocity; '' = not used
+line_velocity_type: twist_with_covariance   # or twist_stamped (/ground_truth/line_velocity)
+line_velocity_std_mps: 0.01      # m/s, its sigma (the floor of the message's covariance)
 
 fit:                             # perception.car_fitting.FitConfig: one scan's car fits
   line_margin_m: 0.05            # m, points within the line grown by this are car points
@@ -45,3 +49,4 @@ track:                           # perception.car_tracking.TrackConfig
   size_gain: 0.1                 # smoothing gain of the size estimate per observation
   extent_margin_m: 0.03          # m, an extent this far over the size pushes it up
   max_tracks: 32
+  line_speed_timeout_s: 0.3      # s, an older belt speed is not used

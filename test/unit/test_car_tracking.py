@@ -200,3 +200,23 @@ def test_two_cars_two_tracks():
     est = tracker.estimates()
     assert len(est) == 2
     assert len({e.track_id for e in est}) == 2
+
+
+def test_belt_speed_measures_the_velocity_along_the_line():
+    tracker = CarTracker(0.0, TrackConfig())
+    rng = np.random.default_rng(2)
+    speed, x, errs = 0.0, 0.0, []
+    for k in range(200):
+        t = k * 0.04
+        speed = min(0.2, 0.2 * t) if t < 5.0 else max(0.0, 0.2 - 0.2 * (t - 5.0))
+        origin = (x + 1.3, 1.8)
+        pts, idx, ranges = scan(origin, -math.pi / 2, [(np.array([x, 0.0]), (3.0, 0.8), 0.0)],
+                                rng=rng)
+        tracker.set_line_speed(t, speed, 0.005 ** 2)
+        tracker.update(t, observe_cars(pts, idx, ranges, origin, LINE, tracker.size_near, t,
+                                       CFG))
+        est = tracker.estimates()
+        if est and t > 0.5:
+            errs.append(abs(est[0].velocity[0] - speed))
+        x += speed * 0.04
+    assert max(errs) < 0.02           # ramps included (a constant-velocity filter lags them)

@@ -16,13 +16,19 @@ published, every track predicted to that stamp.
   ``~footprint_margin_m`` (m, 0.05): growth of the body planform for the self filter.
   ``~range_min_m`` (m, 0.05): readings below max(this, range_min) are dropped.
   ``~marker_period_s`` (s, 0.2): rviz markers at most this often.
+  ``~line_velocity_topic`` (str, ``''``): the belt's velocity (in map); a car rides the belt,
+  so each track update also measures its velocity along the line with it. On board the
+  surface velocity estimator's ``line_velocity`` (TwistWithCovarianceStamped), in simulation
+  with ideal sensing ``/ground_truth/line_velocity`` (TwistStamped); '' = not used.
+  ``~line_velocity_type`` (``twist_with_covariance`` or ``twist_stamped``).
+  ``~line_velocity_std_mps`` (m/s, 0.01): its sigma (the floor of a covariance given).
   ``~fit/*``: perception.car_fitting.FitConfig (m, rad, counts; angles here in degrees:
   ``coarse_step_deg`` 2.0, ``fine_step_deg`` 0.1).
   ``~track/*``: perception.car_tracking.TrackConfig (``nominal_size_m`` [length, width]).
   Read through ros.params.ParamReader: an unknown name, a wrong type or value stops the node
   at start-up with one line naming it (exit status 2).
 :ROS Subscribers:
-  ``~scan_topics`` (sensor_msgs/LaserScan); /tf, /tf_static.
+  ``~scan_topics`` (sensor_msgs/LaserScan); /tf, /tf_static; ``~line_velocity_topic``.
 :ROS Publishers:
   ``cars`` (assembly_line_nav/Cars, map), ``cars/markers`` (visualization_msgs/MarkerArray:
   a box and an id text per car), ``/diagnostics``.
@@ -38,6 +44,7 @@ import numpy as np
 import rospy
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
 from rospy.numpy_msg import numpy_msg
 from sensor_msgs.msg import LaserScan
 from visualization_msgs.msg import Marker, MarkerArray
@@ -79,8 +86,12 @@ TRACK_FIELDS = {
     'accel_across_std': (float, _POS), 'yaw_accel_std': (float, _POS),
     'across_velocity_std_mps': (float, _POS), 'initial_velocity_std_mps': (float, _POS),
     'size_gain': (float, {'low': 0.0, 'high': 1.0}), 'extent_margin_m': (float, {'low': 0.0}),
-    'max_tracks': (int, {'low': 1}),
+    'max_tracks': (int, {'low': 1}), 'line_speed_timeout_s': (float, _POS),
 }
+
+
+LINE_VELOCITY_TYPES = {'twist_with_covariance': TwistWithCovarianceStamped,
+                       'twist_stamped': TwistStamped}
 
 
 def _read_group(params, group, fields, defaults):
@@ -123,6 +134,10 @@ def read_config(params):
         footprint_margin_m=params.get('footprint_margin_m', 0.05, float, low=0.0, unit='m'),
         range_min_m=params.get('range_min_m', 0.05, float, low=0.0, unit='m'),
         marker_period_s=params.get('marker_period_s', 0.2, float, **_POS),
+        line_velocity_topic=params.get('line_velocity_topic', '', str, allow_empty=True),
+        line_velocity_type=params.get('line_velocity_type', 'twist_with_covariance', str,
+                                      choices=tuple(LINE_VELOCITY_TYPES)),
+        line_velocity_std_mps=params.get('line_velocity_std_mps', 0.01, float, **_POS),
         fit=read_fit(params), track=read_track(params))
     if not cfg['scan_topics'] or not all(isinstance(t, str) and t for t in cfg['scan_topics']):
         raise ConfigError(f'~scan_topics must be a non-empty list of topic names, got '
@@ -190,6 +205,10 @@ class CarTrackerNode:
         self.pub_cars = rospy.Publisher('cars', Cars, queue_size=5)
         self.pub_markers = rospy.Publisher('cars/markers', MarkerArray, queue_size=1)
         self.pub_diag = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=5)
+        if cfg['line_velocity_topic']:
+            rospy.Subscriber(cfg['line_velocity_topic'],
+                             LINE_VELOCITY_TYPES[cfg['line_velocity_type']],
+                             self.on_line_velocity, queue_size=1)
         for k, topic in enumerate(cfg['scan_topics']):
             rospy.Subscriber(topic, numpy_msg(LaserScan), self.on_scan, callback_args=k,
                              queue_size=1, buff_size=2 ** 20, tcp_nodelay=True)
@@ -200,6 +219,17 @@ class CarTrackerNode:
                                                  rospy.Duration(1.0))
             self.mounts[frame] = transform_to_matrix(tf)
         return self.mounts[frame]
+
+    def on_line_velocity(self, msg):
+        twist = getattr(msg.twist, 'twist', msg.twist)
+        d = self.line.direction
+        speed = twist.linear.x * d[0] + twist.linear.y * d[1]
+        var = self.cfg['line_velocity_std_mps'] ** 2
+        if hasattr(msg.twist, 'covariance'):
+            c = msg.twist.covariance
+            var = max(var, d[0] * d[0] * c[0] + 2 * d[0] * d[1] * c[1] + d[1] * d[1] * c[7])
+        with self.lock:
+            self.tracker.set_line_speed(msg.header.stamp.to_sec(), speed, var)
 
     def scan_in_map(self, msg):
         """(points (M, 2) in map, beam indices, ranges, origin) of a scan, or None."""

@@ -150,23 +150,43 @@ def _free_end(beam, ranges, point_range, outward_step):
     return not math.isfinite(r) or r > point_range
 
 
-def _side_ends(u_side, beams, ranges, cfg):
-    """[(end u, variance, sign)] of the side's free ends; sign +1 at its max u, -1 at min."""
+def _next_beam_gap(a, b, c, o_ab, beams, last, prev):
+    """Distance along an edge (the line ``b = c`` in edge coordinates, points ``(a, b)``) from
+    its extreme point ``last`` to where the next beam beyond it meets that line (the beam's
+    angle from the two extreme points' angles per beam index); inf if it never does."""
+    th_l = math.atan2(b[last] - o_ab[1], a[last] - o_ab[0])
+    th_p = math.atan2(b[prev] - o_ab[1], a[prev] - o_ab[0])
+    d_idx = int(beams[last]) - int(beams[prev])
+    if d_idx == 0:
+        return math.inf
+    th_n = th_l + wrap_angle(th_l - th_p) / abs(d_idx)    # one beam on, away from prev
+    sn = math.sin(th_n)
+    t = (c - o_ab[1]) / sn if abs(sn) > 1e-9 else -1.0
+    if t <= 0:
+        return math.inf
+    return abs(o_ab[0] + t * math.cos(th_n) - a[last])
+
+
+def _side_ends(a, b, c, o_ab, beams, ranges, cfg):
+    """[(end a, variance, sign)] of an edge's free ends (sign +1 at its max a, -1 at its
+    min): the true end lies between the extreme point and where the next beam would have met
+    the edge; its midpoint, variance gap^2 / 12."""
     out = []
-    order = np.argsort(u_side)
+    order = np.argsort(a)
     if len(order) < 2:
         return out
     for sign, last, prev in ((1, order[-1], order[-2]), (-1, order[0], order[1])):
-        gap = abs(u_side[last] - u_side[prev])
         step = 1 if beams[last] > beams[prev] else -1
         r_last = ranges[beams[last]]
         nb = beams[last] + step
         occluded = (0 <= nb < len(ranges) and math.isfinite(ranges[nb])
                     and ranges[nb] < r_last - cfg.occlusion_margin_m)
-        if occluded or gap > cfg.max_end_gap_m or not _free_end(beams[last], ranges, r_last,
-                                                                 step):
+        if occluded or not _free_end(beams[last], ranges, r_last, step):
             continue
-        out.append((float(u_side[last] + sign * gap / 2), gap * gap / 12.0
+        gap = _next_beam_gap(a, b, c, o_ab, beams, last, prev)
+        if gap > cfg.max_end_gap_m:
+            continue
+        out.append((float(a[last] + sign * gap / 2), gap * gap / 12.0
                     + cfg.range_noise_m ** 2, sign))
     return out
 
@@ -184,26 +204,33 @@ def _along(u, v, side, v_near, origin_uv, beams, ranges, cfg):
             best = (float(u[face].mean()), var, sign, face)
     if best is not None:
         return best
-    ends = _side_ends(u[side], beams[side], ranges, cfg)
+    ends = _side_ends(u[side], v[side], v_near, o_uv_of(origin_uv), beams[side], ranges, cfg)
     if not ends:
         return None
     u_end, var, sign = min(ends, key=lambda e: e[1])
     return u_end, var, sign, np.zeros(len(u), dtype=bool)
 
 
-def _face_width(v_face, beams, ranges, v_near, v_sign, width, cfg):
-    """The width from an end face whose far corner is free (see :func:`_side_ends`), else
-    nan; one that is less than 0.8 ``width`` is taken for a partial face (nan)."""
-    for v_end, var, s in _side_ends(v_face, beams, ranges, cfg):
+def o_uv_of(origin_uv):
+    return float(origin_uv[0]), float(origin_uv[1])
+
+
+def _face_width(v_face, u_face, u_line, o_uv, beams, ranges, v_near, v_sign, width, cfg):
+    """The width from an end face (points (u_face, v_face) on the line u = ``u_line``) whose
+    far corner is free (see :func:`_side_ends`), else nan; one that is less than 0.8
+    ``width`` is taken for a partial face (nan)."""
+    o_vu = (float(o_uv[1]), float(o_uv[0]))
+    for v_end, var, s in _side_ends(v_face, u_face, u_line, o_vu, beams, ranges, cfg):
         if s == -v_sign and var < 0.02 ** 2:
             observed = abs(v_near - v_end)
             return observed if observed > 0.8 * width else math.nan
     return math.nan
 
 
-def _second_end(u, side, sign, beams, ranges, cfg):
+def _second_end(u, v, side, v_near, o_uv, sign, beams, ranges, cfg):
     """The side's free end opposite ``sign`` (for the observed length), or None."""
-    for u_end, var, s in _side_ends(u[side], beams[side], ranges, cfg):
+    for u_end, var, s in _side_ends(u[side], v[side], v_near, o_uv_of(o_uv), beams[side],
+                                    ranges, cfg):
         if s == -sign:
             return u_end, var
     return None
@@ -253,11 +280,12 @@ def _assemble(points, u, v, side, v_near, v_sign, var_v, yaw, suu, o_uv, beams, 
     else:
         u_end, var_u, sign, face = along
         c_u = u_end - sign * length / 2
-        other = _second_end(u, side, sign, beams, ranges, cfg)
+        other = _second_end(u, v, side, v_near, o_uv, sign, beams, ranges, cfg)
         if other is not None and other[1] < 0.02 ** 2:
             length_obs = abs(u_end - other[0])
         if np.count_nonzero(face) >= cfg.min_face_points:
-            width_obs = _face_width(v[face], beams[face], ranges, v_near, v_sign, width, cfg)
+            width_obs = _face_width(v[face], u[face], u_end, o_uv, beams[face], ranges, v_near,
+                                    v_sign, width, cfg)
     c_v = v_near - v_sign * width / 2
     rot = rotation_2d(yaw)
     center = rot @ np.array([c_u, c_v])

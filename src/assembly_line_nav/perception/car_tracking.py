@@ -42,6 +42,7 @@ class TrackConfig:
     size_gain: float = 0.1
     extent_margin_m: float = 0.03       # an extent this much above the size pushes it up
     max_tracks: int = 32
+    line_speed_timeout_s: float = 0.3   # an older belt speed is not used
 
 
 @dataclass
@@ -95,12 +96,13 @@ def process_noise(dt, line_yaw, cfg):
     return g @ acc @ g.T
 
 
-def across_velocity_prior(kf, h, r):
-    """The line's direction as a prior: a scalar pseudo-measurement ``h @ x = 0`` (velocity
-    across the line) with variance ``r``, applied to the filter's x and P (Joseph form)."""
+def scalar_update(kf, h, z, r):
+    """A scalar measurement ``h @ x = z`` with variance ``r`` applied to the filter's x and P
+    (Joseph form): the line's direction as a prior (velocity across it 0) and the belt's speed
+    (a car rides the belt)."""
     ph = kf.P @ h
     gain = ph / (h @ ph + r)
-    kf.x[:, 0] -= gain * (h @ kf.x[:, 0])
+    kf.x[:, 0] += gain * (z - h @ kf.x[:, 0])
     ikh = np.eye(len(h)) - np.outer(gain, h)
     kf.P = ikh @ kf.P @ ikh.T + r * np.outer(gain, gain)
 
@@ -117,6 +119,14 @@ class CarTracker:
         d = np.array([-math.sin(self.line_yaw), math.cos(self.line_yaw)])
         self._h_across = np.zeros((1, 6))
         self._h_across[0, 3:5] = d
+        self._h_along = np.zeros((1, 6))
+        self._h_along[0, 3:5] = (d[1], -d[0])
+        self.line_speed = None      # (t, speed m/s along the line, variance)
+
+    def set_line_speed(self, t, speed, variance):
+        """The belt's speed along the line (m/s) at t with its variance: each update then also
+        measures the car's velocity along the line with it (the car rides the belt)."""
+        self.line_speed = (float(t), float(speed), max(float(variance), 1e-8))
 
     # -- size used by the fitter ------------------------------------------------------------
     def size_near(self, center):
@@ -191,7 +201,9 @@ class CarTracker:
         z = np.array([[obs.center[0]], [obs.center[1]],
                       [kf.x[2, 0] + wrap_angle(obs.yaw - kf.x[2, 0])]])
         kf.update(z, R=obs.cov, H=np.hstack([np.eye(3), np.zeros((3, 3))]))
-        across_velocity_prior(kf, self._h_across[0], self.cfg.across_velocity_std_mps ** 2)
+        scalar_update(kf, self._h_across[0], 0.0, self.cfg.across_velocity_std_mps ** 2)
+        if self.line_speed is not None and t - self.line_speed[0] <= self.cfg.line_speed_timeout_s:
+            scalar_update(kf, self._h_along[0], self.line_speed[1], self.line_speed[2])
         kf.x[2, 0] = wrap_angle(kf.x[2, 0])
         self._update_size(track, obs)
         track.hits += 1
