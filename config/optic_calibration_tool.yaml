@@ -22,6 +22,11 @@ record_s: 40.0
 # is what bringup loads). The directory must exist.
 # output_file: <required>
 
+# Re-stamp each twist from the sensor's own clock (time_usec of <sensor>/opt_flow, the raw
+# message px4flow_node publishes with the same stamp): steady where the node's stamp filter
+# still moves while it settles.
+use_sensor_clock: true
+
 # The calibration the px4flow_nodes applied while recording ('' = none); the fit composes
 # with it, so a robot can be re-calibrated with its old calibration loaded.
 applied_calibration_file: ''
@@ -32,9 +37,10 @@ fit:
   min_lag_s: -0.2
   max_lag_s: 0.3
   lag_step_s: 0.005
-  # the lag searched again in windows of this length (a sensor clock filter still settling
-  # moves the stamps; a lag error on a turning robot biases the yaw), s; 0: one lag
-  lag_window_s: 8.0
+  # the lag searched again in windows of this length, s; 0: one lag for the drive (enough
+  # with use_sensor_clock; without it, 8 s follows a stamp filter that is still settling: a
+  # lag error on a turning robot biases the yaw)
+  lag_window_s: 0.0
   # outliers: residual above outlier_k robust sigmas, in outlier_rounds refits; refuse when
   # more than max_outlier_fraction of the samples are outliers
   outlier_k: 4.0

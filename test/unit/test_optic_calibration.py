@@ -131,12 +131,37 @@ class TestFit(unittest.TestCase):
         tm = tm + drift
         one = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN,
                                   oc.CalibrationSettings(lag_window_s=0.0))
-        windowed = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN)
+        windowed = oc.calibrate_sensor('s', tm, m, t, v, POSITION, DOWN,
+                                       oc.CalibrationSettings(lag_window_s=8.0))
         self.check(error, windowed, 0.005, 0.3)
         self.assertLess(windowed.info['lag_min_s'], -0.09)
         self.assertGreater(windowed.info['lag_max_s'], -0.05)
         self.assertGreater(abs(oc.wrap_deg(one.calibration.yaw_deg - 93.0)),
                            2 * abs(oc.wrap_deg(windowed.calibration.yaw_deg - 93.0)))
+
+    def test_the_sensor_clock_replaces_drifting_stamps(self):
+        t, v = drive(60.0, speedup=2.0)
+        v[:, 2] = 0.5 * np.sign(np.sin(2 * np.pi * t / 60.0))
+        error = oc.SensorCalibration(1.095, 93.0)
+        tm, m = sensor(t, v, error, period_s=0.02, lag_s=0.0, sigma=0.01)
+        device = tm - tm[0] + 4000.0                      # the sensor's clock, s since boot
+        stamps = tm - 0.12 + 0.1 * (tm - tm[0]) / (tm[-1] - tm[0])   # a settling filter
+        clock = {'s': (stamps, device)}
+        fits = oc.calibrate({'s': (stamps, m)}, t, v, {'s': (POSITION, DOWN)}, clocks=clock)
+        self.check(error, fits['s'], 0.002, 0.1)
+
+    def test_sensor_clock_stamps_wrap_reboot_and_unmatched(self):
+        wrap = 2 ** 32 * 1e-6
+        host = np.arange(0.0, 10.0, 0.01)
+        device = (host + wrap - 3.0) % wrap                 # wraps 3 s in
+        device[600:] = host[600:] - host[600] + 0.5          # rebooted at 6 s
+        stamps = host + 0.02 * np.sin(host)                  # a wandering stamp filter
+        twists = np.concatenate([stamps[::2], [123.0]])      # one without its raw message
+        out = oc.sensor_clock_stamps(twists, stamps, device)
+        self.assertTrue(np.isnan(out[-1]))
+        np.testing.assert_allclose(np.diff(out[:-1][:299]), 0.02, atol=1e-9)   # across the wrap
+        np.testing.assert_allclose(out[:-1] - host[::2], np.median(out[:-1] - host[::2]),
+                                   atol=0.03)                # steady, each boot its offset
 
     def test_calibrate_all_sensors_and_the_file(self):
         t, v = drive()

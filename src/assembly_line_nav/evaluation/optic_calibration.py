@@ -101,24 +101,27 @@ def drive_metrics(log, scenario):
 
 
 def _log_inputs(log):
-    """(measurements {name: (t, m)}, frames {name: (xy, R)}) of the recorder's optic twists."""
+    """(measurements {name: (t, m)}, frames {name: (xy, R)}, clocks {name: (raw stamps,
+    sensor times)}) of the recorder's optic twists and raw messages."""
     geometry = load_urdf(default_urdf_path())
-    meas, frames = {}, {}
+    meas, frames, clocks = {}, {}, {}
     for i, name in enumerate(log.optic_sensors):
         sel = log.optic_index == i
         meas[name] = (log.optic_t[sel], log.optic_v[sel])
         frames[name] = (geometry.frame(name).xyz[:2], geometry.frame(name).rotation)
-    return meas, frames
+        raw = log.optic_raw_index == i
+        clocks[name] = (log.optic_raw_t[raw], log.optic_device_t[raw])
+    return meas, frames, clocks
 
 
 def offline_fits(log):
     """{name: SensorFit} of the log's twists against its ground truth ({} when refused)."""
     if not len(log.optic_t) or len(log.t) < 2:
         return {}
-    meas, frames = _log_inputs(log)
+    meas, frames, clocks = _log_inputs(log)
     keep = np.concatenate([[True], np.diff(log.t) > 0])
     try:
-        return oc.calibrate(meas, log.t[keep], log.twist[keep], frames)
+        return oc.calibrate(meas, log.t[keep], log.twist[keep], frames, clocks=clocks)
     except oc.CalibrationRefusedError:
         return {}
 
@@ -173,7 +176,7 @@ def plot(logs, scenario, world, out_dir):
 
 
 def _plot_fit(log, table, out):
-    meas, frames = _log_inputs(log)
+    meas, frames, _ = _log_inputs(log)
     fig, axes = plt.subplots(len(meas), 2, figsize=(11, 2.4 * len(meas)), sharex=True,
                              squeeze=False)
     for row, (name, (t, m)) in enumerate(meas.items()):

@@ -20,16 +20,19 @@ logs one line per refused sensor saying what to do and exits 1. A bad parameter 
   are taken in it from ``robot_description`` (or tf when it lacks them).
   ``~record_s`` (float, 40.0): how long to record, s of ROS time.
   ``~output_file`` (str, required): where to write the calibration (YAML).
+  ``~use_sensor_clock`` (bool, true): re-stamp the twists from the sensor's clock (the
+  ``time_usec`` of ``<sensor>/opt_flow``, published with the same stamp).
   ``~applied_calibration_file`` (str, ''): the calibration the px4flow_nodes applied while
   recording (their ``~calibration_file``; '' = none): the result is composed with it.
-  ``~fit/{min_lag_s -0.2, max_lag_s 0.3, lag_step_s 0.005, lag_window_s 8.0, outlier_k 4.0,
+  ``~fit/{min_lag_s -0.2, max_lag_s 0.3, lag_step_s 0.005, lag_window_s 0.0, outlier_k 4.0,
   outlier_rounds 4, max_outlier_fraction 0.2, min_samples 100, min_axis_rms_mps 0.05,
   min_yaw_rate_rms_radps 0.1, max_residual_ratio 0.5, min_scale 0.5, max_scale 2.0}``: the
   fit's knobs
   (sensing.optic_calibration.CalibrationSettings).
   ``~diagnostic_period_s`` (float, 1.0).
 :ROS Subscribers:
-  ``<sensor>/twist`` (geometry_msgs/TwistWithCovarianceStamped), ``~reference_topic``.
+  ``<sensor>/twist`` (geometry_msgs/TwistWithCovarianceStamped), ``<sensor>/opt_flow``
+  (assembly_line_nav/OpticalFlowRaw, with ``~use_sensor_clock``), ``~reference_topic``.
 :ROS Publishers:
   ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): recording progress, then the result.
 
@@ -48,6 +51,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 
+from assembly_line_nav.msg import OpticalFlowRaw
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frames
@@ -87,6 +91,7 @@ def read_config(params, robot_description, lookup=None):
         'base_frame': params.get('base_frame', 'base_footprint', str),
         'record_s': params.get('record_s', 40.0, float, unit='s', **positive),
         'output_file': params.get('output_file', None, str),
+        'use_sensor_clock': params.get('use_sensor_clock', True, bool),
         'applied_file': params.get('applied_calibration_file', '', str, allow_empty=True),
         'fit': read_fit_settings(params),
         'diagnostic_period_s': params.get('diagnostic_period_s', 1.0, float, unit='s',
@@ -115,6 +120,7 @@ class OpticCalibrationNode:
         self.lock = threading.Lock()
         self.reference = []                      # (t, vx, vy, wz)
         self.twists = {name: [] for name in cfg['sensors']}
+        self.raw = {name: [] for name in cfg['sensors']}      # (stamp, sensor time s)
         self.started = None                      # ROS time of the first reference message
         self.diag_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
         kind = Odometry if cfg['reference_type'] == 'odometry' else TwistWithCovarianceStamped
@@ -124,6 +130,10 @@ class OpticCalibrationNode:
             self.subs.append(rospy.Subscriber(f'{name}/twist', TwistWithCovarianceStamped,
                                               self._on_twist, callback_args=name,
                                               queue_size=50))
+            if cfg['use_sensor_clock']:
+                self.subs.append(rospy.Subscriber(f'{name}/opt_flow', OpticalFlowRaw,
+                                                  self._on_raw, callback_args=name,
+                                                  queue_size=50))
 
     def _on_reference(self, msg):
         twist = msg.twist.twist
@@ -140,6 +150,10 @@ class OpticCalibrationNode:
             self.twists[name].append((msg.header.stamp.to_sec(), msg.twist.twist.linear.x,
                                       msg.twist.twist.linear.y))
 
+    def _on_raw(self, msg, name):
+        with self.lock:
+            self.raw[name].append((msg.header.stamp.to_sec(), msg.time_usec * 1e-6))
+
     def elapsed(self):
         with self.lock:
             if self.started is None:
@@ -150,8 +164,11 @@ class OpticCalibrationNode:
         with self.lock:
             ref = np.array(self.reference, dtype=float).reshape(-1, 4)
             meas = {n: np.array(v, dtype=float).reshape(-1, 3) for n, v in self.twists.items()}
+            raw = {n: np.array(v, dtype=float).reshape(-1, 2) for n, v in self.raw.items()}
         measurements = {n: (a[:, 0], a[:, 1:3]) for n, a in meas.items()}
-        return ref, measurements
+        clocks = {n: (a[:, 0], a[:, 1]) for n, a in raw.items()} \
+            if self.cfg['use_sensor_clock'] else None
+        return ref, measurements, clocks
 
     def publish_status(self, level, message, values=()):
         status = DiagnosticStatus(level=level, name='optic_calibration', message=message,
@@ -178,11 +195,11 @@ class OpticCalibrationNode:
 
     def fit_and_write(self):
         """Fit and write the file; (exit status, one line)."""
-        ref, measurements = self.snapshot()
+        ref, measurements, clocks = self.snapshot()
         cfg = self.cfg
         try:
             fits = oc.calibrate(measurements, ref[:, 0], ref[:, 1:4], cfg['frames'], cfg['fit'],
-                                cfg['applied'])
+                                cfg['applied'], clocks)
         except oc.CalibrationRefusedError as exc:
             self.publish_status(DiagnosticStatus.ERROR, f'refused: {exc}')
             return REFUSED_EXIT_STATUS, f'calibration refused, nothing written: {exc}'

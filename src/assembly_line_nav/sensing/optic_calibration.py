@@ -28,9 +28,12 @@ translation: zero flow at zero velocity). Around it:
   averaged over one median period of the sensor centred ``lag`` before the stamp, and ``lag``
   is searched in ``[min_lag_s, max_lag_s]`` for the least residual (a grid of 5 ``lag_step_s``,
   then ``lag_step_s`` around its best, refined by a parabola). A best lag at either end of the
-  range is refused (the true lag lies outside it). The lag is then searched again in each
-  ``lag_window_s`` of the drive (:func:`window_lags`): a clock filter still settling moves the
-  stamps, and on a turning robot a lag error turns the flow, i.e. biases the yaw.
+  range is refused (the true lag lies outside it). On a turning robot a lag error turns the
+  flow, i.e. biases the yaw, so the stamps should be steady: the twists are re-stamped from
+  the sensor's own clock (:func:`sensor_clock_stamps`, from the raw messages), because
+  px4flow_node's stamp filter moved them by up to 90 ms over a 50 s drive while it settled
+  (optic_br's yaw off by 0.75 deg); without the raw messages the lag can be searched again in
+  each ``lag_window_s`` of the drive instead (:func:`window_lags`, slower).
 * **Outlier rejection**: refit without the samples whose residual exceeds ``outlier_k`` times
   the robust residual sigma (from the median residual norm), a few rounds; more than
   ``max_outlier_fraction`` rejected is refused.
@@ -143,7 +146,7 @@ class CalibrationSettings:
     min_lag_s: float = -0.2
     max_lag_s: float = 0.3
     lag_step_s: float = 0.005
-    lag_window_s: float = 8.0
+    lag_window_s: float = 0.0
     outlier_k: float = 4.0
     outlier_rounds: int = 4
     max_outlier_fraction: float = 0.2
@@ -432,17 +435,51 @@ def _finish_fit(name, t_meas, m, period, reference, lags, weak, settings, applie
                       'lag_max_s': float(lags.max())})
 
 
+def sensor_clock_stamps(t_meas, raw_t, raw_device_s, wrap_s: float = 2 ** 32 * 1e-6,
+                        max_jump_s: float = 1.0) -> np.ndarray:
+    """The twists' stamps ``t_meas`` re-made from the sensor's own clock: each twist is paired
+    with the raw message of the same stamp (px4flow_node publishes ``twist`` and ``opt_flow``
+    of a frame with one stamp) and gets its sensor time (``raw_device_s``, the 32-bit
+    microsecond counter in s, unwrapped) plus the median host-minus-sensor offset of its boot
+    (a jump of more than ``max_jump_s`` between the two clocks' steps starts a new one). A
+    stamp filter still settling moves the stamps by tens of milliseconds; the sensor's crystal
+    does not. NaN for a twist without its raw message."""
+    raw_t = np.asarray(raw_t, dtype=float)
+    device = np.asarray(raw_device_s, dtype=float).copy()
+    out = np.full(len(t_meas), np.nan)
+    if len(raw_t) < 2:
+        return out
+    order = np.argsort(raw_t, kind='stable')
+    raw_t, device = raw_t[order], device[order]
+    steps = np.diff(device)
+    steps[steps < -0.5 * wrap_s] += wrap_s                 # the counter wrapped
+    device = device[0] + np.concatenate([[0.0], np.cumsum(steps)])
+    boot = np.concatenate([[0], np.cumsum(np.abs(np.diff(raw_t) - steps) > max_jump_s)])
+    offset = np.empty(len(raw_t))
+    for b in np.unique(boot):
+        sel = boot == b
+        offset[sel] = np.median(raw_t[sel] - device[sel])
+    k = np.clip(np.searchsorted(raw_t, t_meas), 0, len(raw_t) - 1)
+    same = np.abs(raw_t[k] - np.asarray(t_meas, dtype=float)) < 1e-6
+    out[same] = device[k[same]] + offset[k[same]]
+    return out
+
+
 def calibrate(measurements: dict, t_ref, v_base, frames: dict,
               settings: CalibrationSettings = CalibrationSettings(),
-              applied: dict | None = None) -> dict:
+              applied: dict | None = None, clocks: dict | None = None) -> dict:
     """{name: SensorFit} for every sensor of ``measurements`` ({name: (t (N,), m (N, 2))});
     ``frames``: {name: (position_xy, rotation_3x3)}; ``applied``: {name: SensorCalibration}
-    corrected in the recorded twists. All or nothing: raises :class:`CalibrationRefusedError` with
-    every refused sensor's reason, one per ``; ``."""
+    corrected in the recorded twists; ``clocks``: {name: (raw stamps, sensor times s)} of the
+    sensors' raw messages, to re-stamp the twists by :func:`sensor_clock_stamps`. All or
+    nothing: raises :class:`CalibrationRefusedError` with every refused sensor's reason, one
+    per ``; ``."""
     applied = applied or {}
     fits, reasons = {}, []
     for name, (t_meas, m) in measurements.items():
         try:
+            if clocks and name in clocks:
+                t_meas = sensor_clock_stamps(t_meas, *clocks[name])
             position, rot = frames[name]
             fits[name] = calibrate_sensor(name, t_meas, m, t_ref, v_base, position, rot,
                                           settings, applied.get(name, IDENTITY))
