@@ -24,3 +24,6 @@ actual_path_max_poses: 600         # the driven path keeps the newest this many 
 car_goal_topic: ''                 # assembly_line_nav/CarGoal messages set the car goal ('' = none)
 cars_topic: /cars                  # the car tracker's output (launch/car_tracker.launch)
 car_timeout_s: 1.0                 # s, a car not seen this long stops the goal's twists
+car_k_integral: 0.5                # 1/s^2, integral gain of the car goal's hold (0 = none)
+car_integral_zone_m: 0.05          # m, it integrates within this of the goal
+car_integral_max_mps: 0.05         # m/s, its bound

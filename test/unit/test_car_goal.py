@@ -84,3 +84,20 @@ def test_bad_goals_refused():
         CarGoal('first', 0.0, 0.0, 0.0)
     with pytest.raises(PathError):
         CarGoal('nearest', math.nan, 0.0, 0.0)
+
+
+def test_integral_removes_the_lag_of_a_slow_base():
+    """A base that makes only 95 % of its command: the P loop alone lags, the integral not."""
+    def lag(k_integral):
+        follower = CarGoalFollower(CarGoal('1', 1.1, 0.8, 0.0), FollowerConfig(),
+                                   k_integral=k_integral)
+        robot, car_x = np.array([-2.9, 0.8, 0.0]), -4.0
+        for k in range(1500):
+            t = k * 0.02
+            follower.set_cars([CarState(1, t, (car_x, 0.0, 0.0), (0.2, 0.0, 0.0))], robot[:2])
+            vx, vy, wz = follower.update(t, robot)
+            robot += 0.02 * 0.95 * np.array([vx, vy, wz])
+            car_x += 0.2 * 0.02
+        return abs(relative_pose((car_x, 0.0, 0.0), robot)[0] - 1.1)
+    assert lag(0.0) > 0.005
+    assert lag(0.5) < 0.001

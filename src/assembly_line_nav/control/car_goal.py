@@ -8,7 +8,8 @@ to the car, the car's pose predicted to the pose's time with its velocity. The f
 twist is relative to the car's frame; the car frame's own motion at the robot (its velocity
 plus its yaw rate times the lever arm) is fed forward, so the robot crosses static floor and
 the line towards where the goal is now, then holds the offset while the car moves, stops and
-starts again (the follower's goal hold is a P loop in the car's frame).
+starts again (the follower's goal hold is a P loop in the car's frame, with an integral term
+within ``integral_zone_m`` of the goal for what the base does not achieve of its command).
 
 Which car: an id, or ``nearest`` (the car nearest the robot when the goal becomes active, then
 kept by its id). A car not seen for ``car_timeout_s`` ends the goal's twists (None: the node
@@ -96,7 +97,13 @@ def select_car(cars, goal, robot_xy, locked_id=None):
 class CarGoalFollower:
     """Approach a car goal and ride along (see the module docstring)."""
 
-    def __init__(self, goal, config, start_time=0.0, car_timeout_s=1.0):
+    def __init__(self, goal, config, start_time=0.0, car_timeout_s=1.0, k_integral=0.0,
+                 integral_zone_m=0.05, integral_max_mps=0.05):
+        self.k_integral = float(k_integral)            # 1/s^2
+        self.integral_zone_m = float(integral_zone_m)
+        self.integral_max_mps = float(integral_max_mps)
+        self.integral = np.zeros(2)                    # m/s, in the car's frame
+        self.last_t = None
         self.goal = goal
         self.config = config
         self.start_time = float(start_time)
@@ -130,8 +137,24 @@ class CarGoalFollower:
         self.last = out
         ff = frame_velocity_at(car_pose, self.car.velocity, pose[:2])
         c, s = math.cos(pose[2]), math.sin(pose[2])
+        ix, iy = self._integrate(t, rel)
+        cr, sr = math.cos(rel[2]), math.sin(rel[2])
         vx, vy, wz = out.twist
-        return (vx + c * ff[0] + s * ff[1], vy - s * ff[0] + c * ff[1], wz + self.car.velocity[2])
+        return (vx + c * ff[0] + s * ff[1] + cr * ix + sr * iy,
+                vy - s * ff[0] + c * ff[1] - sr * ix + cr * iy, wz + self.car.velocity[2])
+
+    def _integrate(self, t, rel):
+        """The integral term (car frame, m/s) of the relative position error near the goal:
+        what the P loop leaves while riding (the base's own speed error, latency)."""
+        dt = 0.0 if self.last_t is None else min(max(t - self.last_t, 0.0), 0.1)
+        self.last_t = t
+        err = np.array([self.goal.x - rel[0], self.goal.y - rel[1]])
+        if self.k_integral > 0 and float(np.hypot(*err)) < self.integral_zone_m:
+            self.integral += self.k_integral * err * dt
+            norm = float(np.hypot(*self.integral))
+            if norm > self.integral_max_mps:
+                self.integral *= self.integral_max_mps / norm
+        return float(self.integral[0]), float(self.integral[1])
 
     def goal_in_map(self, t):
         """The goal's pose in map at t (the car predicted), or None."""

@@ -56,6 +56,9 @@ class FollowerNodeConfig:
     car_goal_topic: str = ''      # '' = none
     cars_topic: str = '/cars'
     car_timeout_s: float = 1.0    # s, a car not seen this long ends its goal's twists
+    car_k_integral: float = 0.5   # 1/s^2, integral gain of the car goal's hold
+    car_integral_zone_m: float = 0.05    # m, it integrates within this of the goal
+    car_integral_max_mps: float = 0.05   # m/s, its bound
 
 
 def read_waypoints(value):
@@ -124,6 +127,11 @@ def read_config(params):
         car_goal=None if car_goal is None else read_car_goal(car_goal),
         car_goal_topic=car_goal_topic,
         cars_topic=params.get('cars_topic', '/cars', str),
-        car_timeout_s=params.get('car_timeout_s', 1.0, float, unit='s', **_POSITIVE))
+        car_timeout_s=params.get('car_timeout_s', 1.0, float, unit='s', **_POSITIVE),
+        car_k_integral=params.get('car_k_integral', 0.5, float, unit='1/s^2', **_NON_NEGATIVE),
+        car_integral_zone_m=params.get('car_integral_zone_m', 0.05, float, unit='m',
+                                       **_NON_NEGATIVE),
+        car_integral_max_mps=params.get('car_integral_max_mps', 0.05, float, unit='m/s',
+                                        **_NON_NEGATIVE))
     params.check_unknown()
     return config

@@ -58,6 +58,8 @@ def true_car_track(d, k):
     """(t, x, y, yaw) arrays of true car k."""
     rows = d['truth_cars']
     rows = rows[rows[:, 1] == k]
+    _, first = np.unique(rows[:, 0], return_index=True)   # line_sim repeats t0 at start-up
+    rows = rows[first]
     return rows[:, 0], rows[:, 2], rows[:, 3], np.unwrap(rows[:, 4])
 
 

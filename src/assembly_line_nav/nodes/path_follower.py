@@ -26,7 +26,8 @@ command timeout then stops the base). Its gains do not depend on which controlle
     along; it replaces the waypoints. ``~car_goal_topic`` (str, ``''``): if set,
     assembly_line_nav/CarGoal messages set (replace) the car goal. ``~cars_topic`` (str,
     ``/cars``): the car tracker's output. ``~car_timeout_s`` (s, 1.0): a car not seen this long
-    stops the goal's twists.
+    stops the goal's twists. ``~car_k_integral`` (1/s^2, 0.5), ``~car_integral_zone_m`` (m,
+    0.05), ``~car_integral_max_mps`` (m/s, 0.05): the hold's integral term near the goal.
     ``~actual_path_period`` (s sim, 0.5): sampling of the driven path for rviz;
     ``~actual_path_max_poses`` (int, 600): the driven path keeps the newest this many poses
     (5 min at 0.5 s), and is only built into a message while someone subscribes.
@@ -137,9 +138,10 @@ class PathFollowerNode:
 
     def set_car_goal(self, goal):
         with self.lock:
-            self.car_follower = CarGoalFollower(goal, self.config.follower,
-                                                self.config.start_time,
-                                                self.config.car_timeout_s)
+            c = self.config
+            self.car_follower = CarGoalFollower(goal, c.follower, c.start_time, c.car_timeout_s,
+                                                c.car_k_integral, c.car_integral_zone_m,
+                                                c.car_integral_max_mps)
         rospy.loginfo(f'path_follower: car goal {goal}')
 
     def on_car_goal(self, msg):
