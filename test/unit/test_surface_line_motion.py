@@ -233,8 +233,15 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
     every eq. 2b measurement waits for it, the scan poses and the flow show the start first,
     and the output follows the ramp."""
 
-    def run_estimator(self, motion=True):
-        est = make_estimator(velocity_from_odom=False, motion=LineMotionConfig(enabled=motion))
+    @staticmethod
+    def displacements(out):
+        """Integrals of the published and the true speed to the ramp's end + 0.3 s (m)."""
+        kept = [(truth, e.velocity[0, 0]) for t, truth, e in out if t <= 3.3]
+        return (sum(v for _, v in kept) * 2 * DT, sum(truth for truth, _ in kept) * 2 * DT)
+
+    def run_estimator(self, motion=True, catch_up_s=0.25, flow_sigma=FLOW_SIGMA):
+        est = make_estimator(velocity_from_odom=False,
+                             motion=LineMotionConfig(enabled=motion, catch_up_s=catch_up_s))
         rng = np.random.default_rng(7)
         times = np.arange(0.0, 4.0, DT)
         speed = belt_speed(times, [(2.0, True)], 0.19, 1.0)
@@ -247,7 +254,7 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
             if i >= 35:
                 est.add_robot_velocity(times[i - 35], (speed[i - 35], 0.0, 0.0))
             for name in names:
-                est.add_measurement(name, t, rng.normal(0.0, FLOW_SIGMA, 2),
+                est.add_measurement(name, t, rng.normal(0.0, flow_sigma, 2),
                                     np.eye(2) * FLOW_SIGMA ** 2)
             if i % 4 == 0:
                 est.add_scan_pose(t, (x[i] + rng.normal(0.0, POSE_SIGMA), 0.0, 0.0))
@@ -263,7 +270,7 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
         for t, truth, e in out:
             self.assertTrue(t < 0.4 or np.all(e.on_line), f't={t}')
             if first + 0.1 < t < 3.0:
-                self.assertLess(np.max(np.abs(e.velocity[:, 0] - truth)), 0.02, f't={t}')
+                self.assertLess(abs(e.line_speed - truth), 0.02, f't={t}')
                 self.assertAlmostEqual(e.line_speed_var, sigma ** 2)
         # after the ramp and settle_s the filter has taken over at the fitted level
         t, truth, e = out[-1]
@@ -271,6 +278,14 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
         self.assertLess(abs(e.line_speed - truth), 0.01)
         self.assertNotAlmostEqual(e.line_speed_var, sigma ** 2)
         self.assertEqual(len(GEOMETRY.wheel_names), len(LINE.center) * 2)
+
+    def test_the_carried_displacement_is_caught_up(self):
+        """The published speed's integral meets the belt's (its flow integral's random walk,
+        1.7 mm in 1.3 s with the sensors' noise, left out here), and would not without."""
+        published, belt = self.displacements(self.run_estimator(flow_sigma=0.0))
+        self.assertLess(abs(published - belt), 0.003)      # two scan poses, 0.9 mm each
+        published, belt = self.displacements(self.run_estimator(catch_up_s=0.0, flow_sigma=0.0))
+        self.assertGreater(abs(belt - published), 0.004)
 
     def test_without_it_the_start_is_seen_late(self):
         out = self.run_estimator(motion=False)

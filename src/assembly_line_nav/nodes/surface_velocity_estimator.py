@@ -39,7 +39,8 @@ line is flagged ``stale`` (the controller then stops).
     (float, 0.0012, m), ``~motion_threshold`` (float, 12, nats), ``~motion_on_speed_mps``
     (float, 0.20, m/s) and ``~motion_ramp_s`` (float, 1.0, s: the defaults until a cycle is
     learned), ``~motion_settle_s`` (float, 0.5, s), ``~motion_model_speed_sigma_mps`` (float,
-    0.01, m/s): see config/surface_velocity_estimator.yaml.
+    0.01, m/s), ``~motion_catch_up_s`` (float, 0.25, s; 0: off): see
+    config/surface_velocity_estimator.yaml.
     ``~velocity_timeout_s`` (float, default 0.4): a ``~velocity_topic`` sample is held for at
     most this long (the scan matcher's smoothed velocity is stamped about 0.16 s back), s.
     ``~base_frame`` (str, default ``base_footprint``): frame of the output and the twist.
@@ -302,9 +303,14 @@ class SurfaceVelocityEstimatorNode:
             self._last_t = t
             est = self.core.update(t)
             self._last = est
+            events, self.core.motion_events = self.core.motion_events, []
             reset = self.core.time_resets != resets
         if reset:
             rospy.logwarn('surface_velocity_estimator: time jumped backwards: reset')
+        for t_event, what, ramp in events:
+            rospy.loginfo(f'surface_velocity_estimator: line {ramp.kind} {what} at '
+                          f'{t_event:.3f} s: onset {ramp.t0:.3f} s, {ramp.v_from:.3f} -> '
+                          f'{ramp.v_to:.3f} m/s over {ramp.ramp_s:.2f} s')
         self.pub.publish(self._to_msg(est, now))
         self._publish_line(est, now)
         self.updater.update()

@@ -63,6 +63,7 @@ MOTION_PARAMS = {
     'ramp_s': (float, _POSITIVE, 's'),
     'settle_s': (float, _NON_NEGATIVE, 's'),
     'model_speed_sigma_mps': (float, _POSITIVE, 'm/s'),
+    'catch_up_s': (float, _NON_NEGATIVE, 's'),
 }
 #: SurfaceFilterConfig field -> (type, checks, unit).
 FILTER_PARAMS = {

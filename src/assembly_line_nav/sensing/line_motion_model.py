@@ -27,6 +27,15 @@ the ramp with no lag; after the ramp and ``settle_s`` the estimator hands over t
 filter on the eq. 2b measurements (which then confirm). :class:`CycleLearner` keeps the learned
 on-speed and ramp times (start and stop), from configured defaults, refitted from B at each
 completed change (:func:`fit_ramp_time`).
+
+The ramp is detected some 0.25 s after its onset, and until then the published speed was the
+old one: the robot was carried (and the odometry, which integrates the published speed, did not
+see it) by the displacement measured since the backdated onset. While the ramp is followed the
+published speed therefore adds a catch-up, the displacement still missing (B's since shortly
+before the onset, less the published speed's integral) divided by ``catch_up_s``
+(:func:`catch_up_speed`), so that the published speed's integral meets the belt's: the
+compensated controller walks the robot back by what it was carried, and the odometry and the
+truth agree again.
 """
 from __future__ import annotations
 
@@ -58,6 +67,8 @@ class LineMotionConfig:
     ramp_s: float = 1.0                    # default ramp time (start and stop), s
     settle_s: float = 0.5                  # after a ramp, model kept this long, s
     model_speed_sigma_mps: float = 0.01    # sigma of the speed while following the model
+    catch_up_s: float = 0.25               # time constant of the displacement catch-up, s
+    max_catch_up_mps: float = 0.1          # the catch-up's largest speed, m/s
     flow_gap_s: float = 0.05               # a flow gap longer than this breaks its integral, s
     pose_wait_s: float = 0.1               # a pose waits at most this long for the flow, s
     history_s: float = 3.0                 # samples of B kept, s
@@ -70,8 +81,9 @@ class LineMotionConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
-        if self.settle_s < 0:
-            raise ValueError(f'settle_s must be >= 0, got {self.settle_s!r}')
+        for name in ('settle_s', 'catch_up_s', 'max_catch_up_mps'):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
         if self.min_reference_samples < 2:
             raise ValueError('min_reference_samples must be >= 2')
         if self.history_s < self.stop_reference_s + self.search_s:
@@ -195,6 +207,15 @@ def fit_ramp_time(t, z, v_from, onset, ramp_s, span_s=0.15, step_s=0.005):
     return best[1], best[2], best[3]
 
 
+def catch_up_speed(missing_m, config):
+    """Speed (m/s) added to the followed ramp's to publish ``missing_m`` more displacement
+    within about ``catch_up_s`` (0: none), at most ``max_catch_up_mps``."""
+    if config.catch_up_s <= 0:
+        return 0.0
+    limit = config.max_catch_up_mps
+    return min(limit, max(-limit, missing_m / config.catch_up_s))
+
+
 class BeltDisplacement:
     """Samples of the belt's displacement B along its direction (see the module docstring).
 
@@ -313,6 +334,20 @@ class BeltDisplacement:
         self.z.clear()
         self.q.clear()
 
+    def measured_displacement(self, t_a, ramp, t):
+        """The belt's displacement from t_a to t (m): measured (B interpolated at t_a, B's
+        newest sample) and extrapolated from the newest sample on ``ramp``; the ramp's alone
+        when t_a is outside the samples."""
+        if not self.t or not self.t[0] <= t_a <= self.t[-1]:
+            return ramp.displacement(t_a, t)
+        i = bisect.bisect_left(self.t, t_a)
+        if self.t[i] == t_a:
+            z_a = self.z[i]
+        else:
+            a = (t_a - self.t[i - 1]) / (self.t[i] - self.t[i - 1])
+            z_a = self.z[i - 1] + a * (self.z[i] - self.z[i - 1])
+        return self.z[-1] - z_a + ramp.displacement(self.t[-1], t)
+
     def arrays(self, since=-math.inf):
         """(t, z, q) arrays of the samples at or after ``since``."""
         t, z, q = (np.fromiter(d, dtype=float, count=len(d)) for d in (self.t, self.z, self.q))
@@ -335,6 +370,12 @@ class Ramp:
 
     def speed(self, t):
         return self.v_from + self.dv * ramp_speed(t - self.t0, self.ramp_s)
+
+    def displacement(self, t_a, t_b):
+        """The belt's displacement from t_a to t_b (m) on this ramp."""
+        return (self.v_from * (t_b - t_a)
+                + self.dv * float(ramp_shape(t_b - self.t0, self.ramp_s)
+                                  - ramp_shape(t_a - self.t0, self.ramp_s)))
 
     @property
     def v_to(self):

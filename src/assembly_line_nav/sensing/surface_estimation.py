@@ -53,7 +53,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from assembly_line_nav.common.se2 import rotation_2d, wrap_angle
-from assembly_line_nav.sensing.line_motion_model import START, LineMotionConfig, RampTracker
+from assembly_line_nav.sensing.line_motion_model import (
+    START,
+    LineMotionConfig,
+    RampTracker,
+    catch_up_speed,
+)
 from assembly_line_nav.sensing.line_state import LineStateDetector
 from assembly_line_nav.sensing.surface_kalman import (
     PAPER_MEASUREMENT_SIGMA_MPS,
@@ -375,6 +380,8 @@ class SurfaceVelocityEstimator:
         self.tracker = RampTracker(self.config.motion)
         self._cusum_hold_until = -math.inf   # s, the detector is fed later stamps only
         self.scan_poses = 0
+        self.motion_events = []      # (t, 'detected' | 'settled', Ramp), the node logs them
+        self._published = []         # (t, published belt speed) of the last updates
 
     # ----------------------------------------------------------------------------- inputs
     def set_sensor_pose(self, name, rotation, position):
@@ -686,7 +693,8 @@ class SurfaceVelocityEstimator:
         ramp = self.tracker.ramp
         if ramp is not None:
             # following the detected ramp: its model, with the model's (larger) variance
-            line_speed = speed = ramp.speed(t)
+            line_speed = ramp.speed(t)
+            speed = line_speed + self._catch_up(t, ramp)
             speed_var = cfg.motion.model_speed_sigma_mps ** 2
         else:
             line_speed, speed_var = self.filter.speed, self.filter.variance(t)
@@ -696,6 +704,7 @@ class SurfaceVelocityEstimator:
         ref_t = t if cfg.velocity_from_odom or not self._vel_t else min(t, self._vel_t[-1])
         line_age = math.inf if self._last_used_t is None else ref_t - self._last_used_t
         line_fresh = line_age <= cfg.measurement_timeout_s
+        self._remember_published(t, speed)
         robot = self.robot_state_at(t)
         velocity, covariance, direction = self._wheel_output(robot, speed, speed_var)
         if robot is None:
@@ -709,6 +718,31 @@ class SurfaceVelocityEstimator:
             line_state_moving=moving, line_speed=line_speed, line_speed_var=speed_var,
             raw_speed=raw, raw_speed_var=raw_var, line_direction=direction,
             odom_fresh=robot is not None, line_fresh=line_fresh, line_age_s=line_age)
+
+    def _remember_published(self, t, speed):
+        """Keep the published belt speed of the last 3 s (the catch-up's integral)."""
+        hist = self._published
+        if hist and t <= hist[-1][0]:
+            return
+        hist.append((t, speed))
+        if hist[0][0] < t - 3.0:
+            del hist[:bisect.bisect_left(hist, (t - 3.0,))]
+
+    def _catch_up(self, t, ramp):
+        """The followed ramp's catch-up speed: the belt's measured displacement since shortly
+        before its onset less what the published speed has integrated since
+        (line_motion_model)."""
+        hist = self._published
+        t_a = ramp.t0 - 0.05
+        i = bisect.bisect_left(hist, (t_a,))
+        if i == 0 or i >= len(hist):
+            return 0.0
+        # each published speed held until the next update
+        published = sum(hist[k][1] * (hist[k + 1][0] - hist[k][0])
+                        for k in range(i, len(hist) - 1))
+        published += hist[i - 1][1] * (hist[i][0] - t_a) + hist[-1][1] * (t - hist[-1][0])
+        belt = self.tracker.belt.measured_displacement(t_a, ramp, t)
+        return catch_up_speed(belt - published, self.config.motion)
 
     def _expire_deferred(self, t):
         """Measurements that waited longer than velocity_timeout_s are lost (NO_ROBOT_STATE)."""
@@ -752,6 +786,7 @@ class SurfaceVelocityEstimator:
             if tracker.ramp is None:
                 ramp = tracker.test(det.moving, self.filter.speed if det.moving else 0.0)
                 if ramp is not None:
+                    self.motion_events.append((t, 'detected', ramp))
                     toward = ramp.dv if ramp.kind == START else ramp.v_from
                     det.set_state(t, True, 1 if toward >= 0 else -1)
                     self._cusum_hold_until = math.inf
@@ -760,6 +795,7 @@ class SurfaceVelocityEstimator:
         ramp = tracker.ramp
         if ramp is not None and ramp.settled(t, self.config.motion.settle_s):
             ramp = tracker.finish()
+            self.motion_events.append((t, 'settled', ramp))
             self.filter.reset(ramp.v_to if ramp.kind == START else 0.0)
             if ramp.kind == START:
                 det.set_state(t, True, 1 if ramp.v_to >= 0 else -1)
