@@ -747,14 +747,13 @@ class ScanLocalizer:
             raise RuntimeError('ScanLocalizer.process before set_pose')
         stamp = float(stamp)
         prior, twist, tracking = self._prior(stamp, odom_prior, max_prediction_s)
-        pts, origins, index = [], [], []
-        for k, scan in enumerate(scans):
+        pts, origins = [], []
+        for scan in scans:
             p, o = compensate_motion(scan.points, scan.origin, scan.stamp, stamp, twist)
             pts.append(p)
             origins.append(o)
-            index.append(np.full(len(p), k))
+        counts = [len(p) for p in pts]
         pts = np.concatenate(pts) if pts else np.zeros((0, 2))
-        index = np.concatenate(index) if index else np.zeros(0, dtype=int)
         first_map = self.mode == MODE_MAPPING and self._last_map_pose is None
         if first_map:
             # an empty map cannot be matched against: the first scan defines it
@@ -775,6 +774,7 @@ class ScanLocalizer:
         if result.ok and self._map_due(result.pose, stamp):
             keep = result.map_mask
             origins_map = transform_points(result.pose, np.array(origins)) if origins else None
+            index = np.repeat(np.arange(len(counts)), counts)   # each point's scanner
             job = MapUpdateJob(origins=origins_map,
                                endpoints=transform_points(result.pose, pts[keep]),
                                origin_index=index[keep], pose=result.pose.copy(), stamp=stamp)
