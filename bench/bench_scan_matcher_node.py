@@ -358,6 +358,7 @@ def one_run(client, bag, bag_start, bag_duration, mode, initial_pose, k, play_to
             play[2:2] = ['--clock', '--hz', str(CLOCK_HZ)]
         if play_topics:
             play += ['--topics'] + list(play_topics)
+        load0 = os.getloadavg()[0]
         threads0, c0, w0 = thread_cpu(pid), proc_cpu(pid), time.monotonic()
         with open(os.path.join(out_dir, 'rosbag_play.log'), 'w', encoding='utf-8') as log:
             player = subprocess.Popen(play, stdout=log, stderr=subprocess.STDOUT,
@@ -409,7 +410,7 @@ def one_run(client, bag, bag_start, bag_duration, mode, initial_pose, k, play_to
             'idle_ms_per_s': idle_ms_per_s, 'up_s': up_s, 'parts': parts,
             'other_ms_per_pair': cpu_ms / pairs - sum(parts.get(p, 0.0) for p in PARTS),
             'threads': per_thread, 'idle_threads': idle_threads, 'diagnostics': diagnostics,
-            'console': console}
+            'console': console, 'load': (load0, os.getloadavg()[0])}
 
 
 # -- report --------------------------------------------------------------------------------------
@@ -423,7 +424,9 @@ def print_run(k, r, bag_pairs):
           f'{r["poses"]} poses received), process CPU {r["cpu_s"]:.2f} s = '
           f'{r["cpu_ms_per_pair"]:.2f} ms per pair over {r["wall_s"]:.1f} s wall '
           f'({r["cpu_s"] / r["wall_s"]:.2f} cores); idle before playback '
-          f'{r["idle_ms_per_s"]:.1f} ms CPU per s; node up in {r["up_s"]:.1f} s')
+          f'{r["idle_ms_per_s"]:.1f} ms CPU per s; node up in {r["up_s"]:.1f} s; load average '
+          f'{r["load"][0]:.1f} before, {r["load"][1]:.1f} after (the machine is shared: a '
+          f'loaded one inflates CPU per pair and drops scans)')
     print(f'  node parts, ms per pair (thread CPU): {parts}; rospy/tf and other '
           f'{r["other_ms_per_pair"]:.2f}')
     print(f'  threads, ms per pair (largest first; * = subscriber thread of a topic of rosbag '
