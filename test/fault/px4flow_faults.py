@@ -1,7 +1,8 @@
 """Fault suite part 3: the real px4flow_node on a pseudo-terminal, with device faults.
 
 The device is this module's own: a thread writes OPTICAL_FLOW frames encoded by pymavlink (its
-MAVLink 1 dialect, as the PX4Flow firmware sends) at 100 Hz on a pty whose symlink is the
+MAVLink 1 dialect, as the PX4Flow firmware sends; OPTICAL_FLOW only and no parameters, as an
+older firmware, so the node runs with ``~configure_firmware`` false) at 100 Hz on a pty whose symlink is the
 node's ``~port``, with a 1 Hz HEARTBEAT, for a known ground velocity (flow = 10 f v T / h
 deci-pixels, rounded per frame, ``time_usec`` on the nominal 10 ms grid). Phases, in order, on one
 node (``~mount_height_m`` given, so the expected velocity does not depend on the URDF):
@@ -204,7 +205,10 @@ def start_node(root, env, ns, link, frame_id, log_path):
             f'_reconnect_backoff_min_s:={BACKOFF_MIN_S}',
             f'_reconnect_backoff_max_s:={BACKOFF_MAX_S}',
             f'_silence_timeout_s:={SILENCE_TIMEOUT_S}', f'_stale_timeout_s:={STALE_TIMEOUT_S}',
-            f'_diagnostic_period:={DIAG_PERIOD_S}']
+            f'_diagnostic_period:={DIAG_PERIOD_S}',
+            # this device is an OPTICAL_FLOW-only sensor that answers no PARAM_SET (older
+            # firmware): the node leaves it as it is (the firmware model is tested elsewhere)
+            '_configure_firmware:=false']
     log = open(log_path, 'w')  # noqa: SIM115 - closed by stop_node
     proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
     proc.log = log
