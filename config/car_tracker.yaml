@@ -21,8 +21,10 @@ fit:                             # perception.car_fitting.FitConfig: one scan's 
   max_beam_skip: 8               # beams without a car point before a new cluster
   min_points: 8                  # smaller clusters are dropped
   min_extent_m: 0.25             # m, shorter clusters are dropped
-  coarse_step_deg: 2.0           # deg, heading search over 90 deg, then
+  coarse_step_deg: 2.0           # deg, heading search step over the window, then
   fine_step_deg: 0.1             # deg, around the best coarse heading
+  heading_window_deg: 30.0       # deg, the search around the line's direction (90: every heading)
+  heading_max_points: 120        # the heading search subsamples larger clusters
   closeness_floor_m: 0.01        # m, d0 of the closeness criterion
   edge_band_m: 0.06              # m, points this close to an edge belong to it
   min_face_points: 4             # an end face (the L's short leg) needs this many points

@@ -78,7 +78,7 @@ FIT_FIELDS = {
     'range_noise_m': (float, _POS), 'occlusion_margin_m': (float, {'low': 0.0}),
     'max_end_gap_m': (float, _POS), 'spike_m': (float, _POS), 'edge_rank': (int, {'low': 0}),
     'static_margin_m': (float, {'low': 0.0}), 'along_floor_m': (float, _POS),
-    'across_floor_m': (float, _POS),
+    'across_floor_m': (float, _POS), 'heading_max_points': (int, {'low': 10}),
 }
 TRACK_FIELDS = {
     'gate_m': (float, _POS), 'confirm_hits': (int, {'low': 1}), 'timeout_s': (float, _POS),
@@ -103,9 +103,9 @@ def read_fit(params):
     """FitConfig from ``~fit/*`` (ConfigError naming the parameter)."""
     d = FitConfig()
     values = _read_group(params, 'fit', FIT_FIELDS, d)
-    for name in ('coarse_step', 'fine_step'):
+    for name in ('coarse_step', 'fine_step', 'heading_window'):
         deg = params.get(f'fit/{name}_deg', math.degrees(getattr(d, f'{name}_rad')), float,
-                         low=0.0, low_inclusive=False, high=45.0, unit='deg')
+                         low=0.0, low_inclusive=False, high=90.0, unit='deg')
         values[f'{name}_rad'] = math.radians(deg)
     return FitConfig(**values)
 
@@ -189,8 +189,10 @@ class CarTrackerNode:
         self.cfg = cfg
         world = load_world('world_file', cfg['world_file'])
         self.line = world.line
+        # only the walls and obstacles that reach over the line can hold points over it
         self.static_boxes = [(b.center, b.size, b.yaw)
-                             for b in tuple(world.walls) + tuple(world.obstacles)]
+                             for b in tuple(world.walls) + tuple(world.obstacles)
+                             if world.line.contains(b.center, 0.5 * float(np.hypot(*b.size)))[0]]
         self.footprint = load_geometry().footprint_polygon(cfg['footprint_margin_m'])
         self.tracker = CarTracker(self.line.yaw, cfg['track'])
         self.lock = threading.Lock()

@@ -43,6 +43,8 @@ class FitConfig:
     min_extent_m: float = 0.25         # clusters shorter than this are dropped
     coarse_step_rad: float = math.radians(2.0)
     fine_step_rad: float = math.radians(0.1)
+    heading_window_rad: float = math.radians(30.0)   # searched around the line's direction
+    heading_max_points: int = 120      # the heading search subsamples larger clusters
     closeness_floor_m: float = 0.01    # d0 of the closeness criterion
     edge_band_m: float = 0.06          # points this close to an edge belong to it
     min_face_points: int = 4           # an end face needs this many points
@@ -106,9 +108,11 @@ def split_clusters(points, beam_index, cfg):
     return [np.arange(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def closeness_heading(points, cfg):
+def closeness_heading(points, cfg, heading_hint=0.0):
     """The heading in [0, pi/2) that maximises the closeness criterion of the points (N, 2):
-    every point near one of the two edges of the L at that heading scores 1/max(d, d0)."""
+    every point near one of the two edges of the L at that heading scores 1/max(d, d0).
+    Searched within ``heading_window_rad`` around ``heading_hint`` (the line's direction:
+    cars ride along it; pi/2 searches every heading), on at most ``heading_max_points``."""
     def score(angles):
         c, s = np.cos(angles), np.sin(angles)
         c1 = points[:, :1] * c + points[:, 1:] * s            # (N, K) along
@@ -118,7 +122,10 @@ def closeness_heading(points, cfg):
         d = np.maximum(np.minimum(d1, d2), cfg.closeness_floor_m)
         return (1.0 / d).sum(0)
 
-    coarse = np.arange(0.0, math.pi / 2, cfg.coarse_step_rad)
+    if len(points) > cfg.heading_max_points:
+        points = points[np.linspace(0, len(points) - 1, cfg.heading_max_points).astype(int)]
+    half = 0.5 * min(cfg.heading_window_rad, math.pi / 2)
+    coarse = heading_hint + np.arange(-half, half + 1e-12, cfg.coarse_step_rad)
     best = coarse[int(np.argmax(score(coarse)))]
     fine = best + np.arange(-cfg.coarse_step_rad, cfg.coarse_step_rad + 1e-12,
                             cfg.fine_step_rad)
@@ -255,7 +262,7 @@ def fit_car(points, beams, ranges, origin, yaw_hint, size, stamp, cfg):
     """CarObservation of one cluster (points (N, 2) in map, their beam indices into the
     scan's ``ranges``), seen from ``origin`` (2,); ``size`` (length, width) m is the car's
     current estimate (the centre is the fixed edges moved in by half of it)."""
-    yaw = car_axis(closeness_heading(points, cfg), yaw_hint)
+    yaw = car_axis(closeness_heading(points, cfg, yaw_hint), yaw_hint)
     u, v, o_uv = _car_coordinates(points, origin, yaw)
     v_sign = 1 if o_uv[1] > 0.5 * (v.max() + v.min()) else -1
     side = np.abs(v - _edge(v, v_sign, cfg)) < cfg.edge_band_m
