@@ -179,10 +179,11 @@ bench: setup $(HALL_MAP)
 # Optic-flow calibration (issue 11 item 5) beside the running stack (bringup.launch: px4flow_nodes
 # and the scan matcher): drive on static floor, forward, sideways and turning, for RECORD_S
 # seconds; the node writes CALIBRATION (the file bringup loads) or refuses, saying what to drive.
-# APPLIED is the calibration the px4flow_nodes have loaded meanwhile ('' = none). In simulation:
+# APPLIED is the calibration the px4flow_nodes have loaded meanwhile (by default the file being
+# replaced, which bringup loads; APPLIED= if they run without one). In simulation:
 # make experiment SCENARIO=optic_calibration.
 CALIBRATION ?= $(ROOT)/config/optic_calibration.yaml
-APPLIED ?=
+APPLIED ?= $(CALIBRATION)
 RECORD_S ?= 40.0
 calibrate: setup
 	@$(WSRUN) roslaunch assembly_line_nav optic_calibration.launch required:=true \
