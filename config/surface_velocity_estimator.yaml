@@ -85,8 +85,8 @@ motion_settle_s: 0.5
 motion_model_speed_sigma_mps: 0.01
 # The ramp is found ~0.25 s after its onset: while it is followed, the published speed adds the
 # displacement the robot was carried meanwhile (the backdated ramp's, less what was published),
-# divided by this time constant, s (0 = off; at most 0.1 m/s).
-motion_catch_up_s: 0.25
+# divided by this time constant, s (0 = off; at most 0.05 m/s).
+motion_catch_up_s: 0.3
 
 # --- geometry
 # On-line hysteresis band around the line's edge for the wheel contact points, m.

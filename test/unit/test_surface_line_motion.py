@@ -239,7 +239,7 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
         kept = [(truth, e.velocity[0, 0]) for t, truth, e in out if t <= 3.3]
         return (sum(v for _, v in kept) * 2 * DT, sum(truth for truth, _ in kept) * 2 * DT)
 
-    def run_estimator(self, motion=True, catch_up_s=0.25, flow_sigma=FLOW_SIGMA):
+    def run_estimator(self, motion=True, catch_up_s=0.3, flow_sigma=FLOW_SIGMA):
         est = make_estimator(velocity_from_odom=False,
                              motion=LineMotionConfig(enabled=motion, catch_up_s=catch_up_s))
         rng = np.random.default_rng(7)

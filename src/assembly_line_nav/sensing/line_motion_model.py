@@ -67,8 +67,8 @@ class LineMotionConfig:
     ramp_s: float = 1.0                    # default ramp time (start and stop), s
     settle_s: float = 0.5                  # after a ramp, model kept this long, s
     model_speed_sigma_mps: float = 0.01    # sigma of the speed while following the model
-    catch_up_s: float = 0.25               # time constant of the displacement catch-up, s
-    max_catch_up_mps: float = 0.1          # the catch-up's largest speed, m/s
+    catch_up_s: float = 0.3                # time constant of the displacement catch-up, s
+    max_catch_up_mps: float = 0.05         # the catch-up's largest speed, m/s
     flow_gap_s: float = 0.05               # a flow gap longer than this breaks its integral, s
     pose_wait_s: float = 0.1               # a pose waits at most this long for the flow, s
     history_s: float = 3.0                 # samples of B kept, s
@@ -465,7 +465,10 @@ class RampTracker:
         onsets = onsets[(onsets > t[0]) & (onsets < t[-1])]
         if onsets.size == 0:
             return
-        prior_sigma = 0.3 * abs(ramp.dv_prior) + 0.01
+        # a firm prior: the robot's own reaction to the detection (walking back against the
+        # belt) puts centimetre-per-second errors into B through the scan stamps' and the
+        # flow's timing, which a free fit would follow and the robot would answer
+        prior_sigma = 0.1 * abs(ramp.dv_prior) + 0.005
         weight = (cfg.pose_sigma_m / prior_sigma) ** 2
         ramp.t0, ramp.dv, _ = fit_ramp(t, z, ramp.v_from, onsets, ramp.ramp_s, ramp.dv_prior,
                                        weight)
