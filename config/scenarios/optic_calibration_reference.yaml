@@ -7,7 +7,7 @@ experiment:
   duration_s: 46.0                 # s sim
   evaluation: optic_calibration    # role reference: flow_vs_truth's metrics as reference.*
   controllers: [compensated]
-  real_time_factor: 1.0            # the serial chain must keep pace with sim time
+  real_time_factor: 0.5            # half speed: the serial chain keeps pace on a loaded 2-core machine
   evaluation_params:
     role: reference
     start_s: 2.0

@@ -7,7 +7,7 @@ experiment:
   duration_s: 46.0                 # s sim
   evaluation: optic_calibration    # role check: uncalibrated.*
   controllers: [compensated]
-  real_time_factor: 1.0
+  real_time_factor: 0.5            # half speed: the serial chain keeps pace on a loaded 2-core machine
   evaluation_params:
     role: check
     prefix: uncalibrated

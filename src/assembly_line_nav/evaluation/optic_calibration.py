@@ -17,6 +17,9 @@ item 5). ``evaluation_params.role`` says which part a run is:
   ``calibrated.rmse_ratio`` = its ``rmse_on_mps`` over the reference's, read from
   ``evaluation_params.reference_metrics`` (the reference part's metrics.json, relative to the
   package; NaN without it); ``calibrated.raw_rmse_ratio`` likewise for ``raw_rmse_on_mps``.
+  ``<prefix>.twist_error_rms_mps``: the published twists against the true flow at each sensor
+  (:func:`twist_error_rms`), and ``calibrated.twist_error_ratio`` to the reference's: the
+  calibration's own effect, apart from the estimator's glitches on a loaded machine.
   ``evaluation_params.prefix`` replaces ``calibrated`` (``uncalibrated``: the errors without
   the calibration, optic_calibration_uncalibrated, to show what it corrects).
 """
@@ -36,6 +39,7 @@ FLOW_KEYS = ('rmse_on_mps', 'rmse_on_steady_mps', 'raw_rmse_on_mps', 'optic_rmse
              'on_detect_latency_s', 'off_detect_latency_s', 'false_detections', 'stale_outputs',
              'max_drift_m')
 SUMMARY_KEYS = ('max_abs_scale_error_pct', 'max_abs_yaw_error_deg', 'calibrated.rmse_ratio',
+                'calibrated.twist_error_ratio',
                 'calibrated.rmse_on_mps', 'reference.rmse_on_mps', 'uncalibrated.rmse_ratio')
 
 
@@ -128,7 +132,49 @@ def offline_fits(log):
 
 def flow_metrics(log, scenario, prefix):
     metrics = flow_vs_truth.evaluate(log, scenario)
-    return {f'{prefix}.{k}': metrics[k] for k in FLOW_KEYS if k in metrics}
+    out = {f'{prefix}.{k}': metrics[k] for k in FLOW_KEYS if k in metrics}
+    out[f'{prefix}.twist_error_rms_mps'] = twist_error_rms(log)
+    return out
+
+
+def twist_error_rms(log):
+    """RMS over the four sensors of each published twist minus the true flow at its sensor
+    (ground truth through the mounts, the belt's velocity added where the sensor is over the
+    line, re-stamped from the sensor clock, best lag): what the calibration corrects, apart
+    from the estimator. NaN without the twists."""
+    if not len(log.optic_t) or len(log.t) < 2 or not len(log.line_t):
+        return math.nan
+    meas, frames, clocks = _log_inputs(log)
+    keep = np.concatenate([[True], np.diff(log.t) > 0])
+    t, twist = log.t[keep], log.twist[keep]
+    belt = np.column_stack([np.interp(t, log.line_t, log.line_v[:, k]) for k in range(2)])
+    errors = []
+    for name, (tm, m) in meas.items():
+        tm = oc.sensor_clock_stamps(tm, *clocks[name])
+        ok = np.isfinite(tm)
+        true = _true_flow(log, t, twist, belt, frames[name])
+        ref = oc.WindowAverager(t, true)
+        period = float(np.median(np.diff(tm[ok])))
+        best = math.inf
+        for lag in np.arange(-0.2, 0.2, 0.01):
+            r = ref.mean(tm[ok] - lag - period / 2, tm[ok] - lag + period / 2)
+            e = m[ok] - r
+            good = np.isfinite(e[:, 0])
+            best = min(best, float(np.mean(np.sum(e[good] ** 2, axis=1))))
+        errors.append(best)
+    return float(math.sqrt(np.mean(errors)))
+
+
+def _true_flow(log, t, twist, belt, frame):
+    """(T, 2) the ground's velocity relative to a sensor in its optic frame: the robot's part
+    (:func:`oc.reference_flow`) plus the belt's in base axes, rotated into the optic frame
+    (the robot holds fully on the line in these runs)."""
+    flow = oc.reference_flow(twist, *frame)
+    yaw = np.interp(t, log.t, np.unwrap(log.yaw))
+    c, s = np.cos(yaw), np.sin(yaw)
+    belt_base = np.column_stack([c * belt[:, 0] + s * belt[:, 1], -s * belt[:, 0] + c * belt[:, 1],
+                                 np.zeros(len(t))])
+    return flow + (belt_base @ np.asarray(frame[1]))[:, :2]
 
 
 def check_metrics(log, scenario):
@@ -139,7 +185,8 @@ def check_metrics(log, scenario):
     if path and os.path.exists(_package_path(path)):
         with open(_package_path(path), encoding='utf-8') as f:
             ref = json.load(f).get('compensated', {})
-    for key, name in (('rmse_on_mps', 'rmse_ratio'), ('raw_rmse_on_mps', 'raw_rmse_ratio')):
+    for key, name in (('rmse_on_mps', 'rmse_ratio'), ('raw_rmse_on_mps', 'raw_rmse_ratio'),
+                      ('twist_error_rms_mps', 'twist_error_ratio')):
         mine, theirs = metrics.get(f'{prefix}.{key}'), ref.get(f'reference.{key}')
         ok = isinstance(theirs, (int, float)) and theirs and math.isfinite(theirs)
         metrics[f'{prefix}.{name}'] = mine / theirs if ok else math.nan
