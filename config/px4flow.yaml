@@ -62,8 +62,10 @@ param_retry_s: 1.5
 # of the cycle is a duplicate: counted and dropped.
 flow_message: auto
 # [ADVANCED] Window of the sensor-to-host clock filter (the least-delayed frame in it gives the
-# offset), s. Messages are stamped at the middle of the interval they integrate.
-clock_window_s: 10.0
+# offset), s. Messages are stamped at the middle of the interval they integrate. Short: a host
+# clock that lagged for a moment (a loaded simulation's /clock) misplaces the stamps for at
+# most this long; 2 s still holds ~200 frames at 100 Hz, enough for the least USB delay.
+clock_window_s: 2.0
 
 # Reconnection after unplugging: first retry after min, doubling up to max, s.
 reconnect_backoff_min_s: 0.1

@@ -49,7 +49,7 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     ``~flow_message`` (str, default ``auto``): which message of each cycle is used:
     ``auto`` OPTICAL_FLOW_RAD when the sensor sends it, else OPTICAL_FLOW; ``rad``;
     ``optical_flow``. The other one of the cycle is counted as a duplicate and dropped.
-    ``~clock_window_s`` (float, default 10.0): window of the sensor-to-host clock filter, s.
+    ``~clock_window_s`` (float, default 2.0): window of the sensor-to-host clock filter, s.
     ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
     Every parameter is checked at start-up (type, range, unknown names): a bad one stops the
     node with one line and exit status 2.

@@ -63,7 +63,7 @@ class Px4FlowConfig:
     firmware_params: dict = None     # {name: value} set by PARAM_SET at every connect
     param_retry_s: float = 1.5
     flow_message: str = "auto"
-    clock_window_s: float = 10.0
+    clock_window_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,7 @@ def read_px4flow_config(reader: ParamReader, default_frame_id: str,
                          if get("configure_firmware", True, bool) else {}),
         param_retry_s=get("param_retry_s", 1.5, float, low=0.0, low_inclusive=False, unit="s"),
         flow_message=get("flow_message", "auto", str, choices=FLOW_MESSAGES),
-        clock_window_s=get("clock_window_s", 10.0, float, low=0.0, low_inclusive=False,
+        clock_window_s=get("clock_window_s", 2.0, float, low=0.0, low_inclusive=False,
                            unit="s"))
     reader.check_unknown()
     return config

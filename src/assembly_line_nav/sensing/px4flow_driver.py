@@ -110,7 +110,7 @@ class Px4FlowDriver:
     def __init__(self, flow: FlowVelocityConfig, accept_v2: bool = True,
                  stale_timeout_s: float = 0.5, firmware_params: dict | None = None,
                  param_retry_s: float = 1.5, flow_message: str = "auto",
-                 clock_window_s: float = 10.0):
+                 clock_window_s: float = 2.0):
         if flow_message not in FLOW_MESSAGES:
             raise ValueError(f"flow_message must be one of {FLOW_MESSAGES}, got {flow_message!r}")
         self.flow = flow
