@@ -11,8 +11,9 @@ experiment:
   duration_s: 666.0                # s sim; at real time a run takes about 11.5 minutes
   evaluation: flow_vs_truth        # src/assembly_line_nav/evaluation/flow_vs_truth.py
   controllers: [compensated]       # holding on the line needs Algorithm 1
-  # real time: px4flow_node stamps frames with their receive time, so the serial chain must
-  # keep pace with sim time (experiments/README.md has the measurements at 1, 2 and 3)
+  # real time: px4flow_node stamps frames from the sensor's clock through a filter over the
+  # receive times, and the estimator judges staleness on its own clock, so the serial chain
+  # must keep pace with sim time (experiments/README.md has the measurements at 1, 2 and 3)
   real_time_factor: 1.0
   evaluation_params:
     start_s: 2.0                   # s sim: [2, 602) is the 10-minute stretch at rest
@@ -26,7 +27,12 @@ experiment:
     extra_launch: $(find assembly_line_nav)/experiments/flow_vs_truth_sim.launch
 
 line_sim:
-  px4flow_devices: true            # one SimulatedPX4Flow pty per optic frame
+  # one SimulatedPX4Flow pty per optic frame, booting as the firmware does (BFLOW_RATE 10,
+  # image stream on); px4flow_node sets config/px4flow.yaml's firmware_params (BFLOW_RATE 110:
+  # 100 Hz). For the firmware's 10 Hz, give every node firmware_params with BFLOW_RATE 10:
+  #   optic_fl: {px4flow: {firmware_params: {BFLOW_RATE: 10.0, USB_SEND_VIDEO: 0.0,
+  #                                          BFLOW_GYRO_COM: 0.0}}}   (and bl, br, fr)
+  px4flow_devices: true
   encoder_device: true             # the treadmill's ground-truth encoder
   # must equal device_dir of experiments/flow_vs_truth_sim.launch
   device_dir: /tmp/assembly_line_nav_devices_flow_vs_truth
