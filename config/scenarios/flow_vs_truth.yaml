@@ -29,9 +29,10 @@ experiment:
 line_sim:
   # one SimulatedPX4Flow pty per optic frame, booting as the firmware does (BFLOW_RATE 10,
   # image stream on); px4flow_node sets config/px4flow.yaml's firmware_params (BFLOW_RATE 110:
-  # 100 Hz). For the firmware's 10 Hz, give every node firmware_params with BFLOW_RATE 10:
-  #   optic_fl: {px4flow: {firmware_params: {BFLOW_RATE: 10.0, USB_SEND_VIDEO: 0.0,
-  #                                          BFLOW_GYRO_COM: 0.0}}}   (and bl, br, fr)
+  # 100 Hz). For the firmware's 10 Hz the nodes must set BFLOW_RATE 10: not from here
+  # (experiment.launch includes extra_launch, whose px4flow.launch loads config/px4flow.yaml,
+  # after this file), but from an extra_launch that sets
+  # /optic_xx/px4flow/firmware_params/BFLOW_RATE after including surface_sensing_sim.launch.
   px4flow_devices: true
   encoder_device: true             # the treadmill's ground-truth encoder
   # must equal device_dir of experiments/flow_vs_truth_sim.launch
