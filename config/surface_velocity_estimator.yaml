@@ -87,6 +87,12 @@ motion_model_speed_sigma_mps: 0.01
 # displacement the robot was carried meanwhile (the backdated ramp's, less what was published),
 # divided by this time constant, s (0 = off; at most 0.05 m/s).
 motion_catch_up_s: 0.3
+# A scan pose is the robot's this long before its stamp, s (a recorded run's displacement was
+# smoothest with 0.02-0.04 s; results/localization_carried's poses lead the truth by ~14 ms).
+motion_pose_delay_s: 0.02
+# Refit the followed ramp's onset and size to every scan (false: the learned ramp from the
+# backdated onset; the robot's walk back against the belt puts mm errors into the fit).
+motion_refit: false
 
 # --- geometry
 # On-line hysteresis band around the line's edge for the wheel contact points, m.

@@ -9,8 +9,8 @@ experiment:
   evaluation_params:
     start_s: 0.5                   # s sim, drift counted from here
   targets:
-    max_drift_m: 0.030
-    max_heading_drift_deg: 0.5
+    max_drift_m: 0.015              # issue 12 part 3 (worst of 3 runs)
+    max_heading_drift_deg: 0.3
   real_time_factor: 1.0            # the serial chain and the scan matcher keep pace
   launch_args:
     sensing: estimated

@@ -10,7 +10,7 @@ experiment:
   evaluation_params:
     start_s: 2.0                   # s sim, deviation counted from here (the follower's start)
   targets:                         # for the compensated controller (checked and reported)
-    max_deviation_m: 0.040           # the paper's result, < 4 cm at 0.10 m/s
+    max_deviation_m: 0.010           # issue 12 part 3 (worst of 3 runs; the paper: < 4 cm)
   # real time: the serial chain and the scan matcher must keep pace with sim time
   real_time_factor: 1.0            # run_experiment.py --rtf overrides it
   launch_args:

@@ -235,8 +235,9 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
 
     @staticmethod
     def displacements(out):
-        """Integrals of the published and the true speed to the ramp's end + 0.3 s (m)."""
-        kept = [(truth, e.velocity[0, 0]) for t, truth, e in out if t <= 3.3]
+        """Integrals of the published and the true speed to 0.5 s after the detection (m)."""
+        first = next(t for t, _, e in out if e.line_state_moving)
+        kept = [(truth, e.velocity[0, 0]) for t, truth, e in out if t <= first + 0.5]
         return (sum(v for _, v in kept) * 2 * DT, sum(truth for truth, _ in kept) * 2 * DT)
 
     def run_estimator(self, motion=True, catch_up_s=0.3, flow_sigma=FLOW_SIGMA):
@@ -244,7 +245,7 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
                              motion=LineMotionConfig(enabled=motion, catch_up_s=catch_up_s))
         rng = np.random.default_rng(7)
         times = np.arange(0.0, 4.0, DT)
-        speed = belt_speed(times, [(2.0, True)], 0.19, 1.0)
+        speed = belt_speed(times, [(2.0, True)], 0.20, 1.0)    # the default on-speed
         x = np.cumsum(speed) * DT
         names = [n for n in est._mounts]
         out = []
@@ -257,7 +258,7 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
                 est.add_measurement(name, t, rng.normal(0.0, flow_sigma, 2),
                                     np.eye(2) * FLOW_SIGMA ** 2)
             if i % 4 == 0:
-                est.add_scan_pose(t, (x[i] + rng.normal(0.0, POSE_SIGMA), 0.0, 0.0))
+                est.add_scan_pose(t + 0.02, (x[i] + rng.normal(0.0, POSE_SIGMA), 0.0, 0.0))
             if i % 2 == 0:
                 out.append((t, speed[i], est.update(t)))
         return out
@@ -281,11 +282,12 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
 
     def test_the_carried_displacement_is_caught_up(self):
         """The published speed's integral meets the belt's (its flow integral's random walk,
-        1.7 mm in 1.3 s with the sensors' noise, left out here), and would not without."""
+        1.7 mm in 1.3 s with the sensors' noise, left out here) 0.5 s after the detection,
+        and would not without."""
         published, belt = self.displacements(self.run_estimator(flow_sigma=0.0))
-        self.assertLess(abs(published - belt), 0.003)      # two scan poses, 0.9 mm each
+        self.assertLess(abs(published - belt), 0.0025)
         published, belt = self.displacements(self.run_estimator(catch_up_s=0.0, flow_sigma=0.0))
-        self.assertGreater(abs(belt - published), 0.004)
+        self.assertGreater(abs(belt - published), 0.0035)
 
     def test_without_it_the_start_is_seen_late(self):
         out = self.run_estimator(motion=False)

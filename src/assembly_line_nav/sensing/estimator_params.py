@@ -64,6 +64,8 @@ MOTION_PARAMS = {
     'settle_s': (float, _NON_NEGATIVE, 's'),
     'model_speed_sigma_mps': (float, _POSITIVE, 'm/s'),
     'catch_up_s': (float, _NON_NEGATIVE, 's'),
+    'pose_delay_s': (float, _NON_NEGATIVE, 's'),
+    'refit': (bool, {}, ''),
 }
 #: SurfaceFilterConfig field -> (type, checks, unit).
 FILTER_PARAMS = {

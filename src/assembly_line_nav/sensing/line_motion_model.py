@@ -21,18 +21,20 @@ flow has reached the pose's stamp (or after ``pose_wait_s``).
 "the belt's speed changed by ``dv`` at t0 with the known ramp" against "it did not", maximised
 over the onset t0 within ``search_s`` (which backdates the onset), against a reference level
 (at rest) or line (moving: the pre-change speed fitted) from the ``reference_s`` before t0.
-:class:`RampTracker` then follows the ramp: it refits the onset and the size of the change to
-every new sample of B (least squares with a prior on the learned size), so the speed follows
-the ramp with no lag; after the ramp and ``settle_s`` the estimator hands over to its Kalman
-filter on the eq. 2b measurements (which then confirm). :class:`CycleLearner` keeps the learned
-on-speed and ramp times (start and stop), from configured defaults, refitted from B at each
-completed change (:func:`fit_ramp_time`).
+:class:`RampTracker` then follows the ramp with the learned size and ramp time from the
+backdated onset, so the speed follows the ramp with no lag (with ``refit`` it refits the onset
+and the size to every new sample of B; off by default: the robot's own walk back against the
+belt puts errors of several mm into B through the scans' and the flow's timing, which the fit
+followed and the robot answered); after the ramp and ``settle_s`` the estimator hands over to
+its Kalman filter on the eq. 2b measurements (which then confirm). :class:`CycleLearner` keeps
+the learned on-speed and ramp times (start and stop), from configured defaults, refitted from B
+at each completed change (:func:`fit_ramp_time`).
 
 The ramp is detected some 0.25 s after its onset, and until then the published speed was the
 old one: the robot was carried (and the odometry, which integrates the published speed, did not
-see it) by the displacement measured since the backdated onset. While the ramp is followed the
-published speed therefore adds a catch-up, the displacement still missing (B's since shortly
-before the onset, less the published speed's integral) divided by ``catch_up_s``
+see it) by the ramp's displacement since the backdated onset. While the ramp is followed the
+published speed therefore adds a catch-up, the displacement still missing (the ramp's since
+shortly before the onset, less the published speed's integral) divided by ``catch_up_s``
 (:func:`catch_up_speed`), so that the published speed's integral meets the belt's: the
 compensated controller walks the robot back by what it was carried, and the odometry and the
 truth agree again.
@@ -67,6 +69,9 @@ class LineMotionConfig:
     ramp_s: float = 1.0                    # default ramp time (start and stop), s
     settle_s: float = 0.5                  # after a ramp, model kept this long, s
     model_speed_sigma_mps: float = 0.01    # sigma of the speed while following the model
+    refit: bool = False                    # refit the followed ramp to every new sample
+    pose_delay_s: float = 0.02             # a scan pose is the robot's this long before its
+    #                                        stamp (s): B is smoothest so (a recorded run)
     catch_up_s: float = 0.3                # time constant of the displacement catch-up, s
     max_catch_up_mps: float = 0.05         # the catch-up's largest speed, m/s
     flow_gap_s: float = 0.05               # a flow gap longer than this breaks its integral, s
@@ -81,7 +86,7 @@ class LineMotionConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
-        for name in ('settle_s', 'catch_up_s', 'max_catch_up_mps'):
+        for name in ('settle_s', 'catch_up_s', 'max_catch_up_mps', 'pose_delay_s'):
             if not getattr(self, name) >= 0:
                 raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
         if self.min_reference_samples < 2:
@@ -333,20 +338,6 @@ class BeltDisplacement:
         self.t.clear()
         self.z.clear()
         self.q.clear()
-
-    def measured_displacement(self, t_a, ramp, t):
-        """The belt's displacement from t_a to t (m): measured (B interpolated at t_a, B's
-        newest sample) and extrapolated from the newest sample on ``ramp``; the ramp's alone
-        when t_a is outside the samples."""
-        if not self.t or not self.t[0] <= t_a <= self.t[-1]:
-            return ramp.displacement(t_a, t)
-        i = bisect.bisect_left(self.t, t_a)
-        if self.t[i] == t_a:
-            z_a = self.z[i]
-        else:
-            a = (t_a - self.t[i - 1]) / (self.t[i] - self.t[i - 1])
-            z_a = self.z[i - 1] + a * (self.z[i] - self.z[i - 1])
-        return self.z[-1] - z_a + ramp.displacement(self.t[-1], t)
 
     def arrays(self, since=-math.inf):
         """(t, z, q) arrays of the samples at or after ``since``."""

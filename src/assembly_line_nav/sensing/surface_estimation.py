@@ -582,7 +582,7 @@ class SurfaceVelocityEstimator:
             p = sensor_position_in_map(values[1:], sensor_xy)
             if classify_over_line(self.line, p, self.config.sensor_margin_m) == OVER_LINE:
                 positions[name] = p[0] * float(d[0]) + p[1] * float(d[1])
-        self.tracker.belt.add_pose(values[0], positions)
+        self.tracker.belt.add_pose(values[0] - self.config.motion.pose_delay_s, positions)
         self.scan_poses += 1
         return True
 
@@ -729,9 +729,8 @@ class SurfaceVelocityEstimator:
             del hist[:bisect.bisect_left(hist, (t - 3.0,))]
 
     def _catch_up(self, t, ramp):
-        """The followed ramp's catch-up speed: the belt's measured displacement since shortly
-        before its onset less what the published speed has integrated since
-        (line_motion_model)."""
+        """The followed ramp's catch-up speed: its displacement since shortly before its onset
+        less what the published speed has integrated since (line_motion_model)."""
         hist = self._published
         t_a = ramp.t0 - 0.05
         i = bisect.bisect_left(hist, (t_a,))
@@ -741,8 +740,7 @@ class SurfaceVelocityEstimator:
         published = sum(hist[k][1] * (hist[k + 1][0] - hist[k][0])
                         for k in range(i, len(hist) - 1))
         published += hist[i - 1][1] * (hist[i][0] - t_a) + hist[-1][1] * (t - hist[-1][0])
-        belt = self.tracker.belt.measured_displacement(t_a, ramp, t)
-        return catch_up_speed(belt - published, self.config.motion)
+        return catch_up_speed(ramp.displacement(t_a, t) - published, self.config.motion)
 
     def _expire_deferred(self, t):
         """Measurements that waited longer than velocity_timeout_s are lost (NO_ROBOT_STATE)."""
@@ -790,7 +788,7 @@ class SurfaceVelocityEstimator:
                     toward = ramp.dv if ramp.kind == START else ramp.v_from
                     det.set_state(t, True, 1 if toward >= 0 else -1)
                     self._cusum_hold_until = math.inf
-            else:
+            elif self.config.motion.refit:
                 tracker.refit()
         ramp = tracker.ramp
         if ramp is not None and ramp.settled(t, self.config.motion.settle_s):
