@@ -15,6 +15,8 @@
   <arg name="initial_pose" default="" doc="[x m, y m, yaw rad] of base_footprint in map at start-up
        (empty: [0, 0, 0]); later, /initialpose (rviz 2D Pose Estimate)"/>
   <arg name="compensate" default="true" doc="Algorithm 1 (false: the nominal controller)"/>
+  <arg name="optic_calibration" default="$(find assembly_line_nav)/config/optic_calibration.yaml"
+       doc="each PX4Flow's scale and board yaw (make calibrate writes it; '' = none)"/>
   <arg name="port_fl" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:1:1.0"/>
   <arg name="port_bl" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:2:1.0"/>
   <arg name="port_br" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:3:1.0"/>
@@ -79,6 +81,7 @@
          odometry's, computed from the estimate itself -->
     <arg name="velocity_topic" value="/scan_matcher/velocity"/>
     <arg name="world_file" value="$(arg world_file)"/>
+    <arg name="optic_calibration" value="$(arg optic_calibration)"/>
   </include>
 
   <include file="$(find assembly_line_nav)/launch/localization.launch">

@@ -9,6 +9,8 @@
   <arg name="port_br" default="/dev/ttyACM2" doc="serial device of the back-right sensor"/>
   <arg name="port_fr" default="/dev/ttyACM3" doc="serial device of the front-right sensor"/>
   <arg name="config" default="$(find assembly_line_nav)/config/px4flow.yaml"/>
+  <arg name="calibration_file" default=""
+       doc="the optic calibration each node applies ('' = none; make calibrate writes config/optic_calibration.yaml)"/>
   <arg name="output" default="log"/>
 
   <group ns="optic_fl">
@@ -17,6 +19,7 @@
       <rosparam command="load" file="$(arg config)"/>
       <param name="port" value="$(arg port_fl)"/>
       <param name="frame_id" value="optic_fl"/>
+      <param name="calibration_file" value="$(arg calibration_file)"/>
     </node>
   </group>
   <group ns="optic_bl">
@@ -25,6 +28,7 @@
       <rosparam command="load" file="$(arg config)"/>
       <param name="port" value="$(arg port_bl)"/>
       <param name="frame_id" value="optic_bl"/>
+      <param name="calibration_file" value="$(arg calibration_file)"/>
     </node>
   </group>
   <group ns="optic_br">
@@ -33,6 +37,7 @@
       <rosparam command="load" file="$(arg config)"/>
       <param name="port" value="$(arg port_br)"/>
       <param name="frame_id" value="optic_br"/>
+      <param name="calibration_file" value="$(arg calibration_file)"/>
     </node>
   </group>
   <group ns="optic_fr">
@@ -41,6 +46,7 @@
       <rosparam command="load" file="$(arg config)"/>
       <param name="port" value="$(arg port_fr)"/>
       <param name="frame_id" value="optic_fr"/>
+      <param name="calibration_file" value="$(arg calibration_file)"/>
     </node>
   </group>
 </launch>

@@ -20,6 +20,7 @@
   <arg name="output_topic" default="/base/surface_velocity"/>
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"/>
   <arg name="config" default="$(find assembly_line_nav)/config/surface_velocity_estimator.yaml"/>
+  <arg name="optic_calibration" default="" doc="the px4flow_nodes' calibration file ('' = none)"/>
   <arg name="output" default="log"/>
 
   <include file="$(find assembly_line_nav)/launch/px4flow.launch" if="$(arg px4flow)">
@@ -28,6 +29,7 @@
     <arg name="port_br" value="$(arg port_br)"/>
     <arg name="port_fr" value="$(arg port_fr)"/>
     <arg name="output" value="$(arg output)"/>
+    <arg name="calibration_file" value="$(arg optic_calibration)"/>
   </include>
 
   <node pkg="assembly_line_nav" type="surface_velocity_estimator"

@@ -23,6 +23,9 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     ``~focal_length_px`` (float, default 666.67 = 16 mm lens / 24 um binned pixels): focal
     length in the pixels the flow is measured in. Alternatively give ``~focal_length_mm``
     together with ``~pixel_size_um`` (binned pitch: 24 um on a PX4Flow), not both forms.
+    ``~calibration_file`` (str, default ``''`` = none): the optic calibration
+    (sensing/optic_calibration.py; ``make calibrate`` writes it): this sensor's ``scale`` and
+    board ``yaw_deg`` correct the twist, ``v = R(yaw) v_measured / scale``.
     ``~min_quality`` (int 0..255, default 50): frames below this quality are not published on
     ``twist`` (they are counted; PX4Flow quality is 0 or >= 112 in steps of ~10).
     ``~velocity_sigma_mps`` (float, default: the paper's measurement sigma,
@@ -93,21 +96,25 @@ from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_confi
 from assembly_line_nav.ros.robot_description import lookup_frame
 from assembly_line_nav.ros.serial_node import SerialDriverNode
 from assembly_line_nav.sensing.driver_config import Px4FlowConfig, read_px4flow_config
+from assembly_line_nav.sensing.optic_calibration import describe, read_node_calibration
 from assembly_line_nav.sensing.optical_flow_velocity import twist_covariance
 from assembly_line_nav.sensing.px4flow_driver import FlowSample, Px4FlowDriver
 from assembly_line_nav.sensing.stop_request import StopRequest
 
 
-def read_config() -> Px4FlowConfig:
-    """All parameters, validated; raises ConfigError."""
+def read_config():
+    """(Px4FlowConfig, calibration file, its SensorCalibration), validated; ConfigError."""
     key = rospy.search_param("robot_description")
     description = rospy.get_param(key) if key else None
     ns_tail = rospy.get_namespace().strip("/").split("/")[-1]
-    return read_px4flow_config(ParamReader.from_ros(), ns_tail, description, lookup_frame)
+    reader = ParamReader.from_ros()
+    calibration_file = reader.get("calibration_file", "", str, allow_empty=True)
+    cfg = read_px4flow_config(reader, ns_tail, description, lookup_frame)
+    return cfg, calibration_file, read_node_calibration(calibration_file, cfg.frame_id)
 
 
 class Px4FlowNode(SerialDriverNode):
-    def __init__(self, cfg: Px4FlowConfig):
+    def __init__(self, cfg: Px4FlowConfig, calibration, calibration_text=""):
         driver = Px4FlowDriver(cfg.flow, cfg.accept_v2, cfg.stale_timeout_s,
                                firmware_params=cfg.firmware_params,
                                param_retry_s=cfg.param_retry_s, flow_message=cfg.flow_message,
@@ -115,6 +122,7 @@ class Px4FlowNode(SerialDriverNode):
         super().__init__(cfg.frame_id, cfg.link, driver,
                          f"PX4Flow on {cfg.link.port}", "PX4Flow " + cfg.frame_id)
         self.cfg = cfg
+        self.calibration, self.calibration_text = calibration, calibration_text
         self.twist_pub = rospy.Publisher("twist", TwistWithCovarianceStamped, queue_size=10)
         self.raw_pub = rospy.Publisher("opt_flow", OpticalFlowRaw, queue_size=50)
 
@@ -147,9 +155,10 @@ class Px4FlowNode(SerialDriverNode):
         out = TwistWithCovarianceStamped()
         out.header.stamp = stamp
         out.header.frame_id = self.cfg.frame_id
-        out.twist.twist.linear.x = sample.velocity.vx
-        out.twist.twist.linear.y = sample.velocity.vy
-        out.twist.covariance = twist_covariance(sample.velocity.variance)
+        vx, vy = self.calibration.correct(sample.velocity.vx, sample.velocity.vy)
+        out.twist.twist.linear.x, out.twist.twist.linear.y = vx, vy
+        out.twist.covariance = twist_covariance(
+            self.calibration.correct_variance(sample.velocity.variance))
         self.twist_pub.publish(out)
 
     def diagnose(self, stat):
@@ -157,6 +166,7 @@ class Px4FlowNode(SerialDriverNode):
                                                     self.reader.stats)
         stat.summary(level, message)
         stat.add("port", self.cfg.link.port)
+        stat.add("calibration", self.calibration_text)
         for key, value in values:
             stat.add(key, value)
         return stat
@@ -168,10 +178,11 @@ def main():
     stop = StopRequest()
     stop.install()
     try:
-        cfg = read_config()
+        cfg, calibration_file, calibration = read_config()
     except ConfigError as exc:
         exit_on_config_error(exc)
-    node = Px4FlowNode(cfg)
+    node = Px4FlowNode(cfg, calibration, describe(calibration, calibration_file))
+    rospy.loginfo("px4flow_node %s: calibration %s", cfg.frame_id, node.calibration_text)
     rospy.loginfo("px4flow_node %s: reading %s at %d baud, h=%.3f m (%s), f=%.1f px, "
                   "min quality %d, firmware parameters set on connect: %s", cfg.frame_id,
                   cfg.link.port, cfg.link.baud, cfg.flow.mount_height_m,
