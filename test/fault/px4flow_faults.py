@@ -2,10 +2,11 @@
 
 The device is this module's own: a thread writes OPTICAL_FLOW frames encoded by pymavlink (its
 MAVLink 1 dialect, as the PX4Flow firmware sends; OPTICAL_FLOW only and no parameters, as an
-older firmware, so the node runs with ``~configure_firmware`` false) at 100 Hz on a pty whose symlink is the
-node's ``~port``, with a 1 Hz HEARTBEAT, for a known ground velocity (flow = 10 f v T / h
-deci-pixels, rounded per frame, ``time_usec`` on the nominal 10 ms grid). Phases, in order, on one
-node (``~mount_height_m`` given, so the expected velocity does not depend on the URDF):
+older firmware, so the node runs with ``~configure_firmware`` false) at 100 Hz on a pty whose
+symlink is the node's ``~port``, with a 1 Hz HEARTBEAT, for a known ground velocity (flow =
+10 f v T / h deci-pixels, rounded per frame, ``time_usec`` on the nominal 10 ms grid). Phases,
+in order, on one node (``~mount_height_m`` given, so the expected velocity does not depend on
+the URDF):
 
 * **stream**: every 10th flow frame lost on the wire and a HEARTBEAT sent in its place (issue
   10 item 1): every twist must carry the velocity sent (a halved one is a wrong twist);

@@ -18,8 +18,8 @@ What it reproduces, from the firmware's main loop, one iteration per camera fram
   the last frame) and OPTICAL_FLOW_RAD (integration time, quality the mean over the matched
   frames), both stamped with the 32-bit microsecond boot clock (10 us ticks, wraps every
   71.6 min), then DEBUG_VECT "GYRO" (``USB_SEND_GYRO``).
-* **Sonar.** Valid only in (0.12, 3.5) m: at 0.184 m under a robot the sonar reads nothing
-  valid, so ``ground_distance`` and ``distance`` are 0, ``flow_comp_m`` 0 and
+* **Sonar.** Valid only in (0.12, 3.5) m: under the robot (below its 0.3 m minimum) the sonar
+  reads nothing valid, so ``ground_distance`` and ``distance`` are 0, ``flow_comp_m`` 0 and
   ``time_delta_distance_us`` 0 (``sonar_reading_m`` gives a sonar that does read).
 * **Timers.** HEARTBEAT every second (``SYS_SEND_STATE``); the host's bytes are read once per
   second (first at 0.5 s); one queued PARAM_VALUE (PARAM_REQUEST_LIST) and one STATUSTEXT
