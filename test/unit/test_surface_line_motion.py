@@ -214,9 +214,9 @@ class Learning(unittest.TestCase):
 
     def test_fit_ramp_time_on_clean_data(self):
         t = np.arange(0.0, 4.0, 0.04)
-        z = 0.01 + 0.18 * ramp_shape(t - 1.03, 1.3)
+        z = 0.01 + 0.18 * ramp_shape(t - 1.07, 1.3)
         t0, ramp_s, dv = fit_ramp_time(t, z, 0.0, 1.0, 1.0)
-        self.assertAlmostEqual(t0, 1.03, delta=0.006)
+        self.assertAlmostEqual(t0, 1.07, delta=0.006)
         self.assertAlmostEqual(ramp_s, 1.3, delta=0.03)
         self.assertAlmostEqual(dv, 0.18, delta=0.003)
 
