@@ -7,13 +7,7 @@
        line_sim/device_dir. -->
   <arg name="device_dir" default="/tmp/assembly_line_nav_devices_optic_calibration_flow"/>
   <arg name="calibration" default="" doc="the px4flow_nodes' ~calibration_file"/>
-  <include file="$(find assembly_line_nav)/launch/px4flow.launch" if="$(eval calibration == '')">
-    <arg name="port_fl" value="$(arg device_dir)/optic_fl"/>
-    <arg name="port_bl" value="$(arg device_dir)/optic_bl"/>
-    <arg name="port_br" value="$(arg device_dir)/optic_br"/>
-    <arg name="port_fr" value="$(arg device_dir)/optic_fr"/>
-  </include>
-  <include file="$(find assembly_line_nav)/launch/px4flow.launch" unless="$(eval calibration == '')">
+  <include file="$(find assembly_line_nav)/launch/px4flow.launch">
     <arg name="port_fl" value="$(arg device_dir)/optic_fl"/>
     <arg name="port_bl" value="$(arg device_dir)/optic_bl"/>
     <arg name="port_br" value="$(arg device_dir)/optic_br"/>
