@@ -71,7 +71,8 @@ class Messages(unittest.TestCase):
                                      msg.line_length, 1.5, msg.names, msg.offset_m, msg.slope)
         self.assertAlmostEqual(line.center[1], 0.05)
         self.assertAlmostEqual(line.width, 1.5)
-        markers = edge_markers(core.estimate(), cfg['world'].line, core.cfg.prior_sigma_m, 'map', None)
+        markers = edge_markers(core.estimate(), cfg['world'].line, core.cfg.prior_sigma_m,
+                               'map', None)
         self.assertEqual(len(markers.markers), 4)
         # unobserved: at the prior's sigma, drawn red
         self.assertGreater(markers.markers[1].color.r, 0.9)

@@ -12,7 +12,8 @@ A watchdog sends zeros when wheel commands stop; zeros are sent on shutdown.
   the controller manager's namespace /base by launch/cob_base.launch). Exactly one of the two.
   ``~timeout_s`` (float, 0.2): no wheel command for this long -> zero velocities, s (> 0).
   A wrong type, an empty or repeated joint list, both or neither of ``~joints`` and
-  ``~joints_param``, an unset ``~joints_param`` target or an unknown name stops the node with one line naming it (exit status 2).
+  ``~joints_param``, an unset ``~joints_param`` target or an unknown name stops the node
+  with one line naming it (exit status 2).
 :ROS Subscribers:
   ``wheel_commands`` (assembly_line_nav/WheelCommands): from the undercarriage controller.
 :ROS Publishers:
