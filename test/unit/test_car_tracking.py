@@ -4,7 +4,6 @@ and starts again."""
 import math
 
 import numpy as np
-import pytest
 
 from assembly_line_nav.common.line_world import LineGeometry
 from assembly_line_nav.localization.scan_geometry import RayCaster2D, beam_table
@@ -49,13 +48,15 @@ def observe(origin, yaw, boxes, size=(3.0, 0.8), **kw):
 CAR = (np.array([1.0, 0.0]), (3.0, 0.8), 0.0)
 
 
-@pytest.mark.parametrize('origin, yaw', [
+VIEWS = [
     ((1.0, 1.8), -math.pi / 2),      # beside the left side, the side only
     ((3.5, 1.5), -2.3),              # ahead-left: side and front (an L)
     ((-2.0, -1.6), 0.8),             # behind-right: rear and right side
     ((2.3, 0.9), -math.pi / 2),      # close beside the front door (a robot at its goal)
-])
-def test_rectangle_from_different_sides(origin, yaw):
+]
+
+
+def check_rectangle_seen_from(origin, yaw):
     obs = observe(origin, yaw, [CAR])
     assert len(obs) == 1
     o = obs[0]
@@ -67,6 +68,16 @@ def test_rectangle_from_different_sides(origin, yaw):
         assert o.cov[0, 0] < 0.03 ** 2
     else:
         assert o.cov[0, 0] >= UNFIXED_VAR_M2 * 0.9
+
+
+def test_rectangle_from_different_sides():
+    """Every view (a plain loop: catkin's nose runs these files too, without pytest's
+    parametrize)."""
+    for origin, yaw in VIEWS:
+        try:
+            check_rectangle_seen_from(origin, yaw)
+        except AssertionError as exc:
+            raise AssertionError(f'seen from {origin}, yaw {yaw:.2f}: {exc}') from exc
 
 
 def test_l_shape_fixes_both_axes_and_the_width():

@@ -12,6 +12,7 @@ import unittest
 
 import numpy as np
 
+from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.ros.params import ConfigError
 from assembly_line_nav.sensing import mavlink_flow as mav
 from assembly_line_nav.sensing.mavlink_flow import (
@@ -306,7 +307,7 @@ class LineSimWiringTest(PtyCase):
     def test_line_sim_params_reach_each_sensor(self):
         s = settings_from_params({"px4flow_scale_error": {"optic_fl": 0.095},
                                   "px4flow_board_yaw_deg": {"optic_br": 93.0},
-                                  "px4flow_rate_hz": 20.0})
+                                  "px4flow_rate_hz": 20.0}, SOURCE_DIR)
         heights = {n: HEIGHT_M for n in ("optic_fl", "optic_bl", "optic_br", "optic_fr")}
         make = device_factory(self.dir, 3, heights, 0.03, rate_hz=s.px4flow_rate_hz,
                               scale_error=s.px4flow_scale_error,
@@ -318,14 +319,14 @@ class LineSimWiringTest(PtyCase):
         self.assertEqual(fl.rate_hz, 20.0)
 
     def test_defaults_are_ideal_and_bad_names_are_refused(self):
-        s = settings_from_params({})
+        s = settings_from_params({}, SOURCE_DIR)
         self.assertEqual((s.px4flow_scale_error, s.px4flow_board_yaw_deg), ({}, {}))
         with self.assertRaisesRegex(ConfigError, "px4flow_scale_error"):
-            settings_from_params({"px4flow_scale_error": {"optic_xx": 0.1}})
+            settings_from_params({"px4flow_scale_error": {"optic_xx": 0.1}}, SOURCE_DIR)
         with self.assertRaisesRegex(ConfigError, "px4flow_board_yaw_deg/optic_fl"):
-            settings_from_params({"px4flow_board_yaw_deg": {"optic_fl": "90"}})
+            settings_from_params({"px4flow_board_yaw_deg": {"optic_fl": "90"}}, SOURCE_DIR)
         with self.assertRaisesRegex(ConfigError, "px4flow_rate_hz"):
-            settings_from_params({"px4flow_rate_hz": 0.0})
+            settings_from_params({"px4flow_rate_hz": 0.0}, SOURCE_DIR)
 
 
 if __name__ == "__main__":
