@@ -127,6 +127,28 @@ class TestPreflightPx4Flow(unittest.TestCase):
         results = self.results(values, 9.76)
         self.assertTrue(all(r.ok for r in results), report(results))
 
+    def test_the_calibration_must_be_a_real_one(self):
+        from assembly_line_nav.ros.preflight import calibration_result
+        from assembly_line_nav.sensing.optic_calibration import (
+            SensorCalibration,
+            diagnostic_values,
+        )
+
+        def judged(calibration):
+            values = dict(_driver_values())
+            values.update(diagnostic_values(calibration))
+            return calibration_result(self.check, values)
+
+        ok = judged(SensorCalibration(scale=1.0951, yaw_deg=93.1))
+        self.assertTrue(ok.ok, ok)
+        self.assertEqual(ok.measured, 'scale 1.0951, yaw 93.1 deg')
+        identity = judged(SensorCalibration())
+        self.assertFalse(identity.ok)
+        self.assertIn('make calibrate', identity.measured)
+        self.assertFalse(calibration_result(self.check, dict(_driver_values())).ok,
+                         'a node that reports no calibration')
+        self.assertFalse(calibration_result(self.check, None).ok)
+
     def test_bad_configuration(self):
         from assembly_line_nav.ros.preflight import parse_px4flow_checks
         for entries, ratio in (([['optic_fl/px4flow', '/t']], [0.8, 1.0]),

@@ -1,6 +1,9 @@
 """preflight's checks for cob's base: the controllers in /base and a single tf parent."""
 import unittest
 
+import yaml
+
+from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.nodes.preflight import read_config
 from assembly_line_nav.ros.params import ConfigError, ParamReader
 from assembly_line_nav.ros.preflight import (
@@ -60,6 +63,18 @@ class TestSingleParent(unittest.TestCase):
 
 
 class TestConfig(unittest.TestCase):
+    def test_the_calibration_check_is_asked_for_on_the_robot_only(self):
+        base = {'joint_states_topic': ''}
+        self.assertFalse(read_config(ParamReader(dict(base)), '').px4flow_calibration)
+        with open(f'{SOURCE_DIR}/config/cob/preflight.yaml', encoding='utf-8') as f:
+            robot = yaml.safe_load(f)
+        self.assertIs(robot['px4flow_require_calibration'], True)
+        config = read_config(ParamReader(dict(base, px4flow_require_calibration=True)), '')
+        self.assertTrue(config.px4flow_calibration)
+        refusals.assert_refused(
+            self, lambda: read_config(ParamReader(dict(base, px4flow_require_calibration=1)),
+                                      ''), '~px4flow_require_calibration')
+
     def test_read_config_keeps_its_five_values_and_adds_the_cob_checks(self):
         config = read_config(ParamReader({
             'joint_states_topic': '', 'single_parent_frames': ['base_footprint'],

@@ -27,6 +27,9 @@ before the first goal: ``roslaunch assembly_line_nav preflight.launch``.
     ``~px4flow_rate_ratio`` ([low, high], default [0.8, 1.05]): the measured twist rate over
     the configured rate must lie in it (the firmware sends on the first camera frame after
     1/BFLOW_RATE: BFLOW_RATE 110 gives 100 Hz at 400 frames/s).
+    ``~px4flow_require_calibration`` (bool, default false; true in config/cob/preflight.yaml,
+    the robot): each px4flow_node must apply an optic calibration that is not the identity
+    (``calibration scale`` / ``calibration yaw (deg)`` on its /diagnostics; ``make calibrate``).
 
 :ROS Subscribers:
     every ``~topics`` topic and every ``~px4flow_sensors`` twist topic (rospy.AnyMsg:
@@ -53,6 +56,7 @@ from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.preflight import (
     PreflightConfigError,
+    calibration_result,
     controller_results,
     frame_result,
     joints_result,
@@ -71,12 +75,13 @@ from assembly_line_nav.ros.preflight import (
 
 class PreflightConfig(tuple):
     """(duration s, topic checks, frame checks, joint-states topic, joint names), and the
-    ``controllers`` check (or None), the ``single_parent`` frames and the ``px4flow`` checks
-    as attributes."""
+    ``controllers`` check (or None), the ``single_parent`` frames, the ``px4flow`` checks and
+    ``px4flow_calibration`` (whether each must apply a real calibration) as attributes."""
 
     controllers = None
     single_parent = ()
     px4flow = ()
+    px4flow_calibration = False
 
 
 def read_config(params, urdf):
@@ -90,6 +95,7 @@ def read_config(params, urdf):
     single_parent = parse_single_parent_frames(params.get('single_parent_frames', [], list))
     px4flow = parse_px4flow_checks(params.get('px4flow_sensors', [], list),
                                    params.get('px4flow_rate_ratio', [0.8, 1.05], list))
+    require_calibration = params.get('px4flow_require_calibration', False, bool)
     params.check_unknown()
     joints = []
     if joints_topic:
@@ -101,6 +107,7 @@ def read_config(params, urdf):
     config = PreflightConfig((duration, topics, frames, joints_topic, joints))
     config.controllers, config.single_parent = controllers, single_parent
     config.px4flow = tuple(px4flow)
+    config.px4flow_calibration = require_calibration
     return config
 
 
@@ -140,9 +147,10 @@ def frame_results(buffer, frames):
 class Px4FlowWatch:
     """The px4flow_nodes' last /diagnostics values and their twist arrivals (thread-safe)."""
 
-    def __init__(self, checks, lock):
+    def __init__(self, checks, lock, require_calibration=False):
         self.checks = checks
         self.lock = lock
+        self.require_calibration = require_calibration
         self.values = {}
         self.arrivals = {c.topic: [] for c in checks}
         self.subs = []
@@ -157,9 +165,12 @@ class Px4FlowWatch:
 
     def results(self, window_s):
         with self.lock:
-            return [r for c in self.checks for r in
-                    px4flow_results(c, self.values.get(c.node), self.arrivals[c.topic],
-                                    window_s)]
+            results = [r for c in self.checks for r in
+                       px4flow_results(c, self.values.get(c.node), self.arrivals[c.topic],
+                                       window_s)]
+            if self.require_calibration:
+                results += [calibration_result(c, self.values.get(c.node)) for c in self.checks]
+        return results
 
 
 @node_main
@@ -171,7 +182,7 @@ def main():
         exit_on_config_error(exc)
     duration, topics, frames, joints_topic, joints = config
     lock = threading.Lock()
-    px4flow = Px4FlowWatch(config.px4flow, lock)
+    px4flow = Px4FlowWatch(config.px4flow, lock, config.px4flow_calibration)
     arrivals = {c.topic: [] for c in topics}
     arrivals.update(px4flow.arrivals)      # the same lists: px4flow's twists are counted here
     names = {'seen': None}

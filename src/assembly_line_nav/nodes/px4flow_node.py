@@ -96,7 +96,11 @@ from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_confi
 from assembly_line_nav.ros.robot_description import lookup_frame
 from assembly_line_nav.ros.serial_node import SerialDriverNode
 from assembly_line_nav.sensing.driver_config import Px4FlowConfig, read_px4flow_config
-from assembly_line_nav.sensing.optic_calibration import describe, read_node_calibration
+from assembly_line_nav.sensing.optic_calibration import (
+    describe,
+    diagnostic_values,
+    read_node_calibration,
+)
 from assembly_line_nav.sensing.optical_flow_velocity import twist_covariance
 from assembly_line_nav.sensing.px4flow_driver import FlowSample, Px4FlowDriver
 from assembly_line_nav.sensing.stop_request import StopRequest
@@ -167,6 +171,8 @@ class Px4FlowNode(SerialDriverNode):
         stat.summary(level, message)
         stat.add("port", self.cfg.link.port)
         stat.add("calibration", self.calibration_text)
+        for key, value in diagnostic_values(self.calibration):
+            stat.add(key, value)
         for key, value in values:
             stat.add(key, value)
         return stat

@@ -8,6 +8,8 @@ topic that stopped half way).
 import math
 from dataclasses import dataclass
 
+from assembly_line_nav.sensing.optic_calibration import DIAGNOSTIC_SCALE_KEY, DIAGNOSTIC_YAW_KEY
+
 
 class PreflightConfigError(ValueError):
     """A check is malformed; the message says which and what it should be."""
@@ -236,6 +238,32 @@ def configured_rate_hz(values):
         return float(text)
     except ValueError:
         return None
+
+
+def calibration_result(check, values):
+    """The optic calibration the px4flow_node applies (its ``calibration scale`` and
+    ``calibration yaw (deg)`` on /diagnostics) must be a real one: not none, and not the
+    identity that config/optic_calibration.yaml holds until ``make calibrate`` has run on the
+    robot. ``values``: the node's last /diagnostics key/values (None: none seen)."""
+    name = check.node.strip('/').split('/')[0]
+    label = f'px4flow {name} calibration'
+    if values is None:
+        return CheckResult(label, 'loaded', 'no diagnostics', False)
+    scale = _float_or_none(values.get(DIAGNOSTIC_SCALE_KEY))
+    yaw = _float_or_none(values.get(DIAGNOSTIC_YAW_KEY))
+    if scale is None or yaw is None:
+        return CheckResult(label, 'loaded', 'not reported', False)
+    if scale == 1.0 and yaw == 0.0:
+        return CheckResult(label, 'loaded', 'identity: make calibrate', False)
+    return CheckResult(label, 'loaded', f'scale {scale:.4f}, yaw {yaw:.1f} deg', True)
+
+
+def _float_or_none(text):
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
 
 
 def px4flow_results(check, values, arrivals, window_s):

@@ -571,6 +571,17 @@ def read_node_calibration(path: str, name: str, param: str = '~calibration_file'
         raise ConfigError(f'{param}: {exc}') from None
 
 
+#: px4flow_node's /diagnostics keys of the calibration it applies (preflight reads them).
+DIAGNOSTIC_SCALE_KEY = 'calibration scale'
+DIAGNOSTIC_YAW_KEY = 'calibration yaw (deg)'
+
+
+def diagnostic_values(calibration: SensorCalibration):
+    """[(key, value)] of the calibration applied, for the node's /diagnostics."""
+    return [(DIAGNOSTIC_SCALE_KEY, f'{calibration.scale:.6g}'),
+            (DIAGNOSTIC_YAW_KEY, f'{calibration.yaw_deg:.6g}')]
+
+
 def describe(calibration: SensorCalibration, path: str) -> str:
     """One line for logs and diagnostics."""
     if not path:
