@@ -14,7 +14,6 @@ tracker's /cars) and ``robot`` rows [t, x, y, yaw] (/ground_truth/odom).
     ``/ground_truth/cars`` (geometry_msgs/PoseArray), ``/cars`` (assembly_line_nav/Cars),
     ``/ground_truth/odom`` (nav_msgs/Odometry).
 """
-import os
 import threading
 
 import numpy as np
@@ -23,6 +22,7 @@ from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
 
 from assembly_line_nav.msg import Cars
+from assembly_line_nav.nodes.localization_recorder import log_beside_main, save_npz
 from assembly_line_nav.ros.conversions import yaw_of
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
@@ -32,14 +32,8 @@ MAX_ROWS = 400000
 
 
 def read_config(private, global_output):
-    """The car goal log's path from the main log's path; ``private`` (no parameters) is
-    checked for typos. ConfigError."""
-    private.check_unknown()
-    if not isinstance(global_output, str) or not global_output:
-        raise ConfigError('/experiment_recorder/output must be the main log path, got '
-                          f'{global_output!r}')
-    base = global_output[:-4] if global_output.endswith('.npz') else global_output
-    return base + '_car_goal.npz'
+    """The car goal log's path from the main log's path; ConfigError."""
+    return log_beside_main(private, global_output, '_car_goal.npz')
 
 
 class CarGoalRecorder:
@@ -92,9 +86,7 @@ class CarGoalRecorder:
             dropped = self.dropped
         if dropped:
             rospy.logwarn(f'car_goal_recorder: {dropped} rows beyond {MAX_ROWS} were dropped')
-        tmp = self.output + '.tmp.npz'
-        np.savez(tmp, **arrays)
-        os.replace(tmp, self.output)
+        save_npz(self.output, **arrays)
 
 
 @node_main

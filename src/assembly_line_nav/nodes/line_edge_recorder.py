@@ -10,14 +10,13 @@ when the run ends, ``<experiment_recorder output>_line_edges.npz`` with one row 
 :ROS Subscribers:
     ``/line_edges`` (assembly_line_nav/LineEdges).
 """
-import os
 import threading
 
 import numpy as np
 import rospy
 
 from assembly_line_nav.msg import LineEdges
-from assembly_line_nav.nodes.localization_recorder import read_config as _main_log_base
+from assembly_line_nav.nodes.localization_recorder import log_beside_main, save_npz
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 
@@ -30,8 +29,7 @@ MAX_ROWS = 100000
 
 def read_config(private, global_output):
     """This log's path from the main log's path; ConfigError."""
-    return _main_log_base(private, global_output).replace('_localization.npz',
-                                                          '_line_edges.npz')
+    return log_beside_main(private, global_output, '_line_edges.npz')
 
 
 def edge_row(msg):
@@ -68,9 +66,7 @@ class LineEdgeRecorder:
                 return
             self.saved = True
             edges = np.array(self.rows, dtype=float).reshape(-1, len(EDGE_COLUMNS))
-        tmp = self.output + '.tmp.npz'
-        np.savez(tmp, edges=edges, columns=np.array(EDGE_COLUMNS))
-        os.replace(tmp, self.output)
+        save_npz(self.output, edges=edges, columns=np.array(EDGE_COLUMNS))
 
 
 @node_main

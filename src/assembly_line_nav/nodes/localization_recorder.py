@@ -31,15 +31,28 @@ from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_confi
 MAX_ROWS = 240000
 
 
-def read_config(private, global_output):
-    """The localization log's path from the main log's path (``/experiment_recorder/output``);
-    ``private`` is a ParamReader of ``~`` (this node has no parameters). ConfigError."""
+def log_beside_main(private, global_output, suffix):
+    """The path of a side log, ``<main log without .npz><suffix>``, from the main log's path
+    (``/experiment_recorder/output``); ``private`` is a ParamReader of ``~`` (the side
+    recorders have no parameters). ConfigError. Shared by the experiments' side recorders."""
     private.check_unknown()
     if not isinstance(global_output, str) or not global_output:
         raise ConfigError('/experiment_recorder/output must be the main log path, got '
                           f'{global_output!r}')
     base = global_output[:-4] if global_output.endswith('.npz') else global_output
-    return base + '_localization.npz'
+    return base + suffix
+
+
+def save_npz(path, **arrays):
+    """Write the arrays to ``path`` atomically (a reader never sees half a file)."""
+    tmp = path + '.tmp.npz'
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def read_config(private, global_output):
+    """The localization log's path from the main log's path; ConfigError."""
+    return log_beside_main(private, global_output, '_localization.npz')
 
 
 class LocalizationRecorder:
@@ -102,9 +115,7 @@ class LocalizationRecorder:
         if dropped:
             rospy.logwarn(f'localization_recorder: {dropped} rows beyond {MAX_ROWS} per stream '
                           'were dropped')
-        tmp = self.output + '.tmp.npz'
-        np.savez(tmp, **arrays)
-        os.replace(tmp, self.output)
+        save_npz(self.output, **arrays)
 
 
 @node_main
