@@ -46,7 +46,6 @@ map's (``~world_file``) with ``~prior_sigma_m``. Consumers (surface_velocity_est
 """
 import math
 import threading
-import time
 
 import diagnostic_updater
 import numpy as np
@@ -60,7 +59,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from assembly_line_nav.common.se2 import planar_covariance_3x3
 from assembly_line_nav.msg import LineEdges
 from assembly_line_nav.ros.conversions import yaw_of
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, wait_for_clock
 from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frames
 from assembly_line_nav.sensing.estimator_params import load_world, read_geometry, read_sensors
@@ -314,7 +313,6 @@ def main():
                           lookup_frames)
     except ConfigError as exc:
         exit_on_config_error(exc)
-    while not rospy.is_shutdown() and rospy.Time.now().is_zero():
-        time.sleep(0.01)
+    wait_for_clock()
     LineEdgeEstimatorNode(cfg)
     rospy.spin()

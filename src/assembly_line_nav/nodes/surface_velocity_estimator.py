@@ -110,7 +110,6 @@ line is flagged ``stale`` (the controller then stops).
 """
 import math
 import threading
-import time
 
 import diagnostic_updater
 import numpy as np
@@ -127,7 +126,7 @@ from assembly_line_nav.msg import (
     WheelSurfaceVelocity,
 )
 from assembly_line_nav.ros.conversions import yaw_of
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, wait_for_clock
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frames
 from assembly_line_nav.sensing.estimator_params import read_config
@@ -460,8 +459,6 @@ def main():
                           lookup_frames)
     except ConfigError as exc:
         exit_on_config_error(exc)
-    # under /use_sim_time the clock reads 0 until /clock arrives
-    while not rospy.is_shutdown() and rospy.Time.now().is_zero():
-        time.sleep(0.01)
+    wait_for_clock()
     SurfaceVelocityEstimatorNode(cfg)
     rospy.spin()

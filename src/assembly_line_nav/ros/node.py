@@ -1,5 +1,6 @@
 """What every node's entry point shares."""
 import functools
+import time
 
 import rospy
 
@@ -17,6 +18,13 @@ def node_main(main):
         except rospy.ROSInterruptException:
             return None
     return run
+
+
+def wait_for_clock(poll_s=0.01):
+    """Return once ROS time has started: under /use_sim_time it reads 0 until /clock arrives
+    (a node that stamps or times anything before that works on time zero)."""
+    while not rospy.is_shutdown() and rospy.Time.now().is_zero():
+        time.sleep(poll_s)
 
 
 def spin_until_stopped(step, close, stop):
