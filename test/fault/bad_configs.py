@@ -127,6 +127,33 @@ def _nodes(root):
                                     ('wall_timeout', True)]),
         'localization_recorder': ('experiments/localization_recorder', None, {}, [
             ('bogus', 1), ('nested/bogus', 1)]),
+        'car_goal_recorder': ('experiments/car_goal_recorder', None, {}, [
+            ('bogus', 1), ('nested/bogus', 1)]),
+        'line_edge_recorder': ('experiments/line_edge_recorder', None, {}, [
+            ('bogus', 1), ('nested/bogus', 1)]),
+        'car_tracker': ('scripts/car_tracker', 'config/car_tracker.yaml', {'world_file': world}, [
+            ('fit/min_points', 1.5), ('track/gate_m', NAN), ('world_file', NOT_YAML),
+            ('tf_timeout_s', True), ('fit/bogus', 1), ('scan_topics', []),
+            ('line_velocity_type', 'twist'), ('world_file', MISSING_FILE), ('bogus', 1),
+            ('track/nominal_size_m', [3.0]), ('robot_description', BROKEN_URDF)]),
+        'line_edge_estimator': ('scripts/line_edge_estimator', 'config/line_edge_estimator.yaml',
+                                {'world_file': world}, [
+                                    ('prior_sigma_m', NAN), ('publish_rate_hz', True),
+                                    ('world_file', MISSING_FILE), ('sensors', 'optic_fl'),
+                                    ('detect_threshold', INF), ('odom_topic', ''),
+                                    ('bogus', 1), ('world_file', NOT_YAML),
+                                    ('robot_description', BROKEN_URDF)]),
+        'optic_calibration': ('scripts/optic_calibration', 'config/optic_calibration_tool.yaml',
+                              {'output_file': '/tmp/fault_suite_never_calibration.yaml'}, [
+                                  ('record_s', NAN), ('fit/min_scale', True),
+                                  ('reference_type', 'pose'), ('fit/bogus', 1),
+                                  ('output_file', ''), ('sensors', []),
+                                  ('applied_calibration_file', NOT_YAML), ('bogus', 1),
+                                  ('use_sensor_clock', 'yes')]),
+        'optic_frames': ('scripts/optic_frames', 'config/optic_mounts.yaml', {}, [
+            ('mounts/optic_fl/xyz', [0.1, 0.2]), ('parent', ''), ('bogus', 1),
+            ('mounts/optic_fl/rpy_deg', [0.0, NAN, 0.0]), ('mounts/optic_xx/xyz', [0.0, 0.0, 0.0]),
+            ('mounts/optic_fl/bogus', 1)]),
     }
 
 

@@ -237,6 +237,14 @@ class TestOpticMounts(unittest.TestCase):
         bad = {'parent': 'base_link',
                'mounts': dict(MOUNTS['mounts'], optic_fl={'xyz': [1, 2], 'rpy_deg': [0, 0, 0]})}
         refusals.assert_refused(self, lambda: read_config(ParamReader(bad)), 'optic_fl', 'xyz')
+        bad = {'parent': 'base_link', 'mounts': dict(
+            MOUNTS['mounts'], optic_fl=dict(MOUNTS['mounts']['optic_fl'], typo=1))}
+        refusals.assert_refused(self, lambda: read_config(ParamReader(bad)),
+                                '~mounts/optic_fl/typo')
+        bad = {'parent': 'base_link', 'mounts': dict(
+            MOUNTS['mounts'], optic_bl={'xyz': [0, 0, 0], 'rpy_deg': [0, float('nan'), 0]})}
+        refusals.assert_refused(self, lambda: read_config(ParamReader(bad)),
+                                '~mounts/optic_bl/rpy_deg[1]')
 
     def test_quaternion_of_rpy(self):
         for rpy in ((math.pi, 0, 0), (0.1, -0.2, 0.3), (0, 0, -5 * math.pi / 4)):

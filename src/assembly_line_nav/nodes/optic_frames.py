@@ -18,21 +18,38 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 
 from assembly_line_nav.common.robot_geometry import (
+    OPTIC_NAMES,
     GeometryError,
     optic_mounts,
     quaternion_from_rpy,
 )
 from assembly_line_nav.ros.node import node_main
-from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.params import (
+    REQUIRED,
+    ConfigError,
+    ParamReader,
+    coerce,
+    exit_on_config_error,
+)
+
+
+def _triple(params, name):
+    """``~name``: a list of three finite numbers."""
+    values = params.get(name, REQUIRED, list)
+    if len(values) != 3:
+        raise ConfigError(f'~{name} must be a list of three numbers, got {values!r}')
+    return [coerce(f'{name}[{k}]', v, float) for k, v in enumerate(values)]
 
 
 def read_config(params):
     """(parent, {name: (xyz, rpy)}) from the node's private parameters; ConfigError."""
-    config = {'parent': params.get('parent', REQUIRED, str),
-              'mounts': params.get('mounts', REQUIRED, dict)}
+    parent = params.get('parent', REQUIRED, str)
+    mounts = {name: {'xyz': _triple(params, f'mounts/{name}/xyz'),
+                     'rpy_deg': _triple(params, f'mounts/{name}/rpy_deg')}
+              for name in OPTIC_NAMES}
     params.check_unknown()
     try:
-        return optic_mounts(config)
+        return optic_mounts({'parent': parent, 'mounts': mounts})
     except GeometryError as exc:
         raise ConfigError(str(exc)) from None
 
