@@ -231,3 +231,22 @@ def test_belt_speed_measures_the_velocity_along_the_line():
             errs.append(abs(est[0].velocity[0] - speed))
         x += speed * 0.04
     assert max(errs) < 0.02           # ramps included (a constant-velocity filter lags them)
+
+
+def test_riding_beside_the_front_does_not_grow_the_size():
+    """A robot riding at the front door, a few mm behind its goal (its front S300 6 cm ahead
+    of the car's front face, which it sees at grazing incidence, 1 cm range noise along the
+    beams, so along the face): the extent is a lower bound of the size that the noise's tails
+    do not push up (the plain extent did, by 3 mm a time, 13 times in these 600 scans)."""
+    rng = np.random.default_rng(7)
+    tracker = CarTracker(0.0, TrackConfig())
+    over = 0
+    for k in range(600):
+        origin = (2.558 + rng.uniform(-0.001, 0.001), 0.565 + 0.003 * rng.uniform(-1.0, 1.0))
+        pts, idx, ranges = scan(origin, -math.pi / 4, [CAR], rng=rng)
+        obs = observe_cars(pts, idx, ranges, origin, LINE, tracker.size_near, 0.04 * k, CFG)
+        over += sum(o.extent[1] > 0.8 + TrackConfig().extent_margin_m for o in obs)
+        tracker.update(0.04 * k, obs)
+    assert over == 0
+    assert abs(tracker.tracks[0].size[1] - 0.8) < 0.002
+    assert abs(tracker.tracks[0].size[0] - 3.0) < 0.002

@@ -67,7 +67,8 @@ class CarObservation:
     cov: np.ndarray           # (3, 3) of x, y, yaw (m^2, rad^2)
     length_obs: float         # m, nan unless both ends were fixed
     width_obs: float          # m, nan unless both sides were fixed (an end face seen whole)
-    extent: tuple             # (along, across) m, the points' extents (lower bounds of size)
+    extent: tuple             # (along, across) m, the points' extents without the edge_rank
+                              # outermost at each end (lower bounds of the size)
     n_points: int
     along_fixed: bool         # an end fixed the along position
     stamp: float
@@ -258,6 +259,13 @@ def _edge(v, sign, cfg):
     return float(ordered[-1 - k] if sign > 0 else ordered[k])
 
 
+def _extent(w, cfg):
+    """The points' extent along one axis between their edges (:func:`_edge`, strays at each
+    end ignored): a lower bound of the car's size that one noisy reading at either end does
+    not push up (the plain extent of n readings exceeds the size by their noise's tails)."""
+    return max(_edge(w, 1, cfg) - _edge(w, -1, cfg), 0.0)
+
+
 def fit_car(points, beams, ranges, origin, yaw_hint, size, stamp, cfg):
     """CarObservation of one cluster (points (N, 2) in map, their beam indices into the
     scan's ``ranges``), seen from ``origin`` (2,); ``size`` (length, width) m is the car's
@@ -307,7 +315,7 @@ def _assemble(points, u, v, side, v_near, v_sign, var_v, yaw, suu, o_uv, beams, 
     cov[:2, 2] = cov[2, :2] = var_yaw * jac
     cov[2, 2] = var_yaw
     return CarObservation(center=center, yaw=yaw, cov=cov, length_obs=length_obs,
-                          width_obs=width_obs, extent=(float(np.ptp(u)), float(np.ptp(v))),
+                          width_obs=width_obs, extent=(_extent(u, cfg), _extent(v, cfg)),
                           n_points=len(points), along_fixed=along is not None,
                           stamp=float(stamp))
 
