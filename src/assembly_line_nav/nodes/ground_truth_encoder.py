@@ -66,7 +66,7 @@ class GroundTruthEncoderNode(SerialDriverNode):
     def handle(self, data, wall):
         if not data:
             return
-        for speed in self.driver.feed(data, rospy.Time.now().to_sec(), wall):
+        for speed in self.driver.feed(data, self.ros_time_at(wall), wall):
             out = TwistStamped()
             out.header.frame_id = self.cfg.frame_id
             out.header.stamp = rospy.Time.from_sec(speed.stamp_s)

@@ -132,7 +132,7 @@ class Px4FlowNode(SerialDriverNode):
 
     def handle(self, data, wall):
         if data:
-            samples = self.driver.feed(data, rospy.Time.now().to_sec(), wall)
+            samples = self.driver.feed(data, self.ros_time_at(wall), wall)
         elif self.reader.connected:
             samples = self.driver.flush(wall)  # idle link: release frames behind a false start
         else:

@@ -5,12 +5,20 @@ events, publishes the driver's status on ``/diagnostics`` and runs the stop-awar
 driver node subclasses it and implements :meth:`handle` (bytes in, messages out). Threads: the
 read loop is the only thread that touches the reader and the driver; the diagnostics are built
 in that loop too (``Updater.update``), so nothing here needs a lock.
+
+Receive times: :meth:`SerialDriverNode.ros_time_at` is the ROS time of a read. On a real host
+it is ``rospy.Time.now()`` taken right after the read; under ``/use_sim_time`` it is the
+simulation time at the read's wall instant from the ``/clock`` arrivals
+(:class:`~assembly_line_nav.common.sim_clock.SimClockExtrapolator`), because ``rospy``'s
+simulated clock only moves in whole ``/clock`` periods and lags when a message is late.
 """
 import time
 
 import diagnostic_updater
 import rospy
+from rosgraph_msgs.msg import Clock
 
+from assembly_line_nav.common.sim_clock import SimClockExtrapolator
 from assembly_line_nav.ros.node import spin_until_stopped
 from assembly_line_nav.sensing.serial_link import (
     LinkMonitor,
@@ -34,6 +42,21 @@ class SerialDriverNode:
         self.updater = diagnostic_updater.Updater()
         self.updater.setHardwareID(hardware_id)
         self.updater.add(status_name, self.diagnose)
+        self.sim_clock = None
+        if rospy.get_param('/use_sim_time', False):
+            self.sim_clock = SimClockExtrapolator()
+            rospy.Subscriber('/clock', Clock, self._on_clock, queue_size=10)
+
+    def _on_clock(self, msg):
+        self.sim_clock.on_clock(time.monotonic(), msg.clock.to_sec())
+
+    def ros_time_at(self, wall):
+        """ROS time (s) of the read at ``wall`` (time.monotonic(), just taken)."""
+        if self.sim_clock is not None:
+            t = self.sim_clock.at(wall)
+            if t is not None:
+                return t
+        return rospy.Time.now().to_sec()
 
     def handle(self, data, wall):
         """Turn the bytes of one read (maybe none) into messages; ``wall`` is time.monotonic()."""
