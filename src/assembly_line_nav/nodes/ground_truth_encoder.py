@@ -28,7 +28,8 @@ with backoff after unplugging; the node never exits for a link error.
     while it stays so) and retried.
 
 :ROS Subscribers:
-    none (``/clock`` under ``/use_sim_time``).
+    ``/clock`` under ``/use_sim_time`` only: the receive time of each read is the simulation
+    time at that instant (:mod:`~assembly_line_nav.common.sim_clock`), not the last /clock.
 
 :ROS Publishers:
     ``surface_speed`` (geometry_msgs/TwistStamped, frame ``~frame_id``): linear.x = belt

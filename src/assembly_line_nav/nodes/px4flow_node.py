@@ -58,7 +58,8 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     node with one line and exit status 2.
 
 :ROS Subscribers:
-    none (``/clock`` under ``/use_sim_time``).
+    ``/clock`` under ``/use_sim_time`` only: the receive time of each read is the simulation
+    time at that instant (:mod:`~assembly_line_nav.common.sim_clock`), not the last /clock.
 
 :ROS Publishers:
     ``twist`` (geometry_msgs/TwistWithCovarianceStamped, frame ``~frame_id``): linear.x/y =
