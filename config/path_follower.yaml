@@ -23,7 +23,12 @@ actual_path_max_poses: 600         # the driven path keeps the newest this many 
 #                                  # offset in the car's frame (centre, +x its heading, +y left)
 car_goal_topic: ''                 # assembly_line_nav/CarGoal messages set the car goal ('' = none)
 cars_topic: /cars                  # the car tracker's output (launch/car_tracker.launch)
-car_timeout_s: 1.0                 # s, a car not seen this long stops the goal's twists
+car_timeout_s: 1.0                 # s, a car not seen this long stops the base (zero twists)
 car_k_integral: 0.5                # 1/s^2, integral gain of the car goal's hold (0 = none)
 car_integral_zone_m: 0.05          # m, it integrates within this of the goal
 car_integral_max_mps: 0.05         # m/s, its bound
+car_lead_s: 0.04                   # s, the car's velocity fed forward is the one this long after
+                                   # the pose (the base's lag behind a twist), carried forward
+                                   # with the car's acceleration while the line ramps
+car_accel_window_s: 0.2            # s, that acceleration: the tracked velocity's slope over this
+car_max_accel: 1.0                 # m/s^2, its bound

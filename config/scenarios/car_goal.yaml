@@ -25,11 +25,11 @@ experiment:
     sensing: ideal
     extra_launch: $(find assembly_line_nav)/experiments/car_goal_sim.launch
     scan_listeners: 1              # time waits for the car tracker
-    lockstep_command: false        # the follower answers the tracker too, not each cycle
+    # lock-stepped like the other scenarios: the follower answers every pose (zero twists
+    # until the car is tracked), each cycle's twist is the one from that cycle's pose
 
 line_sim:
   world: config/worlds/assembly_hall.yaml
-  wait_for_messages: []
   cars:                            # [x along the line, length, width, height]
     - [-6.0, 3.0, 0.8, 1.2]
   line_speed:

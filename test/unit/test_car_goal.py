@@ -12,6 +12,7 @@ from assembly_line_nav.control.car_goal import (
     compose,
     relative_pose,
     select_car,
+    velocity_slope,
 )
 from assembly_line_nav.control.path_following import FollowerConfig, PathError
 
@@ -101,3 +102,42 @@ def test_integral_removes_the_lag_of_a_slow_base():
         return abs(relative_pose((car_x, 0.0, 0.0), robot)[0] - 1.1)
     assert lag(0.0) > 0.005
     assert lag(0.5) < 0.001
+
+
+def ride_with_lags(lead_s, max_accel, delay_steps=2, dt=0.02):
+    """Max relative error (m) riding a car that stops and starts (1 s ramps, 0.15 m/s) on a
+    base whose twist acts ``delay_steps`` cycles after its pose, the tracker's car state one
+    scan (2 cycles) old, as in simulation."""
+    follower = CarGoalFollower(CarGoal('1', 1.1, 0.8, 0.0), FollowerConfig(), lead_s=lead_s,
+                               max_accel=max_accel)
+    robot, pending, worst = np.array([-2.9, 0.8, 0.0]), [], 0.0
+    car_x = {0: -4.0}
+    for k in range(int(24.0 / dt)):
+        t = k * dt
+        car_x[k + 1] = car_x[k] + car_speed(t) * dt
+        if k % 2 == 0 and k >= 2:    # a scan stamped a cycle ago, fitted and delivered now
+            follower.set_cars([CarState(1, t - dt, (car_x[k - 1], 0.0, 0.0),
+                                        (car_speed(t - dt), 0.0, 0.0))], robot[:2])
+        if k >= 2:
+            pending.append(follower.update(t, robot.copy()))
+        if len(pending) > delay_steps:
+            robot += dt * np.array(pending.pop(0))
+        if t > 8.0:
+            worst = max(worst, abs(relative_pose((car_x[k + 1], 0.0, 0.0), robot)[0] - 1.1))
+    return worst
+
+
+def test_the_cars_acceleration_carried_over_the_lags():
+    """The car's velocity when the twist acts (its acceleration over the tracker's age and
+    the base's lag): the ramps' lag error shrinks to a fraction."""
+    plain = ride_with_lags(0.0, 0.0)
+    carried = ride_with_lags(0.04, 1.0)
+    assert plain > 0.004
+    assert carried < 0.35 * plain
+
+
+def test_velocity_slope_bounded():
+    samples = [(0.02 * k, 0.1 + 0.2 * 0.02 * k, -0.05 * 0.02 * k) for k in range(10)]
+    assert np.allclose(velocity_slope(samples, 1.0), [0.2, -0.05])
+    assert np.allclose(np.hypot(*velocity_slope(samples, 0.1)), 0.1)
+    assert np.allclose(velocity_slope(samples[:2], 1.0), [0.0, 0.0])

@@ -59,6 +59,10 @@ class FollowerNodeConfig:
     car_k_integral: float = 0.5   # 1/s^2, integral gain of the car goal's hold
     car_integral_zone_m: float = 0.05    # m, it integrates within this of the goal
     car_integral_max_mps: float = 0.05   # m/s, its bound
+    car_lead_s: float = 0.04      # s, the base's lag behind a twist: the car's velocity fed
+                                  # forward is the one this long after the pose
+    car_accel_window_s: float = 0.2      # s, the car's acceleration from its velocities of this
+    car_max_accel: float = 1.0    # m/s^2, its bound
 
 
 def read_waypoints(value):
@@ -132,6 +136,9 @@ def read_config(params):
         car_integral_zone_m=params.get('car_integral_zone_m', 0.05, float, unit='m',
                                        **_NON_NEGATIVE),
         car_integral_max_mps=params.get('car_integral_max_mps', 0.05, float, unit='m/s',
-                                        **_NON_NEGATIVE))
+                                        **_NON_NEGATIVE),
+        car_lead_s=params.get('car_lead_s', 0.04, float, unit='s', **_NON_NEGATIVE),
+        car_accel_window_s=params.get('car_accel_window_s', 0.2, float, unit='s', **_POSITIVE),
+        car_max_accel=params.get('car_max_accel', 1.0, float, unit='m/s^2', **_NON_NEGATIVE))
     params.check_unknown()
     return config

@@ -2,7 +2,10 @@
 
 The stand-in for the paper's off-the-shelf planner (core: control.path_following). One
 twist is computed per pose message, at the message's stamp; no pose, no twist (the controller's
-command timeout then stops the base). Its gains do not depend on which controller runs.
+command timeout then stops the base). With a car goal every pose is answered: a zero twist
+(stand still) until the car is tracked and the start time has come, and while the car is lost,
+so a simulator lock-stepped to the twists never waits in vain. Its gains do not depend on which
+controller runs.
 
 :ROS Parameters:
     Read by control.follower_params.read_config (types, units, bounds); a wrong type, a value
@@ -75,6 +78,9 @@ from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_confi
 
 POSE_MESSAGES = {'odometry': Odometry, 'pose_with_covariance': PoseWithCovarianceStamped}
 
+#: The twist of a car goal without a car (the controller holds the base where it is).
+STAND_STILL = (0.0, 0.0, 0.0)
+
 
 def pose_msg(x, y, yaw, frame, stamp):
     p = PoseStamped()
@@ -141,7 +147,8 @@ class PathFollowerNode:
             c = self.config
             self.car_follower = CarGoalFollower(goal, c.follower, c.start_time, c.car_timeout_s,
                                                 c.car_k_integral, c.car_integral_zone_m,
-                                                c.car_integral_max_mps)
+                                                c.car_integral_max_mps, c.car_lead_s,
+                                                c.car_accel_window_s, c.car_max_accel)
         rospy.loginfo(f'path_follower: car goal {goal}')
 
     def on_car_goal(self, msg):
@@ -209,9 +216,11 @@ class PathFollowerNode:
 
     def twist_at(self, t, pose):
         """The body twist for the pose at t (under self.lock): the car goal's when one is set
-        (None until its car is tracked), else the path's."""
+        (zero while it has none: before its car is tracked and its start, the car lost), else
+        the path's (None without a path)."""
         if self.car_follower is not None:
-            return self.car_follower.update(t, pose)
+            twist = self.car_follower.update(t, pose)
+            return STAND_STILL if twist is None else twist
         out = self.session.update(t, pose)
         return None if out is None else out.twist
 
