@@ -178,6 +178,8 @@ def run_scenario(scenario_path, scenario, args):
     result = {'scenario': name, 'description': exp.get('description', ''),
               'evaluation': exp['evaluation'], 'seed': args.seed,
               'real_time_factor': rtf, 'target_controller': target_controller, 'runs': {}}
+    if getattr(args, 'launch_arg', None):
+        result['launch_args_given'] = dict(args.launch_arg)
     logs = {}
     ok = True
     for controller in controllers:
@@ -283,6 +285,7 @@ def run_suite(scenario_path, scenario, args):
     status, part_results = 0, {}
     for part in scenario['experiment']['parts']:
         part_path, part_scenario = load_scenario(part)
+        apply_launch_args(part_scenario, args.launch_arg)
         print(f'[{name}] part {part}', flush=True)
         part_status, part_results[part] = run_scenario(part_path, part_scenario, args)
         status = max(status, part_status)
@@ -310,6 +313,23 @@ def parse_controllers(text):
     return controllers
 
 
+def apply_launch_args(scenario, pairs):
+    """The command line's (name, value) launch arguments over the scenario's launch_args."""
+    if pairs:
+        exp = scenario['experiment']
+        exp['launch_args'] = dict(exp.get('launch_args') or {}, **dict(pairs))
+
+
+def parse_launch_arg(text):
+    """``NAME:=VALUE`` -> (name, value) of an experiment.launch argument."""
+    name, sep, value = text.partition(':=')
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f'expected NAME:=VALUE, got {text!r}')
+    if name.strip() in RUNNER_ARGS:
+        raise argparse.ArgumentTypeError(f'{name.strip()} is set by the runner (use its option)')
+    return name.strip(), value
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--scenario', required=True, help='name in config/scenarios or a path')
@@ -323,6 +343,11 @@ def main(argv=None):
                          'experiment.real_time_factor, else 0)')
     ap.add_argument('--timeout', type=float, default=0.0,
                     help='wall seconds per run (default: 60 + 2 x duration, / rtf when rtf < 1)')
+    ap.add_argument('--launch-arg', type=parse_launch_arg, action='append', default=[],
+                    metavar='NAME:=VALUE',
+                    help="an experiment.launch argument over the scenario's launch_args "
+                         '(repeatable), e.g. px4flow_bflow_rate:=10 for the firmware default '
+                         'rate; recorded in metrics.json as launch_args_given')
     ap.add_argument('--summary', action='store_true', help='print a table of the metrics')
     ap.add_argument('--check-targets', action='store_true',
                     help='exit 1 when the target controller misses a target')
@@ -336,6 +361,7 @@ def main(argv=None):
     except ScenarioError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    apply_launch_args(scenario, args.launch_arg)
     if 'parts' in scenario['experiment']:
         return run_suite(path, scenario, args)
     return run_scenario(path, scenario, args)[0]

@@ -13,6 +13,8 @@
   <arg name="seed" default="0"/>
   <arg name="wall_timeout" default="30" doc="s wall, the recorder gives up if sim time stalls"/>
   <arg name="extra_launch" default="" doc="optional launch file to include (estimators, ...)"/>
+  <arg name="px4flow_bflow_rate" default=""
+       doc="BFLOW_RATE the px4flow_nodes set (Hz asked; '' = config/px4flow.yaml's 110)"/>
   <arg name="scan_listeners" default="0"
        doc="time also stands still until each laser scan has this many subscribers (1 with the
             scan matcher: it subscribes once its map is loaded, so that its start-up, seconds at
@@ -61,4 +63,17 @@
   <rosparam command="load" file="$(arg scenario)" subst_value="true"/>
 
   <include file="$(arg extra_launch)" if="$(eval extra_launch != '')"/>
+  <!-- the PX4Flows' output rate: what each px4flow_node sets (config/px4flow.yaml's
+       firmware_params BFLOW_RATE, 110: 100 Hz) unless this says otherwise (10: the firmware's
+       default, 9.76 Hz); set after the extra launch, whose px4flow.launch loads the file -->
+  <group if="$(eval px4flow_bflow_rate != '')">
+    <param name="/optic_fl/px4flow/firmware_params/BFLOW_RATE" type="double"
+           value="$(arg px4flow_bflow_rate)"/>
+    <param name="/optic_bl/px4flow/firmware_params/BFLOW_RATE" type="double"
+           value="$(arg px4flow_bflow_rate)"/>
+    <param name="/optic_br/px4flow/firmware_params/BFLOW_RATE" type="double"
+           value="$(arg px4flow_bflow_rate)"/>
+    <param name="/optic_fr/px4flow/firmware_params/BFLOW_RATE" type="double"
+           value="$(arg px4flow_bflow_rate)"/>
+  </group>
 </launch>
