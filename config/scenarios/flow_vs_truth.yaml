@@ -29,10 +29,8 @@ experiment:
 line_sim:
   # one SimulatedPX4Flow pty per optic frame, booting as the firmware does (BFLOW_RATE 10,
   # image stream on); px4flow_node sets config/px4flow.yaml's firmware_params (BFLOW_RATE 110:
-  # 100 Hz). For the firmware's 10 Hz the nodes must set BFLOW_RATE 10: not from here
-  # (experiment.launch includes extra_launch, whose px4flow.launch loads config/px4flow.yaml,
-  # after this file), but from an extra_launch that sets
-  # /optic_xx/px4flow/firmware_params/BFLOW_RATE after including surface_sensing_sim.launch.
+  # 100 Hz). For the firmware's 10 Hz: run_experiment.py --launch-arg px4flow_bflow_rate:=10
+  # (experiment.launch sets each node's BFLOW_RATE after the extra launch has loaded the file).
   px4flow_devices: true
   encoder_device: true             # the treadmill's ground-truth encoder
   # must equal device_dir of experiments/flow_vs_truth_sim.launch
