@@ -3,7 +3,8 @@
        px4flow_nodes' twists, the fused pose and the scan matcher's velocity; publishes
        /line_edges (assembly_line_nav/LineEdges) and rviz markers. The robot description
        (optic frames) comes from the caller (launch/description.launch or the robot's). Set
-       surface_velocity_estimator's ~line_edges_topic to /line_edges to use the estimate. -->
+       surface_velocity_estimator's and localization_fusion's ~line_edges_topic to /line_edges to
+       use the estimate. -->
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"
        doc="the map's line: the prior of the edges"/>
   <arg name="odom_topic" default="/localization/odom"/>

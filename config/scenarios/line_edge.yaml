@@ -47,6 +47,9 @@ scan_matcher:
 surface_velocity_estimator:
   line_edges_topic: /line_edges    # the line from the edges learnt online, not the map
 
+localization:                      # localization_fusion: its static-floor test, the same line
+  line_edges_topic: /line_edges
+
 path_follower:
   pose_topic: /localization/odom
   waypoints: [[0.0, -2.5, 90.0], [0.0, 2.5, 90.0]]

@@ -43,9 +43,11 @@ class TestOdometryConfig(RefusalCase):
 
 class TestFusionConfig(RefusalCase):
     def test_defaults_and_group(self):
-        world, map_frame, base, cfg = localization_fusion.read_config(ParamReader(
+        world, map_frame, base, cfg, edges = localization_fusion.read_config(ParamReader(
             {'world_file': 'w.yaml', 'fusion': {'gate_chi2': 30.0, 'max_rejections': 4}}))
-        self.assertEqual((world, map_frame, base), ('w.yaml', 'map', 'base_footprint'))
+        self.assertEqual((world, map_frame, base, edges), ('w.yaml', 'map', 'base_footprint', ''))
+        self.assertEqual(localization_fusion.read_config(ParamReader(
+            {'world_file': 'w.yaml', 'line_edges_topic': '/line_edges'}))[4], '/line_edges')
         self.assertEqual(cfg.gate_chi2, 30.0)
         self.assertEqual(cfg.max_rejections, 4)
         self.assertEqual(cfg.history_s, FusionConfig().history_s)
@@ -59,6 +61,8 @@ class TestFusionConfig(RefusalCase):
                            '~fusion/max_rejections')
         self.assert_refused(read, {'world_file': 'w', 'fusion': {'histroy_s': 1.0}},
                            '~fusion/histroy_s')
+        self.assert_refused(read, {'world_file': 'w', 'line_edges_topic': 5},
+                           '~line_edges_topic')
         self.assert_refused(read, {'world_file': 'w', 'unrectified_twist_var': 0.01},
                            '~unrectified_twist_var')     # the old covariance flag is gone
 

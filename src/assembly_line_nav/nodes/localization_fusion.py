@@ -18,6 +18,9 @@ the counters under ``self.lock``; messages are converted and checked outside it.
 :ROS Parameters:
   ``robot_description`` (str, required, searched upwards): the wheel positions.
   ``~world_file`` (str, required): hall description; its line decides "static floor".
+  ``~line_edges_topic`` (str, default empty: the map's line): the belt's edges estimated online
+  (assembly_line_nav/LineEdges, line_edge_estimator's ``/line_edges``); each message replaces
+  the line the static-floor test uses.
   ``~map_frame`` (map), ``~base_frame`` (base_footprint).
   ``~fusion/*``: pose_fusion.FusionConfig (max_odom_age_s 0.2, max_scan_velocity_age_s 0.5,
   history_s 2, wheel_margin_m 0.05, no_source_std_mps 0.5, min_twist_std_mps 0.002,
@@ -27,7 +30,8 @@ the counters under ``self.lock``; messages are converted and checked outside it.
   ``odom`` (nav_msgs/Odometry, rectified when possible: the tick), ``odom_rectified_twist``
   (geometry_msgs/TwistWithCovarianceStamped: present only for rectified ticks),
   ``odom_nominal`` (nav_msgs/Odometry), ``scan_pose`` (geometry_msgs/PoseWithCovarianceStamped),
-  ``scan_velocity`` (geometry_msgs/TwistWithCovarianceStamped).
+  ``scan_velocity`` (geometry_msgs/TwistWithCovarianceStamped), ``~line_edges_topic``
+  (assembly_line_nav/LineEdges, if set).
 :ROS Publishers:
   ``~odom`` (nav_msgs/Odometry: pose in map with covariance, twist in base_frame),
   ``/diagnostics``.
@@ -45,7 +49,13 @@ from assembly_line_nav.common.se2 import planar_covariance_3x3, planar_covarianc
 from assembly_line_nav.localization.pose_fusion import FusionConfig, PoseFusion, RectifiedPairing
 from assembly_line_nav.localization.startup_files import load_world
 from assembly_line_nav.localization.wheel_odometry import TwistEstimate
-from assembly_line_nav.ros.conversions import diagnostic_array, quaternion_msg, yaw_of
+from assembly_line_nav.msg import LineEdges
+from assembly_line_nav.ros.conversions import (
+    diagnostic_array,
+    line_of_edges,
+    quaternion_msg,
+    yaw_of,
+)
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
 
@@ -74,13 +84,15 @@ def read_fusion_config(params):
 
 
 def read_config(params):
-    """(world file, map frame, base frame, FusionConfig) from a ParamReader; ConfigError."""
+    """(world file, map frame, base frame, FusionConfig, line edges topic) from a ParamReader;
+    ConfigError."""
     world_file = params.get('world_file', REQUIRED, str)
     map_frame = params.get('map_frame', 'map', str)
     base_frame = params.get('base_frame', 'base_footprint', str)
+    line_edges_topic = params.get('line_edges_topic', '', str, allow_empty=True)
     cfg = read_fusion_config(params)
     params.check_unknown()
-    return world_file, map_frame, base_frame, cfg
+    return world_file, map_frame, base_frame, cfg, line_edges_topic
 
 
 def twist_of(msg):
@@ -94,18 +106,19 @@ def finite(*arrays):
 
 
 class FusionNode:
-    def __init__(self, world_file, map_frame, base_frame, cfg):
+    def __init__(self, world_file, map_frame, base_frame, cfg, line_edges_topic=''):
         key = rospy.search_param('robot_description')
         if key is None:
             raise GeometryError('robot_description is not set (launch/description.launch)')
         geometry = parse_urdf(rospy.get_param(key))
         world = load_world('world_file', world_file)
+        self.map_width = world.line.width
         self.core = PoseFusion(geometry.steer_axes_xy, (world.line,), cfg)
         self.pairing = RectifiedPairing()
         self.map_frame, self.base_frame = map_frame, base_frame
         self.lock = threading.Lock()
         self.counters = dict(odom=0, odom_rectified=0, scan_poses=0, scan_poses_refused=0,
-                             bad_inputs=0)
+                             bad_inputs=0, line_updates=0)
         self.pending_nominal = None
         self.last_odom_stamp = None
         self.last_published = None
@@ -117,7 +130,20 @@ class FusionNode:
                 ('scan_pose', PoseWithCovarianceStamped, self.on_scan_pose),
                 ('scan_velocity', TwistWithCovarianceStamped, self.on_scan_velocity)):
             rospy.Subscriber(topic, kind, callback, queue_size=20, tcp_nodelay=True)
+        self.line_edges_topic = line_edges_topic
+        if line_edges_topic:
+            rospy.Subscriber(line_edges_topic, LineEdges, self.on_line_edges, queue_size=1)
         rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
+
+    def on_line_edges(self, msg):
+        try:
+            line = line_of_edges(msg, self.map_width)
+        except ValueError as exc:
+            rospy.logwarn_throttle(5.0, f'localization_fusion: line edges ignored: {exc}')
+            return
+        with self.lock:
+            self.core.zones = (line,)
+            self.counters['line_updates'] += 1
 
     def refuse(self, what):
         with self.lock:

@@ -125,12 +125,11 @@ from assembly_line_nav.msg import (
     SurfaceVelocityArray,
     WheelSurfaceVelocity,
 )
-from assembly_line_nav.ros.conversions import yaw_of
+from assembly_line_nav.ros.conversions import line_of_edges, yaw_of
 from assembly_line_nav.ros.node import node_main, wait_for_clock
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frames
 from assembly_line_nav.sensing.estimator_params import read_config
-from assembly_line_nav.sensing.line_edge_estimation import line_from_edge_fields
 from assembly_line_nav.sensing.surface_estimation import (
     IMPLAUSIBLE,
     REJECT_REASONS,
@@ -240,9 +239,7 @@ class SurfaceVelocityEstimatorNode:
 
     def _on_line_edges(self, msg):
         try:
-            line = line_from_edge_fields((msg.line_center_x, msg.line_center_y), msg.line_yaw,
-                                         msg.line_length, self.world.line.width, msg.names,
-                                         msg.offset_m, msg.slope)
+            line = line_of_edges(msg, self.world.line.width)
         except ValueError as exc:
             rospy.logwarn_throttle(5.0, f'surface_velocity_estimator: line edges ignored: {exc}')
             return

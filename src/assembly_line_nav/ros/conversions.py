@@ -4,6 +4,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Quaternion
 
 from assembly_line_nav.common.se2 import quaternion_from_yaw, quaternion_matrix, yaw_from_quaternion
+from assembly_line_nav.sensing.line_edge_estimation import line_from_edge_fields
 
 #: What a tf2 lookup raises when a transform is not (yet) available.
 TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException,
@@ -33,3 +34,11 @@ def diagnostic_array(name, hardware_id, level, message, values, stamp):
     msg = DiagnosticArray(status=[status])
     msg.header.stamp = stamp
     return msg
+
+
+def line_of_edges(msg, map_width):
+    """The line (LineGeometry) of an assembly_line_nav/LineEdges message; ``map_width`` (m)
+    stands in for an edge the message lacks. ValueError for non-finite values or crossed
+    edges."""
+    return line_from_edge_fields((msg.line_center_x, msg.line_center_y), msg.line_yaw,
+                                 msg.line_length, map_width, msg.names, msg.offset_m, msg.slope)
