@@ -36,6 +36,8 @@ fit:                             # perception.car_fitting.FitConfig: one scan's 
   along_floor_m: 0.005           # m, sigma floor of a fixed end (its points, quantization)
   across_floor_m: 0.002          # m, sigma floor of the seen side's offset
   edge_rank: 2                   # [ADVANCED] the side's edge ignores this many outermost points
+  size_min_incidence_deg: 20.0   # deg, a free end seen at a more grazing angle to its edge
+                                 # measures no length / width (the noise lies along the edge)
 
 track:                           # perception.car_tracking.TrackConfig
   gate_m: 1.0                    # m, an observation farther from every track starts a new one

@@ -250,3 +250,32 @@ def test_riding_beside_the_front_does_not_grow_the_size():
     assert over == 0
     assert abs(tracker.tracks[0].size[1] - 0.8) < 0.002
     assert abs(tracker.tracks[0].size[0] - 3.0) < 0.002
+
+
+def widths_seen_at(angle_deg, distance_m, rng, n=60):
+    """Width observations of CAR's front face from scanners whose beam to the far corner
+    meets the face at ``angle_deg`` (+-2), ``distance_m`` (lowest, highest) away."""
+    out = []
+    corner = np.array([2.5, -0.4])
+    for _ in range(n):
+        d = rng.uniform(*distance_m)
+        th = math.radians(angle_deg + rng.uniform(-2.0, 2.0))
+        origin = corner + d * np.array([math.sin(th), math.cos(th)])
+        yaw = math.atan2(-origin[1], 1.0 - origin[0])
+        pts, idx, ranges = scan(origin, yaw, [CAR], rng=rng)
+        out += [o.width_obs for o in observe_cars(pts, idx, ranges, origin, LINE,
+                                                  lambda c: (3.0, 0.8), 0.0, CFG)
+                if math.isfinite(o.width_obs)]
+    return out
+
+
+def test_no_size_from_a_corner_seen_at_grazing_incidence():
+    """A far corner seen at grazing incidence (the range noise along the face, its
+    outermost return taken for the end) measures no width (before: 30-55 widths of these
+    views, 3 mm too large on average at 12-16 degrees); from 25 degrees it does."""
+    rng = np.random.default_rng(11)
+    for angle in (8.0, 12.0, 16.0):
+        assert widths_seen_at(angle, (1.0, 1.6), rng) == [], angle
+    steeper = widths_seen_at(25.0, (1.5, 2.5), rng)
+    assert len(steeper) > 20
+    assert abs(np.mean(steeper) - 0.8) < 0.005

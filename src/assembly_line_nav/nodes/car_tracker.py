@@ -23,7 +23,8 @@ published, every track predicted to that stamp.
   ``~line_velocity_type`` (``twist_with_covariance`` or ``twist_stamped``).
   ``~line_velocity_std_mps`` (m/s, 0.01): its sigma (the floor of a covariance given).
   ``~fit/*``: perception.car_fitting.FitConfig (m, rad, counts; angles here in degrees:
-  ``coarse_step_deg`` 2.0, ``fine_step_deg`` 0.1).
+  ``coarse_step_deg`` 2.0, ``fine_step_deg`` 0.1, ``heading_window_deg`` 30.0,
+  ``size_min_incidence_deg`` 20.0).
   ``~track/*``: perception.car_tracking.TrackConfig (``nominal_size_m`` [length, width]).
   Read through ros.params.ParamReader: an unknown name, a wrong type or value stops the node
   at start-up with one line naming it (exit status 2).
@@ -103,7 +104,7 @@ def read_fit(params):
     """FitConfig from ``~fit/*`` (ConfigError naming the parameter)."""
     d = FitConfig()
     values = _read_group(params, 'fit', FIT_FIELDS, d)
-    for name in ('coarse_step', 'fine_step', 'heading_window'):
+    for name in ('coarse_step', 'fine_step', 'heading_window', 'size_min_incidence'):
         deg = params.get(f'fit/{name}_deg', math.degrees(getattr(d, f'{name}_rad')), float,
                          low=0.0, low_inclusive=False, high=90.0, unit='deg')
         values[f'{name}_rad'] = math.radians(deg)

@@ -56,6 +56,8 @@ class FitConfig:
     static_margin_m: float = 0.1       # growth of the hall's walls and obstacles
     along_floor_m: float = 0.005        # sigma floor of a fixed end (edge points, quantization)
     across_floor_m: float = 0.002      # sigma floor of the seen side's offset
+    size_min_incidence_rad: float = math.radians(20.0)   # a free end seen at a more grazing
+    #                                  angle to its edge measures no size
 
 
 @dataclass(frozen=True)
@@ -223,23 +225,33 @@ def o_uv_of(origin_uv):
     return float(origin_uv[0]), float(origin_uv[1])
 
 
+def grazing(origin_ab, end_ab, cfg):
+    """True if the beam from ``origin_ab`` to an edge's end ``end_ab`` (edge coordinates, a
+    along the edge) meets the edge at less than ``size_min_incidence_rad``: the range noise
+    then lies along the edge, and the end found from its outermost return is biased outward
+    (on synthetic scans widths 3-7 mm too large on average from 5 to 16 degrees)."""
+    da, db = end_ab[0] - origin_ab[0], end_ab[1] - origin_ab[1]
+    return math.atan2(abs(db), abs(da)) < cfg.size_min_incidence_rad
+
+
 def _face_width(v_face, u_face, u_line, o_uv, beams, ranges, v_near, v_sign, width, cfg):
     """The width from an end face (points (u_face, v_face) on the line u = ``u_line``) whose
-    far corner is free (see :func:`_side_ends`), else nan; one that is less than 0.8
-    ``width`` is taken for a partial face (nan)."""
+    far corner is free (see :func:`_side_ends`) and not seen at grazing incidence, else nan;
+    one that is less than 0.8 ``width`` is taken for a partial face (nan)."""
     o_vu = (float(o_uv[1]), float(o_uv[0]))
     for v_end, var, s in _side_ends(v_face, u_face, u_line, o_vu, beams, ranges, cfg):
-        if s == -v_sign and var < 0.02 ** 2:
+        if s == -v_sign and var < 0.02 ** 2 and not grazing(o_vu, (v_end, u_line), cfg):
             observed = abs(v_near - v_end)
             return observed if observed > 0.8 * width else math.nan
     return math.nan
 
 
 def _second_end(u, v, side, v_near, o_uv, sign, beams, ranges, cfg):
-    """The side's free end opposite ``sign`` (for the observed length), or None."""
-    for u_end, var, s in _side_ends(u[side], v[side], v_near, o_uv_of(o_uv), beams[side],
-                                    ranges, cfg):
-        if s == -sign:
+    """The side's free end opposite ``sign`` (for the observed length), or None (also when
+    it is seen at grazing incidence)."""
+    o = o_uv_of(o_uv)
+    for u_end, var, s in _side_ends(u[side], v[side], v_near, o, beams[side], ranges, cfg):
+        if s == -sign and not grazing(o, (u_end, v_near), cfg):
             return u_end, var
     return None
 
