@@ -20,6 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+#: The clip ufunc (numpy >= 1.17) without np.clip's Python wrapper (several times its cost on
+#: a thousand points); np.clip where it is missing.
+try:
+    _clip = np.core.umath.clip
+except AttributeError:
+    _clip = np.clip
+
 
 class GridConfigError(ValueError):
     """The grid configuration is malformed; the message says what to fix."""
@@ -121,8 +128,11 @@ class GridLevel:
         self._inv_resolution = 1.0 / self.resolution
         self._table_offset = (self.origin / self.resolution - 0.5).tolist()
         self._table_bounds = np.array([[self.shape[1]], [self.shape[0]]], dtype=float)
+        self._table_stride = np.array([1.0, self.shape[1] + 1.0])     # (col, row) -> table row
         self._free_offset = self.origin / self.resolution - 1.0
         self._free_bounds = np.array([self.shape[1] + 1, self.shape[0] + 1], dtype=float)
+        self._free_bounds_rows = self._free_bounds.reshape(2, 1)
+        self._free_stride = np.array([1.0, self.shape[1] + 2.0])      # (col, row) -> free_flat
         self._version = 0
         self.snapshot = None
         self.refresh()
@@ -185,6 +195,55 @@ class GridLevel:
         du = d * fy
         du += b                                        # dM/du = b + d fy
         return values, du, dv, (coef[4] > 0) if need_valid else None
+
+    @property
+    def inv_resolution(self):
+        """1 / resolution (cells per metre)."""
+        return self._inv_resolution
+
+    def table_offset_cells(self, shift_xy):
+        """(2, 1) table coordinates of the map point ``shift_xy`` less those of the origin
+        rows: ``uv = xy / resolution + table_offset_cells(shift)`` for map points ``xy + shift``
+        (what :meth:`interpolate_rows` takes, with ``xy`` in cells)."""
+        inv = self._inv_resolution
+        return np.array(((shift_xy[0] * inv - self._table_offset[0],),
+                         (shift_xy[1] * inv - self._table_offset[1],)))
+
+    def interpolate_rows(self, uv, out, snapshot=None, smooth=False, need_valid=True):
+        """:meth:`interpolate_cells` written into the caller's rows: ``out`` (at least 4, N)
+        gets dM/du in row 0, dM/dv in row 1 and M in row 3 (row 2 is left alone: the matcher
+        puts the yaw Jacobian there). ``uv`` (2, N) table coordinates, modified in place.
+        Returns the validity mask (None unless ``need_valid``). Fewer array operations than
+        :meth:`interpolate_cells` (the matcher's inner loop)."""
+        snap = snapshot or self.snapshot
+        table = snap.table_smooth if smooth and snap.table_smooth is not None else snap.table
+        square = np.floor(uv)
+        _clip(square, 0.0, self._table_bounds, out=square)
+        uv -= square                                   # now the fractions (fx, fy)
+        fx, fy = uv
+        index = np.dot(self._table_stride, square).astype(np.intp)
+        coef = table.take(index, axis=0).T.astype(np.float64, order='C')
+        a, b, c, d = coef[0], coef[1], coef[2], coef[3]
+        du, dv, m = out[0], out[1], out[3]
+        np.multiply(d, fy, out=du)
+        du += b                                        # dM/du = b + d fy
+        np.multiply(d, fx, out=dv)
+        dv += c                                        # dM/dv = c + d fx
+        np.multiply(fx, du, out=m)                     # M = a + fx (b + d fy) + c fy
+        m += a
+        c *= fy
+        m += c
+        return (coef[4] > 0) if need_valid else None
+
+    def is_known_free_rows(self, xy, snapshot=None):
+        """:meth:`is_known_free` of map points given as (2, N) x and y rows (``xy`` is
+        modified in place)."""
+        snap = snapshot or self.snapshot
+        xy *= self._inv_resolution
+        xy -= self._free_offset.reshape(2, 1)
+        np.floor(xy, out=xy)
+        _clip(xy, 0.0, self._free_bounds_rows, out=xy)
+        return snap.free_flat.take(np.dot(self._free_stride, xy).astype(np.intp))
 
     def cell_indices(self, points_xy):
         """Integer (row, col) of the cells holding map points (N, 2) and an inside mask."""

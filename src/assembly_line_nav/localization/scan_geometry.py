@@ -104,6 +104,57 @@ def project_scan(ranges, angle_min, angle_increment, range_min, range_max, trans
                          rejected_invalid=len(ranges) - n_ok, rejected_self=n_self)
 
 
+class ScanProjector:
+    """:func:`project_scan` for one fixed mount (4x4 ``transform`` T_target_laser) and
+    ``footprint``: the beam directions in the target frame and the self-filter intervals are
+    computed once per beam layout (angle_min, increment, count) and kept, so that a scan
+    costs a few array operations (the scan matcher projects 50 scans a second). The same
+    points as :func:`project_scan` (to rounding), as the transposed view of (2, M) x and y
+    rows (what the matcher works on)."""
+
+    def __init__(self, transform, footprint=None):
+        self.transform = np.array(transform, dtype=float)
+        self.footprint = None if footprint is None else np.array(footprint, dtype=float)
+        self.origin = self.transform[:2, 3].copy()
+        self._origin_rows = self.origin.reshape(2, 1)
+        self._layout = None        # (angle_min, increment, count) of the cached beams
+        self._dirs = None          # (2, count) x and y rows of the beam directions (target)
+        self._self = None          # (t_in, t_out) per beam (self_intervals), or None
+
+    def _beams(self, angle_min, angle_increment, count):
+        layout = (angle_min, angle_increment, count)
+        if layout != self._layout:
+            table = beam_table(angle_min, angle_increment, count)
+            self._dirs = np.ascontiguousarray(self.transform[:2, :2] @ table.T)   # (2, count)
+            self._self = (None if self.footprint is None
+                          else self_intervals(table, self.transform, self.footprint))
+            self._layout = layout
+
+    def project(self, ranges, angle_min, angle_increment, range_min, range_max, stamp=0.0):
+        """The :class:`ProjectedScan` of a LaserScan's ranges (as :func:`project_scan`)."""
+        ranges = np.asarray(ranges, dtype=float)
+        self._beams(float(angle_min), float(angle_increment), len(ranges))
+        ok = ranges >= range_min                 # REP 117 (NaN and +-Inf fail)
+        ok &= ranges <= range_max
+        n_ok = int(np.count_nonzero(ok))
+        n_self = 0
+        if self._self is not None and n_ok:
+            own = ranges >= self._self[0]
+            own &= ranges <= self._self[1]
+            own &= ok
+            n_self = int(np.count_nonzero(own))
+            if n_self:
+                ok ^= own                        # own is a subset of ok
+        idx = np.flatnonzero(ok)
+        # x and y rows (numpy is slow on (N, 2) arrays, whose inner loops run over 2 items)
+        rows = self._dirs.take(idx, axis=1)
+        rows *= ranges[idx]
+        rows += self._origin_rows
+        return ProjectedScan(points=rows.T, origin=self.origin.copy(), beam_index=idx,
+                             stamp=float(stamp), rejected_invalid=len(ranges) - n_ok,
+                             rejected_self=n_self)
+
+
 def points_in_convex_polygon(points_xy, polygon):
     """Boolean mask of points (N, 2) inside a convex polygon (K, 2) given in CCW order."""
     pts = np.asarray(points_xy, dtype=float)

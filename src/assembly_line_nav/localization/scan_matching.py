@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from assembly_line_nav.common.line_world import LineGeometry
 from assembly_line_nav.localization.correlative_search import (
     RecoveryConfig,
     ScoreField,
@@ -147,10 +148,10 @@ class MatchResult:
 def robust_weights(residual, loss, scale):
     """IRLS weights of the robust loss for residuals (N,)."""
     if loss == 'cauchy':
-        w = residual * (1.0 / scale)
-        w *= w
-        w += 1.0
-        return np.reciprocal(w, out=w)
+        s2 = scale * scale                    # 1 / (1 + (r / s)^2) = s^2 / (s^2 + r^2)
+        w = residual * residual
+        w += s2
+        return np.divide(s2, w, out=w)
     r = np.abs(residual)
     if loss == 'huber':
         return np.where(r <= scale, 1.0, scale / np.maximum(r, 1e-12))
@@ -188,8 +189,22 @@ def compensate_motion(points, origin, stamp, ref_stamp, body_twist):
     ``points`` (N, 2) and ``origin`` (2,) are in base_footprint at the scan's own stamp; the
     robot is assumed to move with the constant body twist between the two stamps.
     """
-    rel = se2_exp(body_twist, stamp - ref_stamp)
-    return transform_points(rel, points), se2_compose(rel, (origin[0], origin[1], 0.0))[:2]
+    rows = np.asarray(points, dtype=float).reshape(-1, 2).T
+    rows, origin = _compensate_rows(rows, origin, float(stamp) - float(ref_stamp), body_twist)
+    return rows.T, origin
+
+
+def _compensate_rows(rows, origin, dt, body_twist):
+    """:func:`compensate_motion` of points given as (2, N) x and y rows, ``dt`` the scan's
+    stamp less the reference stamp; (rows, origin), the rows themselves when ``dt`` is 0 (the
+    scanners share a stamp)."""
+    if dt == 0.0:
+        return rows, np.array(origin[:2], dtype=float)
+    x, y, yaw = se2_exp(body_twist, dt).tolist()
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.dot(((c, -s), (s, c)), rows)
+    out += ((x,), (y,))
+    return out, np.array((x + c * origin[0] - s * origin[1], y + s * origin[0] + c * origin[1]))
 
 
 def lever_arm(points, weights):
@@ -202,6 +217,15 @@ def lever_arm(points, weights):
     p = np.reshape(points, (-1, 2))
     sq = np.einsum('ij,ij->i', p, p)
     return max(math.sqrt(float(np.dot(sq, used)) / n), 0.1)
+
+
+def _lever_arm_rows(rows, weights):
+    """:func:`lever_arm` of points given as (2, N) x and y rows."""
+    used = weights > 0
+    n = int(np.count_nonzero(used))
+    if not n:
+        return 1.0
+    return max(math.sqrt(float(np.vdot(rows * used, rows)) / n), 0.1)
 
 
 def analyse_information(hessian, length_scale, ratio):
@@ -221,30 +245,41 @@ def analyse_information(hessian, length_scale, ratio):
 def _normal_equations(level, snap, pose, pts, base_w, cfg, smooth=False, need_valid=False):
     """Gauss-Newton normal equations (H, g) at ``pose`` on one level of the points ``pts``
     ((2, N) x and y rows, base_footprint), with the residuals, the weights (0 where invalid
-    only if ``need_valid``) and the validity mask (None unless ``need_valid``). The Jacobian is
-    taken per cell and scaled to metres on the 3 x 3 result (fewer array operations)."""
+    only if ``need_valid``) and the validity mask (None unless ``need_valid``). Everything in
+    cell units (the points rotated and scaled into cells, the Jacobian per cell) and scaled to
+    metres on the 4 x 4 product at the end: one matrix product gives H and g."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    rot = np.dot(np.array(((c, -s), (s, c))), pts)   # the points rotated into map, unshifted
-    uv = level.cell_coordinates(rot, pose[:2])
-    m, gu, gv, valid = level.interpolate_cells(uv, snap, smooth, need_valid)
-    r = np.subtract(1.0, m, out=m)
+    inv = level.inv_resolution
+    # the points rotated into map, unshifted, in cells: the lever of the yaw Jacobian
+    rot = np.dot(((c * inv, -s * inv), (s * inv, c * inv)), pts)
+    uv = rot + level.table_offset_cells(pose)
+    jac = np.empty((4, pts.shape[1]))        # dM/du, dM/dv, dM/dyaw, residual
+    valid = level.interpolate_rows(uv, jac, snap, smooth, need_valid)
+    r = np.subtract(1.0, jac[3], out=jac[3])
     w = robust_weights(r, cfg.robust_loss, cfg.robust_scale)
     w *= base_w
     if need_valid:
         w *= valid
-    jac = np.empty((3, len(r)))
-    jac[0] = gu
-    jac[1] = gv
-    np.multiply(gv, rot[0], out=jac[2])       # dM/dyaw = gv * rx - gu * ry (per cell)
-    rot[1] *= gu
+    np.multiply(jac[1], rot[0], out=jac[2])    # dM/dyaw = dM/dv rx - dM/du ry (cells)
+    rot[1] *= jac[0]
     jac[2] -= rot[1]
     jw = jac * w
-    inv = 1.0 / level.resolution              # the Jacobian per cell -> per metre
-    h = np.dot(jw, jac.T)
-    h *= inv * inv
-    g = np.dot(jw, r)
-    g *= inv
-    return h, g, r, w, valid
+    hg = np.dot(jw, jac.T)
+    hg *= _cell_scales(inv)                    # per cell -> per metre (the yaw row is)
+    return hg[:3, :3], hg[:3, 3], r, w, valid
+
+
+_CELL_SCALES = {}
+
+
+def _cell_scales(inv):
+    """(4, 4) factors taking the cell-unit product of (du, dv, dyaw, r) rows to metres."""
+    scales = _CELL_SCALES.get(inv)
+    if scales is None:
+        d = np.array([inv, inv, 1.0, 1.0])
+        scales = _CELL_SCALES[inv] = np.outer(d, d)
+        scales.setflags(write=False)
+    return scales
 
 
 def _rows(points):
@@ -331,6 +366,38 @@ def reject_points(points_map, grid, cfg, zones=()):
     return w, over_line, free
 
 
+def _zone_contains_rows(zone, xy, margin):
+    """``zone.contains`` of map points given as (2, N) rows; for the line
+    (line_world.LineGeometry) on the rows themselves (one product, no transposed copy)."""
+    if not isinstance(zone, LineGeometry):
+        return zone.contains(xy.T, margin=margin)
+    c, s = math.cos(zone.yaw), math.sin(zone.yaw)
+    local = np.dot(((c, s), (-s, c)), xy - np.reshape(zone.center, (2, 1)))
+    np.abs(local, out=local)
+    inside = local <= ((zone.length / 2 + margin,), (zone.width / 2 + margin,))
+    return inside[0] & inside[1]
+
+
+def _reject_rows(rows, pose, grid, cfg, zones=()):
+    """:func:`reject_points` of the points ``rows`` ((2, N) x and y rows, base_footprint)
+    placed at ``pose``."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    xy = np.dot(((c, -s), (s, c)), rows)
+    xy += ((pose[0],), (pose[1],))
+    over_line = None
+    for zone in zones:
+        inside = _zone_contains_rows(zone, xy, cfg.line_margin_m)
+        over_line = inside if over_line is None else over_line | inside
+    free = grid.finest.is_known_free_rows(xy)      # (overwrites xy)
+    if over_line is None:
+        over_line = np.zeros(len(free), dtype=bool)
+    else:
+        free &= ~over_line
+    w = np.where(free, cfg.free_space_weight, 1.0)
+    w[over_line] = 0.0
+    return w, over_line, free
+
+
 def _gauss_newton(grid, rows, pose, base_w, cfg, length, weak, levels, well_posed_hint):
     """Gauss-Newton from ``pose`` on the finest ``levels`` levels (None: all), coarse to fine,
     the steps held off the ``weak`` directions; returns (pose, iterations, evaluation).
@@ -396,9 +463,9 @@ def match_points(grid, points, prior_pose, cfg=None, zones=(), levels=None, weak
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     prior = np.array(prior_pose, dtype=float)
     pose = prior.copy()
-    base_w, over_line, free = reject_points(transform_points(pose, pts), grid, cfg, zones)
-    length = lever_arm(pts, base_w)
     rows = _rows(pts)
+    base_w, over_line, free = _reject_rows(rows, pose, grid, cfg, zones)
+    length = _lever_arm_rows(rows, base_w)
     if weak_hint is None:
         weak, _ = weak_directions(grid, rows, pose, base_w, cfg, length)
     else:
@@ -431,18 +498,22 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
         evaluation = _normal_equations(level, level.snapshot, pose,
                                        _rows(pts) if rows is None else rows, base_w, cfg,
                                        need_valid=True)
-    h, _, r, w, valid = evaluation
-    inlier = valid & (base_w > 0) & (r < cfg.inlier_residual)
-    n_matched = int(inlier.sum())
+    h, _, r, w, _valid = evaluation
+    # w is the robust weight (> 0 for a residual in [0, 1]) times base_w times validity
+    inlier = w > 0
+    inlier &= r < cfg.inlier_residual
+    n_matched = int(np.count_nonzero(inlier))
     lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
     map_mask = np.zeros(0, dtype=bool)
     if need_map_mask:
         # final map positions may differ from the prior ones: re-check the line at the result
-        over_final = np.zeros(len(pts), dtype=bool)
-        pts_map = transform_points(pose, pts)
+        over_final = over_line | free
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        xy = np.dot(((c, -s), (s, c)), _rows(pts) if rows is None else rows)
+        xy += ((pose[0],), (pose[1],))
         for zone in zones:
-            over_final |= zone.contains(pts_map, margin=cfg.line_margin_m)
-        map_mask = ~(over_line | over_final | free)
+            over_final |= _zone_contains_rows(zone, xy, cfg.line_margin_m)
+        map_mask = ~over_final
     wi = w * inlier
     r2 = r * r
     dof = max(float(wi.sum()) - 3.0, 1.0)
@@ -467,7 +538,7 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
                if n_matched < cfg.min_points else 'the map gives no gradient at the points')
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
                            message=why, **common)
-    cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak)
+    cov = covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak, h)
     return assess_match(MatchResult(ok=True, pose=pose, covariance=cov, **common), cfg)
 
 
@@ -489,10 +560,19 @@ def assess_match(result, cfg):
     return result
 
 
-def covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak=None):
+def covariance_from_information(lam, vec, strong, sigma2, cfg, length, weak=None,
+                                hessian=None):
     """``s sigma^2 H^-1`` from the scaled eigen-decomposition, in m and rad, with floors and
     ``degenerate_std_m`` along weak directions (of H itself and the extra scaled ``weak``
-    columns from the blurred-map analysis)."""
+    columns from the blurred-map analysis); from ``hessian`` (the H that was decomposed)
+    directly when every direction is strong."""
+    if hessian is not None and strong.all() and (weak is None or not weak.shape[1]):
+        # every direction strong: s sigma^2 H^-1 itself (the eigen-decomposition is H's)
+        cov = (cfg.covariance_scale * sigma2) * inverse_3x3(hessian)
+        cov[0, 0] += cfg.position_std_floor_m ** 2
+        cov[1, 1] += cfg.position_std_floor_m ** 2
+        cov[2, 2] += cfg.heading_std_floor_rad ** 2
+        return 0.5 * (cov + cov.T)
     var = np.where(strong, cfg.covariance_scale * sigma2 / np.where(strong, lam, 1.0),
                    cfg.degenerate_std_m ** 2)
     cov_s = (vec * var[None, :]) @ vec.T
@@ -747,13 +827,15 @@ class ScanLocalizer:
             raise RuntimeError('ScanLocalizer.process before set_pose')
         stamp = float(stamp)
         prior, twist, tracking = self._prior(stamp, odom_prior, max_prediction_s)
-        pts, origins = [], []
+        rows, origins = [], []
         for scan in scans:
-            p, o = compensate_motion(scan.points, scan.origin, scan.stamp, stamp, twist)
-            pts.append(p)
+            p, o = _compensate_rows(np.asarray(scan.points, dtype=float).reshape(-1, 2).T,
+                                    scan.origin, float(scan.stamp) - stamp, twist)
+            rows.append(p)
             origins.append(o)
-        counts = [len(p) for p in pts]
-        pts = np.concatenate(pts) if pts else np.zeros((0, 2))
+        counts = [p.shape[1] for p in rows]
+        # (N, 2) points as the view of contiguous x and y rows (what the matcher works on)
+        pts = np.concatenate(rows, axis=1).T if rows else np.zeros((0, 2))
         first_map = self.mode == MODE_MAPPING and self._last_map_pose is None
         if first_map:
             # an empty map cannot be matched against: the first scan defines it

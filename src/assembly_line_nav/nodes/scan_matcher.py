@@ -89,6 +89,7 @@ tf listener (ros.selective_tf) deserializes only /tf messages that carry odom ->
 :ROS Services:
   ``~save_map`` (std_srvs/Trigger): write the current map to ``~save_map_path`` (pgm + yaml).
 """
+import math
 import os
 import queue
 import threading
@@ -117,7 +118,7 @@ from assembly_line_nav.common.se2 import (
 )
 from assembly_line_nav.localization.map_io import save_map
 from assembly_line_nav.localization.occupancy_grid import GridConfigError, MultiResolutionGrid
-from assembly_line_nav.localization.scan_geometry import project_scan
+from assembly_line_nav.localization.scan_geometry import ScanProjector
 from assembly_line_nav.localization.scan_matcher_config import read_config
 from assembly_line_nav.localization.scan_matching import (
     MODE_LOCALIZATION,
@@ -130,7 +131,6 @@ from assembly_line_nav.localization.velocity_filter import VelocityFilter
 from assembly_line_nav.ros.conversions import (
     TF_ERRORS,
     diagnostic_array,
-    quaternion_msg,
     rotation_of,
     yaw_of,
 )
@@ -240,6 +240,7 @@ class ScanMatcherNode:
         self.last_result = None
         self.last_tf_stamp = None
         self.last_map_odom = None
+        self.odom_memo = None                  # ((secs, nsecs), odom -> base): odom_base
         self.pending_tf = []
         self.map_jobs = queue.Queue(maxsize=4)
         self.first_map_done = False            # under lock
@@ -254,6 +255,10 @@ class ScanMatcherNode:
         self.tf_listener = SelectiveTransformListener(self.tf_buffer, [self.cfg.base_frame],
                                                       on_transform=self.on_odom_transform)
         self.tf_broadcaster = tf2_ros.TransformBroadcaster()
+        self.map_odom_msg = TransformStamped()                # refilled by publish_map_odom()
+        self.map_odom_msg.header.frame_id = self.cfg.map_frame
+        self.map_odom_msg.child_frame_id = self.cfg.odom_frame
+        self.map_odom_msg.transform.rotation.w = 1.0
         self.pose_pub = rospy.Publisher('~pose', PoseWithCovarianceStamped, queue_size=10)
         self.vel_pub = rospy.Publisher('~velocity', TwistWithCovarianceStamped, queue_size=10)
         self.pose_msg = PoseWithCovarianceStamped()          # refilled by publish()
@@ -285,45 +290,50 @@ class ScanMatcherNode:
         with self.lock:
             self.counters[key] += n
 
-    def laser_transform(self, frame, stamp):
-        """base_frame <- frame as a 4x4 matrix; a fixed mount, looked up once per frame (the
-        scan callbacks only; a race between them looks one mount up twice)."""
-        if frame not in self.laser_tf:
+    def projector(self, frame, stamp):
+        """The scan_geometry.ScanProjector of the mount base_frame <- frame: a fixed mount,
+        looked up once per frame (the scan callbacks only; a race between them looks one mount
+        up twice), with its beam directions and self-filter kept."""
+        projector = self.laser_tf.get(frame)
+        if projector is None:
             if len(self.laser_tf) >= MAX_LASER_FRAMES:
                 raise tf2_ros.LookupException(f'more than {MAX_LASER_FRAMES} scanner frames')
             tf = self.tf_buffer.lookup_transform(self.cfg.base_frame, frame, stamp,
                                                  self.tf_timeout)
-            self.laser_tf[frame] = transform_to_matrix(tf)
-        return self.laser_tf[frame]
+            projector = self.laser_tf[frame] = ScanProjector(transform_to_matrix(tf),
+                                                             self.footprint)
+        return projector
 
     def project(self, msg, index):
         """The scan in base_frame (scan_geometry.ProjectedScan), or None if it is refused."""
-        if (len(msg.ranges) < 2 or not np.isfinite(msg.angle_increment)
+        if (len(msg.ranges) < 2 or not math.isfinite(msg.angle_increment)
                 or msg.angle_increment == 0 or not msg.range_max > 0):
             self.count('invalid_scans')
             rospy.logwarn_throttle(5.0, f'scan {index} from {msg.header.frame_id!r} is '
                                    'malformed (beams, increment or range_max): skipped')
             return None
         try:
-            t = self.laser_transform(msg.header.frame_id, msg.header.stamp)
+            projector = self.projector(msg.header.frame_id, msg.header.stamp)
         except TF_ERRORS as exc:
             self.count('tf_failures')
             rospy.logwarn_throttle(5.0, f'no tf {self.cfg.base_frame} <- '
                                    f'{msg.header.frame_id}: {exc}')
             return None
-        return project_scan(msg.ranges, msg.angle_min, msg.angle_increment,
-                            max(self.cfg.range_min_m, msg.range_min), msg.range_max, t,
-                            msg.header.stamp.to_sec(), self.footprint)
+        return projector.project(msg.ranges, msg.angle_min, msg.angle_increment,
+                                 max(self.cfg.range_min_m, msg.range_min), msg.range_max,
+                                 msg.header.stamp.to_sec())
 
     def on_scan(self, msg, index):
         start = time.thread_time()
-        self.count('scans')
         if msg.header.stamp.to_sec() < self.cfg.start_after_s:
-            self.count('too_early')
+            with self.lock:
+                self.counters['scans'] += 1
+                self.counters['too_early'] += 1
             return
         scan = self.project(msg, index)
         projected = time.thread_time()
         with self.lock:
+            self.counters['scans'] += 1
             self.cpu['projection'] += projected - start
             if scan is not None:
                 self.take_scan(scan, index)
@@ -463,13 +473,22 @@ class ScanMatcherNode:
 
     def odom_base(self, stamp):
         """odom -> base_frame at ``stamp`` as (x, y, yaw), or None if tf does not have it yet
-        (never blocks: the odometry may lag behind the scans)."""
+        (never blocks: the odometry may lag behind the scans). The last one found is kept: the
+        prior of a match and its map -> odom ask for the same stamp (the caller must not
+        modify the array)."""
+        key = (stamp.secs, stamp.nsecs)
+        memo = self.odom_memo
+        if memo is not None and memo[0] == key:
+            return memo[1]
         try:
             tf = self.tf_buffer.lookup_transform(self.cfg.odom_frame, self.cfg.base_frame, stamp)
         except TF_ERRORS:
             return None
         t = tf.transform
-        return np.array([t.translation.x, t.translation.y, yaw_of(t.rotation)])
+        ob = np.array([t.translation.x, t.translation.y, yaw_of(t.rotation)])
+        if key != (0, 0):                 # not the newest transform (rospy.Time(0))
+            self.odom_memo = (key, ob)
+        return ob
 
     def odom_base_near(self, stamp):
         """odom -> base_frame at ``stamp`` (s), else the newest (the odometry lags the scans),
@@ -521,11 +540,12 @@ class ScanMatcherNode:
         self.last_tf_stamp = stamp
         map_odom = se2_compose(pose, se2_inverse(odom_base))      # REP 105
         self.last_map_odom = map_odom
-        msg = TransformStamped()
-        msg.header.stamp, msg.header.frame_id = stamp, self.cfg.map_frame
-        msg.child_frame_id = self.cfg.odom_frame
-        msg.transform.translation.x, msg.transform.translation.y = map_odom[0], map_odom[1]
-        msg.transform.rotation = quaternion_msg(map_odom[2])
+        msg = self.map_odom_msg            # refilled (serialized in sendTransform)
+        msg.header.stamp = stamp
+        x, y, yaw = map_odom.tolist()
+        msg.transform.translation.x, msg.transform.translation.y = x, y
+        q = msg.transform.rotation
+        q.z, q.w = quaternion_from_yaw(yaw)[2:]
         self.tf_broadcaster.sendTransform(msg)
 
     # -- map (under self.map_lock) -----------------------------------------------------------------
