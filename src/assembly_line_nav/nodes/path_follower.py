@@ -29,8 +29,12 @@ controller runs.
     along; it replaces the waypoints. ``~car_goal_topic`` (str, ``''``): if set,
     assembly_line_nav/CarGoal messages set (replace) the car goal. ``~cars_topic`` (str,
     ``/cars``): the car tracker's output. ``~car_timeout_s`` (s, 1.0): a car not seen this long
-    stops the goal's twists. ``~car_k_integral`` (1/s^2, 0.5), ``~car_integral_zone_m`` (m,
-    0.05), ``~car_integral_max_mps`` (m/s, 0.05): the hold's integral term near the goal.
+    stops the base (zero twists). ``~car_k_integral`` (1/s^2, 0.5), ``~car_integral_zone_m``
+    (m, 0.05), ``~car_integral_max_mps`` (m/s, 0.05): the hold's integral term near the goal.
+    ``~car_lead_s`` (s, 0.04): the car's velocity fed forward is the one this long after the
+    pose (the base's lag behind a twist), carried there with the car's acceleration: the slope
+    of its tracked velocity over ``~car_accel_window_s`` (s, 0.2), bounded by
+    ``~car_max_accel`` (m/s^2, 1.0).
     ``~actual_path_period`` (s sim, 0.5): sampling of the driven path for rviz;
     ``~actual_path_max_poses`` (int, 600): the driven path keeps the newest this many poses
     (5 min at 0.5 s), and is only built into a message while someone subscribes.
