@@ -12,7 +12,7 @@ import numpy as np
 
 from assembly_line_nav.common.line_world import LineGeometry, World
 from assembly_line_nav.common.robot_geometry import default_urdf_path, load_urdf
-from assembly_line_nav.localization import map_io
+from assembly_line_nav.localization import map_io, scan_matching
 from assembly_line_nav.localization.correlative_search import (
     RecoveryConfig,
     RecoveryConfigError,
@@ -22,10 +22,12 @@ from assembly_line_nav.localization.correlative_search import (
 from assembly_line_nav.localization.occupancy_grid import MultiResolutionGrid
 from assembly_line_nav.localization.scan_geometry import (
     RayCaster2D,
+    ScanProjector,
     beam_table,
     points_in_convex_polygon,
     project_scan,
     simulate_scan,
+    transform_points,
 )
 from assembly_line_nav.localization.scan_matching import (
     MODE_LOCALIZATION,
@@ -36,6 +38,8 @@ from assembly_line_nav.localization.scan_matching import (
     assess_match,
     compensate_motion,
     match_points,
+    reject_points,
+    se2_compose,
     se2_exp,
     wrap,
 )
@@ -303,6 +307,72 @@ class TestSelfFilter(unittest.TestCase):
                     np.testing.assert_array_equal(scan.beam_index, ok[~inside])
                     self.assertEqual(scan.rejected_self, int(inside.sum()))
                     self.assertEqual(scan.rejected_invalid, BEAMS[2] - len(ok))
+
+    def test_projector_gives_the_points_of_project_scan(self):
+        """ScanProjector (what the node projects with: a mount's beams and self intervals
+        kept) against project_scan: float32 ranges as rospy's numpy_msg gives them, NaN and
+        Inf, a change of beam layout, no footprint."""
+        rng = np.random.default_rng(6)
+        layouts = (BEAMS, (-math.radians(120), math.radians(1.0), 241))
+        for laser in LASERS:
+            for footprint in (FOOTPRINT, None):
+                projector = ScanProjector(laser, footprint)
+                for k in range(12):
+                    beams = layouts[k % 2]
+                    ranges = rng.uniform(0.0, 6.0, beams[2]).astype(np.float32)
+                    ranges[rng.random(beams[2]) < 0.05] = np.nan
+                    ranges[rng.random(beams[2]) < 0.02] = np.inf
+                    want = project_scan(ranges, *beams[:2], 0.05, 5.5, laser, 1.5, footprint)
+                    got = projector.project(ranges, *beams[:2], 0.05, 5.5, 1.5)
+                    np.testing.assert_array_equal(got.beam_index, want.beam_index)
+                    np.testing.assert_allclose(got.points, want.points, rtol=0, atol=1e-12)
+                    np.testing.assert_array_equal(got.origin, want.origin)
+                    self.assertEqual((got.stamp, got.rejected_invalid, got.rejected_self),
+                                     (want.stamp, want.rejected_invalid, want.rejected_self))
+
+
+class TestFastPaths(unittest.TestCase):
+    def test_a_singular_hessian_on_the_well_posed_path_is_analysed(self):
+        """A Gauss-Newton step told the level is well posed, on an H that has become singular
+        (the points gone off the map under a lost pose), takes the analysed step instead of
+        raising numpy's LinAlgError out of the scan callback."""
+        h = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+        step, strong = scan_matching._constrained_step(h, np.ones(3), MatcherConfig(), 1.0,
+                                                       np.zeros((3, 0)), well_posed=True)
+        self.assertFalse(strong)
+        self.assertTrue(np.all(np.isfinite(step)))
+        self.assertAlmostEqual(step[0], step[1])
+        self.assertEqual(step[2], 0.0)
+
+    def test_line_test_and_rejection_on_rows_agree_with_the_zone(self):
+        """The matcher's line test on (2, N) rows (for a LineGeometry) and its rejection at a
+        pose against LineGeometry.contains and reject_points on transformed points."""
+        grid, world, _ = room_map()
+        rng = np.random.default_rng(7)
+        cfg = MatcherConfig()
+        for yaw in (0.0, 0.4, -2.0):
+            line = LineGeometry(center=np.array([0.3, -0.2]), length=6.0, width=1.2, yaw=yaw)
+            pts = rng.uniform(-5.0, 5.0, (600, 2))
+            np.testing.assert_array_equal(
+                scan_matching._zone_contains_rows(line, np.ascontiguousarray(pts.T), 0.25),
+                line.contains(pts, margin=0.25))
+            pose = np.array([0.4, -0.3, yaw])
+            want = reject_points(transform_points(pose, pts), grid, cfg, (line, world.line))
+            got = scan_matching._reject_rows(np.ascontiguousarray(pts.T), pose, grid, cfg,
+                                             (line, world.line))
+            for a, b in zip(got, want):
+                np.testing.assert_array_equal(a, b)
+
+    def test_motion_compensation_on_rows_and_without_motion(self):
+        pts = np.random.default_rng(8).uniform(-3.0, 3.0, (50, 2))
+        twist = (0.4, -0.1, 0.3)
+        got, origin = compensate_motion(pts, (0.2, 0.1), 10.03, 10.0, twist)
+        rel = se2_exp(twist, 0.03)
+        np.testing.assert_allclose(got, transform_points(rel, pts), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(origin, se2_compose(rel, (0.2, 0.1, 0.0))[:2], atol=1e-14)
+        same, origin = compensate_motion(pts, (0.2, 0.1), 10.0, 10.0, twist)
+        np.testing.assert_array_equal(same, pts)
+        np.testing.assert_array_equal(origin, (0.2, 0.1))
 
 
 class TestPipeline(unittest.TestCase):

@@ -191,7 +191,7 @@ def compensate_motion(points, origin, stamp, ref_stamp, body_twist):
     """
     rows = np.asarray(points, dtype=float).reshape(-1, 2).T
     rows, origin = _compensate_rows(rows, origin, float(stamp) - float(ref_stamp), body_twist)
-    return rows.T, origin
+    return np.array(rows.T), origin
 
 
 def _compensate_rows(rows, origin, dt, body_twist):
@@ -315,10 +315,15 @@ def _constrained_step(hessian, gradient, cfg, length, weak, well_posed=False):
     """The clamped Gauss-Newton step and whether every direction was strong (no weak ones
     given, none of H's below ``degeneracy_ratio``). ``well_posed`` (the level's first step
     found it so) skips the eigen-analysis: then the step is ``H^-1 g`` itself, which is what
-    the analysis gives when every direction is strong."""
+    the analysis gives when every direction is strong (an H that has become singular since,
+    the points gone off the map, is analysed after all)."""
+    step = None
     if well_posed:
-        step, strong_all = inverse_3x3(hessian) @ gradient, True
-    else:
+        try:
+            step, strong_all = inverse_3x3(hessian) @ gradient, True
+        except np.linalg.LinAlgError:
+            step = None
+    if step is None:
         lam, vec, strong = analyse_information(hessian, length, cfg.degeneracy_ratio)
         if lam[-1] <= 0:
             return np.zeros(3), False

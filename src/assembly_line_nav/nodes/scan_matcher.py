@@ -56,7 +56,8 @@ written. Points over the moving line and points in known free space never reach 
   parameter (exit status 2).
 Threads and locks: the scan callbacks (one thread per scanner), ``initialpose``, the tf
 callback (odom -> base_frame arrived: the pending map -> odom are flushed) and the timer's
-diagnostics share the matcher state under ``self.lock`` (the core, the pending
+diagnostics (one thread, every 0.1 s of wall time, not a rospy.Timer: under sim time that wakes
+on every /clock) share the matcher state under ``self.lock`` (the core, the pending
 scans, the counters and timings, the last result, the pending map -> odom transforms). The map
 worker thread, the map timer and the ``~save_map`` service share the grid's log-odds and the
 map bookkeeping (``map_dirty``, update count and timings) under ``self.map_lock``; the map timer
@@ -141,7 +142,10 @@ from assembly_line_nav.ros.selective_tf import SelectiveTransformListener
 
 #: Scanner mounts looked up and cached at most (a stream of new frame ids is refused).
 MAX_LASER_FRAMES = 8
-#: s, the node's one timer (map publication); diagnostics every DIAGNOSTICS_TICKS (1 Hz).
+#: bytes rospy reads from a scan's socket at a time: many scans (541 beams: 4.4 KB), rospy's
+#: default (2 ** 20 had every read allocate and free a megabyte: ~50 us a scan).
+SCAN_BUFF_SIZE = 2 ** 16
+#: s wall, the node's one timer (map publication); diagnostics every DIAGNOSTICS_TICKS (1 Hz).
 TIMER_PERIOD_S = 0.1
 DIAGNOSTICS_TICKS = 10
 #: CPU parts under ``lock`` (scan_callback: whole scan callbacks; map_inline: the first map
@@ -272,17 +276,16 @@ class ScanMatcherNode:
         for k, topic in enumerate(topics):
             # numpy_msg: ranges arrive as one float32 array, not a tuple of 541 floats
             rospy.Subscriber(topic, numpy_msg(LaserScan), self.on_scan, callback_args=k,
-                             queue_size=2,
-                             buff_size=2 ** 20, tcp_nodelay=True)
+                             queue_size=2, buff_size=SCAN_BUFF_SIZE, tcp_nodelay=True)
         rospy.Subscriber('initialpose', PoseWithCovarianceStamped, self.on_initial_pose,
                          queue_size=1)
         rospy.Service('~save_map', Trigger, self.on_save_map)
         self.worker = threading.Thread(target=self.map_worker, daemon=True)
         self.worker.start()
-        # one timer (each rospy timer thread wakes on every /clock under sim time): the map
-        # every tick, diagnostics every DIAGNOSTICS_TICKS
+        # one timer thread on the wall clock (a rospy.Timer wakes on every /clock under sim
+        # time, 50 times a second): the map every tick, diagnostics every DIAGNOSTICS_TICKS
         self.ticks = 0
-        rospy.Timer(rospy.Duration(TIMER_PERIOD_S), self.on_timer)
+        threading.Thread(target=self.timer_loop, daemon=True).start()
         rospy.on_shutdown(self.on_shutdown)
 
     # -- inputs ------------------------------------------------------------------------------
@@ -481,7 +484,10 @@ class ScanMatcherNode:
         if memo is not None and memo[0] == key:
             return memo[1]
         try:
-            tf = self.tf_buffer.lookup_transform(self.cfg.odom_frame, self.cfg.base_frame, stamp)
+            # the core lookup (raises as lookup_transform does; that one first asks
+            # can_transform, which a lookup that never waits need not)
+            tf = self.tf_buffer.lookup_transform_core(self.cfg.odom_frame, self.cfg.base_frame,
+                                                      stamp)
         except TF_ERRORS:
             return None
         t = tf.transform
@@ -511,11 +517,25 @@ class ScanMatcherNode:
                 self.flush_map_odom()
             self.cpu['tf_callback'] += time.thread_time() - start
 
-    def on_timer(self, event):
+    def timer_loop(self):
+        """:meth:`on_timer` every TIMER_PERIOD_S of wall time until shutdown (a late tick does
+        not bring a burst of them)."""
+        due = time.monotonic()
+        while not rospy.is_shutdown():
+            due = max(due + TIMER_PERIOD_S, time.monotonic())
+            time.sleep(max(0.0, due - time.monotonic()))
+            try:
+                self.on_timer()
+            except rospy.ROSException:
+                if not rospy.is_shutdown():
+                    raise
+                return                  # a publisher closed under the shutdown
+
+    def on_timer(self):
         self.ticks += 1
-        self.on_map_timer(event)
+        self.on_map_timer()
         if self.ticks % DIAGNOSTICS_TICKS == 0:
-            self.publish_diagnostics(event)
+            self.publish_diagnostics()
 
     def flush_map_odom(self):
         """Publish map -> odom for every matched pose whose odom -> base is now in tf."""
@@ -580,7 +600,7 @@ class ScanMatcherNode:
                     del self.update_times[:-200]
                 self.map_cpu['map_update'] += elapsed
 
-    def on_map_timer(self, _event):
+    def on_map_timer(self):
         start = time.thread_time()
         now = time.monotonic()
         with self.map_lock:
@@ -661,7 +681,7 @@ class ScanMatcherNode:
                           inlier_ratio=f'{r.inlier_ratio:.3f}')
         return r, values
 
-    def publish_diagnostics(self, _event):
+    def publish_diagnostics(self):
         start = time.thread_time()
         r, values = self.health_values()
         if r is None:
