@@ -31,6 +31,9 @@ limits:
                               # line start/stop); 2 m/s^2 needs ~5 N m per drive, limit 40 N m
   align_full_speed_error: 0.5 # rad, wheels drive at full speed up to this steering error
   align_zero_speed_error: 1.3 # rad, ... and not at all from this one
+  align_weight_speed: 0.05    # m/s, a wheel's steering error counts in proportion to its speed
+                              # up to this (a wheel riding with the belt at a few mm/s must not
+                              # slow the base); 0: every moving wheel's error in full
   wheel_deadband: 0.002       # m/s, a wheel with a smaller command holds its angle and stops
   twist_deadband: 0.0001      # m/s, rad/s
   max_surface_speed: 1.0      # m/s, a surface velocity faster than this at any wheel is refused

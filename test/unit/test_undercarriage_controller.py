@@ -209,6 +209,43 @@ class TestDeadbandAndSteering(unittest.TestCase):
         self.assertTrue(np.all(out.steer_velocity > 0))
 
 
+class TestRidingWithTheBelt(unittest.TestCase):
+    """A base straddling the line that moves with the belt (a goal riding with a car): the
+    belt-side wheels' commands are a few mm/s in changing directions, their steering cannot
+    follow, and the floor-side wheels must still get the full command."""
+
+    @staticmethod
+    def floor_wheel_speeds(align_weight_speed):
+        ctrl = make_controller(align_weight_speed=align_weight_speed)
+        steering = IdealSteering()
+        on_line = np.array([True, True, False, False])          # fl, bl on the belt
+        twist = (0.2, 0.0, 0.0)
+        rng = np.random.default_rng(4)
+        speeds, t = [], 0.0
+        for _ in range(150):
+            wobble = rng.normal(0.0, 0.004, 2)                  # the belt's speed, measured
+            surface = np.zeros((4, 2))
+            surface[on_line] = [0.2 + wobble[0], wobble[1]]
+            ctrl.set_command(t, *twist)
+            ctrl.set_surface_velocity(t, surface, on_line)
+            out = ctrl.update(t, steering.angles)
+            steering.apply(out, DT)
+            speeds.append(np.hypot(*wheel_ground_velocity(out, steering)[2:].T).min())
+            t += DT
+        return np.array(speeds[50:])                            # after the 1 s start-up
+
+    def test_the_floor_wheels_keep_the_commanded_speed(self):
+        speeds = self.floor_wheel_speeds(ControllerConfig().align_weight_speed)
+        self.assertGreater(speeds.min(), 0.19)
+
+    def test_unweighted_the_belt_wheels_would_slow_the_base(self):
+        """The test above can fail: with every moving wheel's error in full, the base's
+        speed drops on many cycles."""
+        speeds = self.floor_wheel_speeds(0.0)
+        self.assertLess(speeds.min(), 0.17)
+        self.assertGreater(int(np.sum(speeds < 0.19)), 10)
+
+
 class TestSafety(unittest.TestCase):
     def test_nan_and_inf_commands_are_refused(self):
         ctrl = make_controller(compensate=False)

@@ -35,6 +35,7 @@ CONTROLLER_PARAMS = {
     'max_surface_speed': ('limits', 'm/s', _POSITIVE),
     'align_full_speed_error': ('limits', 'rad', {'low': 0.0, 'high': math.pi}),
     'align_zero_speed_error': ('limits', 'rad', {'low': 0.0, 'high': math.pi}),
+    'align_weight_speed': ('limits', 'm/s', _NON_NEGATIVE),
     'wheel_deadband': ('limits', 'm/s', _NON_NEGATIVE),
     'twist_deadband': ('limits', 'm/s or rad/s', _NON_NEGATIVE),
     'cmd_timeout_s': ('safety', 's', _POSITIVE),

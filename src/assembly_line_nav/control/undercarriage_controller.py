@@ -63,6 +63,10 @@ class ControllerConfig:
     max_wheel_accel: float = 2.0         # m/s^2, slew limit of each wheel's velocity command
     align_full_speed_error: float = 0.5  # rad, steering error up to which wheels drive full speed
     align_zero_speed_error: float = 1.3  # rad, steering error at which the drive gain is zero
+    # A wheel's steering error counts in proportion to its commanded speed up to this one: a
+    # misaligned wheel errs by its speed times the angle, so a wheel riding with the belt (a
+    # few mm/s in changing directions) must not slow the whole base.
+    align_weight_speed: float = 0.05     # m/s (0: every moving wheel's error counts in full)
     wheel_deadband: float = 0.002        # m/s, below it a wheel holds its angle and stops
     twist_deadband: float = 1e-4         # m/s or rad/s, twists below it count as zero
     # Safety.
@@ -85,7 +89,8 @@ class ControllerConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ControllerConfigError(f'{name} must be a finite number > 0, got {value}')
-        for name in ('wheel_deadband', 'twist_deadband', 'steer_feedforward_max'):
+        for name in ('wheel_deadband', 'twist_deadband', 'steer_feedforward_max',
+                     'align_weight_speed'):
             if not getattr(self, name) >= 0:
                 raise ControllerConfigError(f'{name} must be >= 0')
         if not 0 <= self.align_full_speed_error < self.align_zero_speed_error <= math.pi:
@@ -109,6 +114,15 @@ class WheelCommandArrays:
     twist: np.ndarray             # (3,) the rate-limited twist the cycle used
     status: int                   # OK, WARN or ERROR
     message: str                  # what the status means
+
+
+def _weighted_worst_error(error, speed, weight_speed):
+    """The largest steering error (rad) of the moving wheels, each scaled by
+    ``min(1, speed / weight_speed)`` (its commanded speed, m/s); 0 without a moving wheel."""
+    if not len(error):
+        return 0.0
+    scale = np.minimum(1.0, speed / weight_speed) if weight_speed > 0 else 1.0
+    return float(np.max(np.abs(error) * scale))
 
 
 def _hermite_gain(error, full, zero):
@@ -247,7 +261,7 @@ class UndercarriageController:
         drive = np.where(moving, np.sum(wheel * heading, axis=1) / self.radius, 0.0)
         drive = np.clip(drive, -self.drive_rate_limit, self.drive_rate_limit)
 
-        worst = float(np.max(np.abs(error[moving]))) if np.any(moving) else 0.0
+        worst = _weighted_worst_error(error[moving], speed[moving], cfg.align_weight_speed)
         self._gain = float(_hermite_gain(worst, cfg.align_full_speed_error,
                                          cfg.align_zero_speed_error))
         return WheelCommandArrays(steer_target, steer_vel, error, drive, wheel, twist,
