@@ -42,5 +42,9 @@ limits:
 
 safety:
   cmd_timeout_s: 0.5            # s, no twist for this long -> zero twist (hold position)
-  surface_timeout_s: 0.25       # s, surface velocity older than this -> brake
+  surface_timeout_s: 0.25       # s, surface velocity older than this is stale
+  stale_hold_s: 0.5             # s, stale surface velocity: the base stops (zero twist) still
+                                # compensating with the last trustworthy one for up to this long
+                                # after it, then brakes (on a moving line braking at once hands
+                                # the belt-side wheels to the belt); 0: brake at once
   joint_state_timeout_s: 0.2    # s, no joint states for this long -> zero wheel commands

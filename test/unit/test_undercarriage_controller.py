@@ -9,6 +9,7 @@ from assembly_line_nav.control.swerve_kinematics import contact_velocities, wrap
 from assembly_line_nav.control.undercarriage_controller import (
     ERROR,
     OK,
+    WARN,
     ControllerConfig,
     ControllerConfigError,
     UndercarriageController,
@@ -284,17 +285,58 @@ class TestSafety(unittest.TestCase):
         self.assertEqual(ctrl.timeouts, 1)
 
     def test_stale_surface_brakes(self):
-        ctrl = make_controller(surface_timeout_s=0.25)
+        ctrl = make_controller(surface_timeout_s=0.25, stale_hold_s=0.5)
         v_s = np.tile([0.2, 0.0], (4, 1))
         out, steering, t = run(ctrl, 1.0, twist=(0, 0, 0), surface=v_s)
         self.assertGreater(np.abs(out.drive_velocity).min(), 1.0)
-        for _ in range(20):                         # surface data stops arriving
+        t_last = t - DT                             # the last surface velocity's time
+        for _ in range(40):                         # surface data stops arriving
             ctrl.set_command(t, 0.0, 0.0, 0.0)
             out = ctrl.update(t, steering.angles)
+            if t - t_last <= 0.25 + 1e-9:           # fresh: compensating
+                self.assertEqual(out.status, OK)
+            elif t - t_last <= 0.5 - 1e-9:          # stale: stopping on the last one
+                self.assertEqual(out.status, WARN)
+                self.assertGreater(np.abs(out.drive_velocity).min(), 1.0)
             t += DT
         self.assertEqual(out.status, ERROR)
+        self.assertIn('braking', out.message)
         np.testing.assert_allclose(out.drive_velocity, 0.0)
         np.testing.assert_allclose(out.steer_velocity, 0.0)
+        self.assertEqual(ctrl.stale_holds, 1)
+
+    def test_stale_surface_stops_the_base_on_the_last_estimate(self):
+        """Straddling and driving, a wheel on the line goes stale: the twist ramps down while
+        the belt-side wheels keep compensating with the last trustworthy velocity (braking at
+        once would hand them to the belt), then the wheels brake."""
+        ctrl = make_controller(stale_hold_s=0.5)
+        on_line = np.array([True, True, False, False])
+        v_s = np.array([[0.2, 0.0], [0.2, 0.0], [0.0, 0.0], [0.0, 0.0]])
+        out, steering, t = run(ctrl, 2.0, twist=(0.0, 0.3, 0.0), surface=v_s, on_line=on_line)
+        self.assertEqual(out.status, OK)
+        stale = on_line.copy()
+        hold = []
+        for _ in range(30):
+            ctrl.set_command(t, 0.0, 0.3, 0.0)      # the follower still commands
+            ctrl.set_surface_velocity(t, v_s, on_line, stale=stale)
+            out = ctrl.update(t, steering.angles)
+            steering.apply(out, DT)
+            hold.append((out.status, out.twist.copy(), out.wheel_velocity.copy()))
+            t += DT
+        statuses = [h[0] for h in hold]
+        self.assertEqual(statuses[:24], [WARN] * 24)
+        self.assertEqual(statuses[-1], ERROR)
+        twist_at_stop = hold[20][1]                 # 0.3 m/s at 1 m/s^2: zero after 0.3 s
+        np.testing.assert_allclose(twist_at_stop, 0.0, atol=1e-9)
+        np.testing.assert_allclose(hold[23][2][:2], -v_s[:2], atol=1e-3)   # still compensating
+        np.testing.assert_allclose(hold[-1][2], 0.0, atol=1e-9)            # then braked
+
+    def test_stale_hold_zero_brakes_at_once(self):
+        ctrl = make_controller(stale_hold_s=0.0)
+        v_s = np.tile([0.2, 0.0], (4, 1))
+        out, steering, t = run(ctrl, 1.0, twist=(0, 0, 0), surface=v_s)
+        ctrl.set_surface_velocity(t, v_s, np.ones(4, dtype=bool), stale=np.ones(4, dtype=bool))
+        self.assertEqual(ctrl.update(t, steering.angles).status, ERROR)
 
     def test_implausible_surface_velocity_is_refused(self):
         # issue 10 item 6: a surface velocity of 100 m/s drove the wheels at the motor limit
@@ -321,13 +363,13 @@ class TestSafety(unittest.TestCase):
             t += DT
         self.assertEqual(out.status, OK)          # still compensating with the last good one
         np.testing.assert_allclose(out.wheel_velocity, -v_s, atol=1e-9)
-        for _ in range(10):                       # past the surface timeout: brake
-            ctrl.set_surface_velocity(t, v_s * 500, np.ones(4, dtype=bool))
+        for _ in range(25):                       # past the surface timeout and the stale
+            ctrl.set_surface_velocity(t, v_s * 500, np.ones(4, dtype=bool))   # hold: brake
             out = ctrl.update(t, steering.angles)
             t += DT
         self.assertEqual(out.status, ERROR)
         np.testing.assert_allclose(out.drive_velocity, 0.0)
-        self.assertEqual(ctrl.implausible_surface, 15)
+        self.assertEqual(ctrl.implausible_surface, 30)
         # a plausible one brings compensation back
         ctrl.set_surface_velocity(t, v_s, np.ones(4, dtype=bool))
         self.assertEqual(ctrl.update(t, steering.angles).status, OK)

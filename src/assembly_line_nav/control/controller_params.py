@@ -40,6 +40,7 @@ CONTROLLER_PARAMS = {
     'twist_deadband': ('limits', 'm/s or rad/s', _NON_NEGATIVE),
     'cmd_timeout_s': ('safety', 's', _POSITIVE),
     'surface_timeout_s': ('safety', 's', _POSITIVE),
+    'stale_hold_s': ('safety', 's', _NON_NEGATIVE),
     'max_dt': ('safety', 's', _POSITIVE),
 }
 

@@ -72,6 +72,12 @@ class ControllerConfig:
     # Safety.
     cmd_timeout_s: float = 0.5             # s, no command for this long -> zero twist
     surface_timeout_s: float = 0.25        # s, surface velocity older than this is stale
+    # Surface velocity gone stale (too old, or a wheel on the line flagged stale): for up to
+    # this long after the last trustworthy one the base stops its motion (zero twist, at the
+    # limits) still compensating with that one, then brakes. Braking at once on a moving line
+    # hands the wheels on the belt to it: a straddling base is turned by the split floor, a
+    # base on the line carried. 0: brake at once.
+    stale_hold_s: float = 0.5              # s
     max_dt: float = 0.1                  # s, longer gaps between cycles reset the loop state
     # A surface faster than this at any wheel is a broken sensor or estimate, not a line
     # (the scenarios' fastest line is 0.20 m/s; the robot's maximum is 1.2 m/s).
@@ -90,7 +96,7 @@ class ControllerConfig:
             if not (math.isfinite(value) and value > 0):
                 raise ControllerConfigError(f'{name} must be a finite number > 0, got {value}')
         for name in ('wheel_deadband', 'twist_deadband', 'steer_feedforward_max',
-                     'align_weight_speed'):
+                     'align_weight_speed', 'stale_hold_s'):
             if not getattr(self, name) >= 0:
                 raise ControllerConfigError(f'{name} must be >= 0')
         if not 0 <= self.align_full_speed_error < self.align_zero_speed_error <= math.pi:
@@ -162,6 +168,9 @@ class UndercarriageController:
         self._surface_on_line = np.zeros(self.n, dtype=bool)
         self._surface_stale = np.zeros(self.n, dtype=bool)
         self._surface_time = None
+        self._good_surface = None         # (time, velocity (N, 2)): the last trustworthy one
+        self.stale_holds = 0              # times the base stopped on a last trustworthy surface
+        self._holding = False
         self.refused_commands = 0
         self.refused_surface = 0          # non-finite, wrong shape or implausible
         self.implausible_surface = 0      # of those: faster than max_surface_speed
@@ -199,6 +208,8 @@ class UndercarriageController:
         self._surface_stale = (np.zeros(self.n, dtype=bool) if stale is None
                                else np.asarray(stale, dtype=bool).reshape(self.n))
         self._surface_time = float(now)
+        if not np.any(self._surface_on_line & self._surface_stale):
+            self._good_surface = (float(now), self._surface.copy())
         return True
 
     def reset(self):
@@ -236,7 +247,13 @@ class UndercarriageController:
         target, status, message = self._target_twist(now)
         surface, problem = self._surface_for(now)
         if problem is not None:
-            return self._brake(measured, ERROR, problem)
+            surface = self._held_surface(now)
+            if surface is None:
+                return self._brake(measured, ERROR, problem + ': braking')
+            target, status = np.zeros(3), WARN
+            message = problem + ': stopping on the last trustworthy one'
+        elif self._holding:
+            self._holding = False
 
         twist = self._limit_twist(target, dt)
         # Eq. 1 at the contact points, the nominal part slowed while wheels are misaligned.
@@ -285,10 +302,20 @@ class UndercarriageController:
         fresh = (self._surface_time is not None
                  and now - self._surface_time <= self.config.surface_timeout_s)
         if not fresh:
-            return None, 'surface velocity stale or missing: braking'
+            return None, 'surface velocity stale or missing'
         if np.any(self._surface_on_line & self._surface_stale):
-            return None, 'a wheel on the line has no trustworthy surface velocity: braking'
+            return None, 'a wheel on the line has no trustworthy surface velocity'
         return self._surface, None
+
+    def _held_surface(self, now):
+        """The last trustworthy surface velocity while it is at most ``stale_hold_s`` old (the
+        base stops on it), else None (brake)."""
+        if self._good_surface is None or now - self._good_surface[0] > self.config.stale_hold_s:
+            return None
+        if not self._holding:
+            self._holding = True
+            self.stale_holds += 1
+        return self._good_surface[1]
 
     def _limit_twist(self, target, dt):
         cfg = self.config

@@ -18,7 +18,9 @@ to run, and two runs of one scenario differ.
   ``~steer_ctrl/{spring,damp,virt_mass,d_phi_max,dd_phi_max,steer_feedforward_max,
   flip_weight_measured,flip_weight_previous}``: steering loop.
   ``~limits/*``: twist and wheel limits; ``~safety/cmd_timeout_s`` (s, 0.5),
-  ``~safety/surface_timeout_s`` (s, 0.25), ``~safety/joint_state_timeout_s`` (s, 0.2),
+  ``~safety/surface_timeout_s`` (s, 0.25), ``~safety/stale_hold_s`` (s, 0.5: a stale surface
+  velocity stops the base on the last trustworthy one this long, then the wheels brake),
+  ``~safety/joint_state_timeout_s`` (s, 0.2),
   ``~safety/max_dt`` (s, 0.1).
   ``robot_description`` (str, required, searched upwards): the URDF, source of the geometry
   and of the motor limits.
@@ -175,7 +177,7 @@ class UndercarriageControllerNode:
             self.cycle_time_sum += time.perf_counter() - start
             self.cycles += 1
             self.last_status = (STATUS_LEVEL[out.status], out.message)
-        if out.status == 2:
+        if out.status != 0:   # WARN: stopping on the last trustworthy surface; ERROR: braking
             rospy.logwarn_throttle(2.0, out.message)
         self.publish(stamp, out.steer_position, out.steer_velocity, out.steer_error,
                      out.drive_velocity)
@@ -233,6 +235,7 @@ class UndercarriageControllerNode:
                   'refused surface messages': self.core.refused_surface,
                   'implausible surface messages': self.core.implausible_surface,
                   'command timeouts': self.core.timeouts,
+                  'stops on a stale surface (last trustworthy one)': self.core.stale_holds,
                   'lock-stepped input misses': self.gate.misses}
         return level, message, values
 
