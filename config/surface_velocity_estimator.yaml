@@ -74,7 +74,7 @@ motion_enabled: true
 # from each flow's variance. The simulated scan matcher's is ~0.9 mm.
 motion_pose_sigma_m: 0.0012
 # Decision threshold, nats: no false start or stop in 4 x 60 s of synthetic rest and motion
-# (largest statistic 7.5), a start found 0.2-0.3 s after its onset (test/unit/test_line_motion_model.py).
+# (largest statistic 7.5), a start found 0.2-0.3 s after its onset (test/unit/test_surface_line_motion.py).
 motion_threshold: 12.0
 # Defaults until a cycle is learned: the line's on-speed (m/s) and ramp time (start and stop, s).
 motion_on_speed_mps: 0.20
@@ -83,10 +83,12 @@ motion_ramp_s: 1.0
 motion_settle_s: 0.5
 # Sigma of the belt speed while the model is followed (the output covariance says the mode), m/s.
 motion_model_speed_sigma_mps: 0.01
-# The ramp is found ~0.25 s after its onset: while it is followed, the published speed adds the
-# displacement the robot was carried meanwhile (the backdated ramp's, less what was published),
-# divided by this time constant, s (0 = off; at most 0.05 m/s).
-motion_catch_up_s: 0.3
+# The ramp is found ~0.25 s after its onset: while it is followed, the published speed can add
+# the displacement the robot was carried meanwhile (the backdated ramp's, less what was
+# published), divided by this time constant, s (at most 0.05 m/s). Off (0): the path follower
+# corrects that displacement from the pose already, and both together overshot (hold_on_onboard,
+# --rtf 0.5, seeds 0-2: 1.66-2.10 cm max drift with 0.3 s, 1.14-1.15 cm without).
+motion_catch_up_s: 0.0
 # A scan pose is the robot's this long before its stamp, s (a recorded run's displacement was
 # smoothest with 0.02-0.04 s; results/localization_carried's poses lead the truth by ~14 ms).
 motion_pose_delay_s: 0.02

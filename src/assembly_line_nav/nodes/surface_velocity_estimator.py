@@ -39,7 +39,7 @@ line is flagged ``stale`` (the controller then stops).
     (float, 0.0012, m), ``~motion_threshold`` (float, 12, nats), ``~motion_on_speed_mps``
     (float, 0.20, m/s) and ``~motion_ramp_s`` (float, 1.0, s: the defaults until a cycle is
     learned), ``~motion_settle_s`` (float, 0.5, s), ``~motion_model_speed_sigma_mps`` (float,
-    0.01, m/s), ``~motion_catch_up_s`` (float, 0.3, s; 0: off),
+    0.01, m/s), ``~motion_catch_up_s`` (float, 0.0, s; 0: off),
     ``~motion_pose_delay_s`` (float, 0.02, s), ``~motion_refit`` (bool, false): see
     config/surface_velocity_estimator.yaml.
     ``~velocity_timeout_s`` (float, default 0.4): a ``~velocity_topic`` sample is held for at

@@ -72,7 +72,7 @@ class LineMotionConfig:
     refit: bool = False                    # refit the followed ramp to every new sample
     pose_delay_s: float = 0.02             # a scan pose is the robot's this long before its
     #                                        stamp (s): B is smoothest so (a recorded run)
-    catch_up_s: float = 0.3                # time constant of the displacement catch-up, s
+    catch_up_s: float = 0.0                # time constant of the displacement catch-up, s (0: off)
     max_catch_up_mps: float = 0.05         # the catch-up's largest speed, m/s
     flow_gap_s: float = 0.05               # a flow gap longer than this breaks its integral, s
     pose_wait_s: float = 0.1               # a pose waits at most this long for the flow, s
