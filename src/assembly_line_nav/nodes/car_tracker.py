@@ -214,7 +214,7 @@ class CarTrackerNode:
                              self.on_line_velocity, queue_size=1)
         for k, topic in enumerate(cfg['scan_topics']):
             rospy.Subscriber(topic, numpy_msg(LaserScan), self.on_scan, callback_args=k,
-                             queue_size=1, buff_size=2 ** 20, tcp_nodelay=True)
+                             queue_size=1, buff_size=2 ** 16, tcp_nodelay=True)   # rospy default
 
     def mount(self, frame, stamp):
         if frame not in self.mounts:
