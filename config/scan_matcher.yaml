@@ -10,6 +10,9 @@ publish_map_odom_tf: true        # map -> odom (REP 105); needs odom -> base_foo
 scan_topics: [scan_front, scan_rear]   # remapped by launch/localization.launch
 scan_wait_s: 0.06                # s wall, match without a silent scanner after this wait
 footprint_margin_m: 0.05         # growth of the body planform, points inside are the robot
+line_edges_topic: ''             # the belt's edges learnt online (LineEdges, /line_edges): they
+                                 # replace the world's line as the rejected zone; '' = the world's
+line_edges_sigmas: 3.0           # each learnt edge grown outwards by this many of its sigma
 range_min_m: 0.05                # readings closer than this are dropped
 tf_timeout_s: 0.1
 map_publish_period_s: 2.0        # s, latched map republished at most this often when changed

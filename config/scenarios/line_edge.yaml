@@ -43,6 +43,7 @@ line_sim:
 
 scan_matcher:
   initial_pose: [0.0, -2.5, 1.5707963267948966]
+  line_edges_topic: /line_edges    # its rejected line from the learnt edges too
 
 surface_velocity_estimator:
   line_edges_topic: /line_edges    # the line from the edges learnt online, not the map

@@ -87,6 +87,15 @@ class TestScanMatcherConfig(RefusalCase):
         self.assertEqual(cfg.initial_pose.tolist(), [0.0, 0.0, 0.0])
         self.assertEqual(cfg.recovery, RecoveryConfig())      # the yaml restates the defaults
         self.assertEqual(cfg.start_after_s, 0.0)
+        self.assertEqual((cfg.line_edges_topic, cfg.line_edges_sigmas), ('', 3.0))
+
+    def test_line_edges_need_the_world(self):
+        values = dict(matcher_yaml(), line_edges_topic='/line_edges')
+        self.assert_refused(read_matcher, values, '~line_edges_topic', '~world_file')
+        cfg = read_matcher(ParamReader(dict(values, world_file='w.yaml')))
+        self.assertEqual(cfg.line_edges_topic, '/line_edges')
+        self.assert_refused(read_matcher, dict(values, world_file='w.yaml',
+                                               line_edges_sigmas=-1.0), '~line_edges_sigmas')
 
     def test_mapping_needs_no_map_file(self):
         cfg = read_matcher(ParamReader({'mode': 'mapping', 'initial_pose': [1, 2.5, 0.1],
@@ -159,3 +168,27 @@ class TestStartupFiles(RefusalCase):
 
 if __name__ == '__main__':
     unittest.main()
+
+
+class TestLineOfEdges(unittest.TestCase):
+    """ros.conversions.line_of_edges: the rejected line of the matcher and the fusion."""
+
+    @staticmethod
+    def message(left, right, sigma):
+        from types import SimpleNamespace
+        return SimpleNamespace(line_center_x=1.0, line_center_y=0.0, line_yaw=0.0,
+                               line_length=20.0, names=['left', 'right'],
+                               offset_m=[left, right], offset_sigma_m=[sigma, sigma],
+                               slope=[0.0, 0.0])
+
+    def test_edges_and_their_growth(self):
+        from assembly_line_nav.ros.conversions import line_of_edges
+        msg = self.message(0.70, -0.80, 0.01)
+        line = line_of_edges(msg, 1.5)
+        self.assertAlmostEqual(line.width, 1.50, places=9)
+        self.assertAlmostEqual(float(line.center[1]), -0.05, places=9)
+        grown = line_of_edges(msg, 1.5, grow_sigmas=3.0)
+        self.assertAlmostEqual(grown.width, 1.56, places=9)          # 3 sigma out on each side
+        self.assertAlmostEqual(float(grown.center[1]), -0.05, places=9)
+        with self.assertRaises(ValueError):
+            line_of_edges(self.message(float('nan'), -0.8, 0.01), 1.5)

@@ -44,6 +44,8 @@ class ScanMatcherConfig:
     mode: str
     map_file: str
     world_file: str
+    line_edges_topic: str          # '' : the world's line; else LineEdges (line_edge_estimator)
+    line_edges_sigmas: float       # each learnt edge grown outwards by this many sigma
     initial_pose: np.ndarray
     base_frame: str
     odom_frame: str
@@ -158,6 +160,8 @@ def read_config(params):
     cfg = ScanMatcherConfig(
         mode=mode, map_file=map_file,
         world_file=params.get('world_file', '', str, allow_empty=True),
+        line_edges_topic=params.get('line_edges_topic', '', str, allow_empty=True),
+        line_edges_sigmas=number('line_edges_sigmas', 3.0, 'sigma', strict=False),
         initial_pose=read_pose(params, 'initial_pose'),
         base_frame=params.get('base_frame', 'base_footprint', str),
         odom_frame=params.get('odom_frame', 'odom', str),
@@ -175,4 +179,6 @@ def read_config(params):
         velocity_filter=vf_kwargs, recovery=recovery,
         start_after_s=number('start_after_s', 0.0, 's', strict=False))
     params.check_unknown()
+    if cfg.line_edges_topic and not cfg.world_file:
+        raise ConfigError('~line_edges_topic needs ~world_file (the line the edges refer to)')
     return cfg

@@ -13,6 +13,9 @@ written. Points over the moving line and points in known free space never reach 
   ``~map_file`` (str, required in localization): map_server YAML of the saved map.
   ``~world_file`` (str, ""): hall description (config/worlds/*.yaml); its line polygon is
   rejected. Empty: no line rejection.
+  ``~line_edges_topic`` (str, ""): the belt's edges learnt online (assembly_line_nav/LineEdges,
+  line_edge_estimator's ``/line_edges``); each message replaces the rejected line, every edge
+  grown outwards by ``~line_edges_sigmas`` (3.0) of its sigma. Needs ``~world_file``.
   ``~initial_pose`` ([x m, y m, yaw rad], [0, 0, 0]): pose of base_frame in map when the node
   starts (as amcl's). The first scan, which may come later (a slow start-up, a scanner not yet
   streaming), starts from it moved on by the odometry since the start (odom -> base_frame at
@@ -129,9 +132,11 @@ from assembly_line_nav.localization.scan_matching import (
 )
 from assembly_line_nav.localization.startup_files import load_saved_map, load_world
 from assembly_line_nav.localization.velocity_filter import VelocityFilter
+from assembly_line_nav.msg import LineEdges
 from assembly_line_nav.ros.conversions import (
     TF_ERRORS,
     diagnostic_array,
+    line_of_edges,
     rotation_of,
     yaw_of,
 )
@@ -216,7 +221,9 @@ class ScanMatcherNode:
         self.mode = cfg.mode
         geometry = load_geometry()
         self.footprint = geometry.footprint_polygon(cfg.footprint_margin_m)
-        zones = (load_world('world_file', cfg.world_file).line,) if cfg.world_file else ()
+        world = load_world('world_file', cfg.world_file) if cfg.world_file else None
+        self.map_line_width = world.line.width if world is not None else None
+        zones = (world.line,) if world is not None else ()
         self.grid = build_grid(cfg)
         self.core = ScanLocalizer(self.grid, VelocityFilter(**cfg.velocity_filter), self.mode,
                                   cfg.matcher, zones, cfg.map_update, cfg.recovery)
@@ -237,7 +244,7 @@ class ScanMatcherNode:
                              poor=0, searches=0, recoveries=0, tracked=0, retracked=0,
                              too_early=0, degenerate=0,
                              map_updates_dropped=0, self_filtered=0, rejected_line=0,
-                             rejected_free=0, map_odom_failures=0)
+                             rejected_free=0, map_odom_failures=0, line_updates=0)
         self.match_times = []
         self.cpu = dict.fromkeys(CPU_PARTS, 0.0)          # s thread CPU, under lock
         self.map_cpu = dict.fromkeys(MAP_CPU_PARTS, 0.0)  # s thread CPU, under map_lock
@@ -279,6 +286,9 @@ class ScanMatcherNode:
                              queue_size=2, buff_size=SCAN_BUFF_SIZE, tcp_nodelay=True)
         rospy.Subscriber('initialpose', PoseWithCovarianceStamped, self.on_initial_pose,
                          queue_size=1)
+        if self.cfg.line_edges_topic:
+            rospy.Subscriber(self.cfg.line_edges_topic, LineEdges, self.on_line_edges,
+                             queue_size=1)
         rospy.Service('~save_map', Trigger, self.on_save_map)
         self.worker = threading.Thread(target=self.map_worker, daemon=True)
         self.worker.start()
@@ -361,6 +371,16 @@ class ScanMatcherNode:
         self.pending = [None] * len(self.pending)
         self.first_pending_wall = None
         return scans
+
+    def on_line_edges(self, msg):
+        """The learnt edges replace the rejected line (grown by their uncertainty)."""
+        try:
+            line = line_of_edges(msg, self.map_line_width, self.cfg.line_edges_sigmas)
+        except ValueError as exc:
+            rospy.logwarn_throttle(5.0, f'scan_matcher: line edges ignored: {exc}')
+            return
+        self.core.zones = (line,)       # one assignment: the scan callback reads it per match
+        self.counters['line_updates'] += 1
 
     def on_initial_pose(self, msg):
         if msg.header.frame_id and msg.header.frame_id.lstrip('/') != self.cfg.map_frame:
