@@ -65,13 +65,12 @@ class SimClockExtrapolator:
             while len(messages) > 2 and messages[0][0] < wall - self.window_s:
                 messages.popleft()
 
-    def _pace_and_period(self) -> tuple[float, float]:
-        """(simulated s per wall s over the window, median simulated s between messages)."""
-        messages = self._messages
-        (w0, s0), (w1, s1) = messages[0], messages[-1]
+    def _pace_and_period(self, recent) -> tuple[float, float]:
+        """(simulated s per wall s over the window, median simulated s between the ``recent``
+        messages)."""
+        (w0, s0), (w1, s1) = self._messages[0], self._messages[-1]
         pace = (s1 - s0) / (w1 - w0) if w1 > w0 else 1.0
-        steps = sorted(b[1] - a[1] for a, b in zip(list(messages)[-self.bound_messages - 1:],
-                                                   list(messages)[-self.bound_messages:]))
+        steps = sorted(b[1] - a[1] for a, b in zip(recent, recent[1:]))
         return max(pace, 0.0), steps[len(steps) // 2]
 
     def at(self, wall: float) -> float | None:
@@ -84,9 +83,9 @@ class SimClockExtrapolator:
             newest = messages[-1][1]
             estimate = newest
             if len(messages) >= 2:
-                pace, period = self._pace_and_period()
-                recent = list(messages)[-self.bound_messages:]
-                bound = max(sim + pace * (wall - w) for w, sim in recent)
+                recent = list(messages)[-self.bound_messages - 1:]
+                pace, period = self._pace_and_period(recent)
+                bound = max(sim + pace * (wall - w) for w, sim in recent[-self.bound_messages:])
                 estimate = min(max(bound, newest), newest + self.max_ahead_periods * period)
             if self._last is not None and estimate < self._last:
                 estimate = self._last

@@ -361,7 +361,12 @@ def reject_points(points_map, grid, cfg, zones=()):
     for zone in zones:
         inside = zone.contains(points_map, margin=cfg.line_margin_m)
         over_line = inside if over_line is None else over_line | inside
-    free = grid.finest.is_known_free(points_map)
+    return _rejection_weights(over_line, grid.finest.is_known_free(points_map), cfg)
+
+
+def _rejection_weights(over_line, free, cfg):
+    """(weights, over_line, free) from the zone mask (None: no zone) and the known-free mask:
+    0 over a zone, ``free_space_weight`` in known free space, else 1."""
     if over_line is None:
         over_line = np.zeros(len(free), dtype=bool)
     else:
@@ -394,13 +399,7 @@ def _reject_rows(rows, pose, grid, cfg, zones=()):
         inside = _zone_contains_rows(zone, xy, cfg.line_margin_m)
         over_line = inside if over_line is None else over_line | inside
     free = grid.finest.is_known_free_rows(xy)      # (overwrites xy)
-    if over_line is None:
-        over_line = np.zeros(len(free), dtype=bool)
-    else:
-        free &= ~over_line
-    w = np.where(free, cfg.free_space_weight, 1.0)
-    w[over_line] = 0.0
-    return w, over_line, free
+    return _rejection_weights(over_line, free, cfg)
 
 
 def _gauss_newton(grid, rows, pose, base_w, cfg, length, weak, levels, well_posed_hint):
