@@ -79,21 +79,28 @@ def _gains(alpha, dt):
     return e, g1, g2
 
 
-def _move(x, dt, alpha):
-    """Propagate the state (9,) by ``dt`` s: body twist plus a decaying twist rate; the map
-    displacement by the midpoint rule."""
+def _step(x, dt, alpha):
+    """The motion of a step of ``dt`` s from the state ``x`` (9,): (predicted state (9,),
+    heading (cos, sin) at the step's midpoint, the two rows of the Jacobian of the map
+    position). The body twist plus a decaying twist rate; the map displacement by the
+    midpoint rule. In Python floats (numpy's per-call cost is most of a 9-vector's work)."""
+    x0, x1, x2, x3, x4, x5, x6, x7, x8 = x.tolist()
     e, g1, g2 = _gains(alpha, dt)
     g2_half = _gains(alpha, 0.5 * dt)[2]
-    yaw_mid = x[2] + 0.5 * x[5] * dt + x[8] * g2_half
+    yaw_mid = x2 + 0.5 * x5 * dt + x8 * g2_half
     c, s = math.cos(yaw_mid), math.sin(yaw_mid)
-    u = x[3:5] * dt + x[6:8] * g2                     # body displacement
-    x = x.copy()
-    x[0] += c * u[0] - s * u[1]
-    x[1] += s * u[0] + c * u[1]
-    x[2] += x[5] * dt + x[8] * g2
-    x[3:6] += x[6:9] * g1
-    x[6:9] *= e
-    return x
+    u0, u1 = x3 * dt + x6 * g2, x4 * dt + x7 * g2          # body displacement
+    moved = np.array((x0 + (c * u0 - s * u1), x1 + (s * u0 + c * u1), x2 + (x5 * dt + x8 * g2),
+                      x3 + x6 * g1, x4 + x7 * g1, x5 + x8 * g1, x6 * e, x7 * e, x8 * e))
+    dy0, dy1 = -(s * u0 + c * u1), c * u0 - s * u1          # d(map displacement)/d(yaw)
+    rows = ((1.0, 0.0, dy0, c * dt, -s * dt, dy0 * dt / 2, c * g2, -s * g2, dy0 * g2_half),
+            (0.0, 1.0, dy1, s * dt, c * dt, dy1 * dt / 2, s * g2, c * g2, dy1 * g2_half))
+    return moved, (c, s), rows
+
+
+def _move(x, dt, alpha):
+    """Propagate the state (9,) by ``dt`` s (:func:`_step`'s state)."""
+    return _step(x, dt, alpha)[0]
 
 
 def _axis_noise(alpha, sigma, dt):
@@ -158,6 +165,7 @@ class VelocityFilter:
         self.x = np.zeros(DIM)
         self.P = np.eye(DIM)
         self._noise_cache = {}
+        self._template_cache = {}
         self._prediction = None       # (dt, x, P, F) of the last _predict of this state
         # one entry per step since the last (re)start: (stamp, F into it, prior x, prior P,
         # posterior x, posterior P); the first entry has no F
@@ -199,8 +207,8 @@ class VelocityFilter:
 
     def _body_noise(self, dt):
         """Process noise Q (9, 9) of a step of ``dt`` with the position block in the body
-        frame at the step's mid-heading (:meth:`_matrices` rotates it into map); cached per dt
-        (the scans come at a few fixed periods)."""
+        frame at the step's mid-heading (:meth:`_transition` rotates it into map); cached per
+        dt (the scans come at a few fixed periods)."""
         key = round(dt, 6)
         if key not in self._noise_cache:
             if len(self._noise_cache) > 64:
@@ -216,31 +224,39 @@ class VelocityFilter:
             self._noise_cache[key] = q
         return self._noise_cache[key]
 
+    def _jacobian_template(self, dt):
+        """F (9, 9) of a step of ``dt`` with the rows that depend on dt alone (heading, twist
+        and rate; the position rows are the identity's), cached per dt itself (stamps from one
+        clock repeat a few periods exactly)."""
+        f = self._template_cache.get(dt)
+        if f is None:
+            if len(self._template_cache) > 64:
+                self._template_cache.clear()
+            e, g1, g2 = _gains(self.alpha, dt)
+            f = np.eye(DIM)
+            f[2, 5], f[2, 8] = dt, g2
+            f[3, 6] = f[4, 7] = f[5, 8] = g1
+            f[6, 6] = f[7, 7] = f[8, 8] = e
+            f.setflags(write=False)
+            self._template_cache[dt] = f
+        return f
+
     def _matrices(self, dt):
         """Jacobian F of :func:`_move` and process noise Q for a step of ``dt``."""
-        x = self.x
-        e, g1, g2 = _gains(self.alpha, dt)
-        g2_half = _gains(self.alpha, 0.5 * dt)[2]
-        yaw_mid = x[2] + 0.5 * x[5] * dt + x[8] * g2_half
-        c, s = math.cos(yaw_mid), math.sin(yaw_mid)
-        rot = np.array([[c, -s], [s, c]])
-        u = x[3:5] * dt + x[6:8] * g2
-        d_yaw = np.array([-(s * u[0] + c * u[1]), c * u[0] - s * u[1]])   # d(map disp)/d(yaw)
-        f = np.eye(DIM)
-        f[0:2, 2] = d_yaw
-        f[0:2, 5] = d_yaw * dt / 2
-        f[0:2, 8] = d_yaw * g2_half
-        f[0:2, 3:5] = rot * dt
-        f[0:2, 6:8] = rot * g2
-        f[2, 5], f[2, 8] = dt, g2
-        f[3, 6] = f[4, 7] = f[5, 8] = g1
-        f[6, 6] = f[7, 7] = f[8, 8] = e
+        return self._transition(dt)[1:]
+
+    def _transition(self, dt):
+        """(predicted state, Jacobian F, process noise Q) of a step of ``dt``."""
+        x, (c, s), rows = _step(self.x, dt, self.alpha)
+        f = self._jacobian_template(dt).copy()
+        f[0:2] = rows
         # position is in map, velocity and rate in the body: rotate the position rows and
         # columns (its own block is isotropic, the cross terms turn with the heading)
+        rot = np.array(((c, -s), (s, c)))
         q = self._body_noise(dt).copy()
         q[0:2] = rot @ q[0:2]
         q[:, 0:2] = q[:, 0:2] @ rot.T
-        return f, q
+        return x, f, q
 
     def _predict(self, dt):
         """(x, P, F) predicted ``dt`` ahead of the state; the last one is kept, since a match
@@ -248,8 +264,8 @@ class VelocityFilter:
         cached = self._prediction
         if cached is not None and cached[0] == dt:
             return cached[1].copy(), cached[2].copy(), cached[3]
-        f, q = self._matrices(dt)
-        x, p = _move(self.x, dt, self.alpha), f @ self.P @ f.T + q
+        x, f, q = self._transition(dt)
+        p = f @ self.P @ f.T + q
         self._prediction = (dt, x, p, f)
         return x.copy(), p.copy(), f
 
