@@ -263,8 +263,10 @@ class ScanMatcherNode:
     def init_ros(self, topics):
         self.tf_buffer = tf2_ros.Buffer(rospy.Duration(10.0))
         # only odom -> base_frame from /tf (and the mounts from /tf_static): see selective_tf
+        # (its own map -> odom never comes back to it: ignore_own_publications)
         self.tf_listener = SelectiveTransformListener(self.tf_buffer, [self.cfg.base_frame],
-                                                      on_transform=self.on_odom_transform)
+                                                      on_transform=self.on_odom_transform,
+                                                      ignore_own_publications=True)
         self.tf_broadcaster = tf2_ros.TransformBroadcaster()
         self.map_odom_msg = TransformStamped()                # refilled by publish_map_odom()
         self.map_odom_msg.header.frame_id = self.cfg.map_frame

@@ -10,6 +10,12 @@ lookups as usual. /tf_static (latched, a few messages per publisher) is taken wh
 
 Like tf2_ros's listener it clears the buffer when ROS time jumps back (a bag replayed again,
 a simulation restarted).
+
+A node that publishes /tf itself (the scan matcher's map -> odom) would receive each of its own
+messages back over a TCP connection to itself (rospy has no intra-process path): a writer
+thread's wake-up and send, then a read and a callback here, for transforms it never reads.
+``ignore_own_publications`` keeps rospy from making that connection (the node still publishes
+to every other subscriber, and still receives /tf from every other publisher).
 """
 import struct
 
@@ -28,17 +34,38 @@ def may_carry(raw, needles):
     return any(needle in raw for needle in needles)
 
 
+def skip_own_publisher(subscriber):
+    """Keep rospy from connecting ``subscriber``'s topic to this node's own publisher of it.
+
+    rospy connects a subscription to each publisher the master lists, this node's own included,
+    unless the subscription reports a connection to that publisher already
+    (``_SubscriberImpl.has_connection``, asked only before connecting): the topic's
+    subscription is made to report one for the node's own URI. Its publishers are unaffected.
+    Must be called before the node publishes the topic (an existing connection stays)."""
+    impl = subscriber.impl
+    own_uri = rospy.core.get_node_uri()
+    connected = impl.has_connection
+
+    def has_connection(endpoint_id):
+        return endpoint_id == own_uri or connected(endpoint_id)
+
+    impl.has_connection = has_connection
+
+
 class SelectiveTransformListener:
     """Feed ``buffer`` (tf2_ros.Buffer) from /tf with the transforms whose child frame is in
     ``child_frames``, and from /tf_static with all.
 
     :param on_transform: called (no arguments, in the /tf thread) after wanted transforms were
         added, e.g. to publish what was waiting for them.
+    :param ignore_own_publications: never connect to this node's own /tf publisher (for a node
+        that wants none of the transforms it broadcasts; it applies to every /tf subscriber of
+        the process, which share one rospy connection per publisher).
     """
 
     AUTHORITY = 'selective_tf'
 
-    def __init__(self, buffer, child_frames, on_transform=None):
+    def __init__(self, buffer, child_frames, on_transform=None, ignore_own_publications=False):
         self.buffer = buffer
         self.child_frames = frozenset(f.lstrip('/') for f in child_frames)
         self._needles = tuple(frame_needle(f) for f in sorted(self.child_frames))
@@ -46,7 +73,10 @@ class SelectiveTransformListener:
         self.taken = 0          # /tf messages deserialized
         self.skipped = 0        # /tf messages without a wanted frame (never deserialized)
         self._last_now = None
-        rospy.Subscriber('/tf', rospy.AnyMsg, self._on_tf, queue_size=100, tcp_nodelay=True)
+        sub = rospy.Subscriber('/tf', rospy.AnyMsg, self._on_tf, queue_size=100,
+                               tcp_nodelay=True)
+        if ignore_own_publications:
+            skip_own_publisher(sub)
         rospy.Subscriber('/tf_static', TFMessage, self._on_static, queue_size=100)
 
     def _check_time_jump(self):
