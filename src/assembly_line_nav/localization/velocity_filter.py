@@ -49,6 +49,8 @@ DIM = 9
 _POSE = slice(0, 3)
 _TWIST = slice(3, 6)
 _RATE = slice(6, 9)
+_IDENTITY = np.eye(DIM)
+_IDENTITY.setflags(write=False)
 
 
 def _wrap(a):
@@ -269,6 +271,16 @@ class VelocityFilter:
         self._prediction = (dt, x, p, f)
         return x.copy(), p.copy(), f
 
+    def _take_prediction(self, dt):
+        """:meth:`_predict` for the update that consumes it: the kept arrays themselves (the
+        update drops them from the cache and owns them)."""
+        cached = self._prediction
+        if cached is not None and cached[0] == dt:
+            self._prediction = None
+            return cached[1], cached[2], cached[3]
+        x, f, q = self._transition(dt)
+        return x, f @ self.P @ f.T + q, f
+
     def predict_pose(self, stamp):
         """(pose (3,), covariance (3, 3)) predicted at ``stamp``, without changing the state."""
         x, p, _ = self._predict(float(stamp) - self.stamp)
@@ -285,8 +297,8 @@ class VelocityFilter:
         """
         pose = np.asarray(pose, dtype=float)
         r = np.asarray(covariance, dtype=float)
-        if (pose.shape != (3,) or r.shape != (3, 3) or not np.all(np.isfinite(pose))
-                or not np.all(np.isfinite(r))):
+        if (pose.shape != (3,) or r.shape != (3, 3) or not np.isfinite(pose).all()
+                or not np.isfinite(r).all()):
             return False
         if not self.initialised:
             self.reset(pose, stamp, r)
@@ -299,11 +311,12 @@ class VelocityFilter:
             self.restarts += 1
             self.reset(pose, stamp, r, velocity_body=self.x[_TWIST].copy())
             return True
-        x, p, f = self._predict(dt)
+        x, p, f = self._take_prediction(dt)
         self.stamp = float(stamp)
         innov = pose - x[_POSE]
         innov[2] = _wrap(innov[2])
-        s_inv = inverse_3x3(p[_POSE, _POSE] + r)
+        p_pose = p[_POSE, _POSE]
+        s_inv = inverse_3x3(p_pose + r)
         d2 = float(innov @ s_inv @ innov)
         used = d2 <= self.gate
         if used:
@@ -311,11 +324,11 @@ class VelocityFilter:
             if d2 > self.robust:
                 # Huber: beyond the robust bound the pose counts with its influence capped
                 r = r * (d2 / self.robust)
-                s_inv = inverse_3x3(p[_POSE, _POSE] + r)
+                s_inv = inverse_3x3(p_pose + r)
             gain = (s_inv @ p[_POSE, :]).T                     # P H^T S^-1
             x_post = x + gain @ innov
             x_post[2] = _wrap(x_post[2])
-            ikh = np.eye(DIM)
+            ikh = _IDENTITY.copy()
             ikh[:, _POSE] -= gain
             p_post = ikh @ p @ ikh.T + gain @ r @ gain.T       # Joseph form
         else:
