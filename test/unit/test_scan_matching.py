@@ -363,6 +363,30 @@ class TestFastPaths(unittest.TestCase):
             for a, b in zip(got, want):
                 np.testing.assert_array_equal(a, b)
 
+    def test_surely_strong_only_where_the_analysis_finds_every_direction_strong(self):
+        """surely_strong (no eigen-decomposition) is never true where analyse_information
+        finds a weak direction, and is true for well-conditioned Hessians (the usual match)."""
+        rng = np.random.default_rng(11)
+        ratio, sure = MatcherConfig().degeneracy_ratio, 0
+        for k in range(3000):
+            q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+            # eigenvalue spreads around the ratio's threshold, some not positive at all
+            lam = np.exp(rng.uniform(-6.0, 0.5, 3)) * 10.0 ** rng.uniform(-3, 6)
+            if k % 10 == 0:
+                lam[0] = -lam[0] if k % 20 else 0.0
+            h = (q * lam) @ q.T
+            h[0, 1] += 1e-12 * h[0, 0]           # not exactly symmetric, as a sum is not
+            length = rng.uniform(0.5, 8.0)
+            if scan_matching.surely_strong(h, length, ratio):
+                sure += 1
+                lam_a, _, strong = scan_matching.analyse_information(h, length, ratio)
+                self.assertTrue(strong.all() and lam_a[-1] > 0, (h, length))
+        self.assertGreater(sure, 100)
+        well = np.diag([4.0e4, 2.5e4, 1.0e5])
+        self.assertTrue(scan_matching.surely_strong(well, 2.0, ratio))
+        self.assertFalse(scan_matching.surely_strong(np.diag([1.0, 1.0, 1e-9]), 1.0, ratio))
+        self.assertFalse(scan_matching.surely_strong(np.full((3, 3), np.nan), 1.0, ratio))
+
     def test_motion_compensation_on_rows_and_without_motion(self):
         pts = np.random.default_rng(8).uniform(-3.0, 3.0, (50, 2))
         twist = (0.4, -0.1, 0.3)

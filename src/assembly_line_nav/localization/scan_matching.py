@@ -242,6 +242,39 @@ def analyse_information(hessian, length_scale, ratio):
     return lam, vec, strong
 
 
+#: Relative margin of :func:`surely_strong` (far above the rounding of its own arithmetic and of
+#: the eigenvalues numpy.linalg.eigh computes, ~1e-15 of the largest).
+_STRONG_MARGIN = 1e-9
+_ALL_STRONG = np.ones(3, dtype=bool)
+_ALL_STRONG.setflags(write=False)
+
+
+def surely_strong(hessian, length_scale, ratio):
+    """True only if every direction of ``hessian`` is strong in :func:`analyse_information`'s
+    sense (its scaled, symmetrised matrix A positive definite with every eigenvalue at least
+    ``ratio`` times the largest), shown without an eigen-decomposition: the largest eigenvalue
+    is at most the trace, so A - (ratio + margin) trace I positive definite (Sylvester's
+    leading minors, each above a margin) puts every eigenvalue above ``ratio`` times the largest
+    with room to spare for eigh's rounding. False means undecided (analyse as before)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = hessian.tolist()
+    k = 1.0 / length_scale
+    # 0.5 (hs + hs^T) of hs = D H D, D = diag(1, 1, 1/L), entry by entry
+    b01 = 0.5 * (a01 + a10)
+    b02 = 0.5 * (a02 * k + a20 * k)
+    b12 = 0.5 * (a12 * k + a21 * k)
+    b22 = a22 * k * k
+    trace = a00 + a11 + b22
+    if not (math.isfinite(trace) and trace > 0.0):
+        return False
+    shift = (ratio + _STRONG_MARGIN) * trace
+    m00, m11, m22 = a00 - shift, a11 - shift, b22 - shift
+    tiny = _STRONG_MARGIN * trace
+    minor2 = m00 * m11 - b01 * b01
+    det = (m00 * (m11 * m22 - b12 * b12) - b01 * (b01 * m22 - b12 * b02)
+           + b02 * (b01 * b12 - m11 * b02))
+    return m00 > tiny and minor2 > tiny * trace and det > tiny * trace * trace
+
+
 def _normal_equations(level, snap, pose, pts, base_w, cfg, smooth=False, need_valid=False):
     """Gauss-Newton normal equations (H, g) at ``pose`` on one level of the points ``pts``
     ((2, N) x and y rows, base_footprint), with the residuals, the weights (0 where invalid
@@ -507,7 +540,11 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
     inlier = w > 0
     inlier &= r < cfg.inlier_residual
     n_matched = int(np.count_nonzero(inlier))
-    lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
+    if weak.shape[1] == 0 and surely_strong(h, length, cfg.degeneracy_ratio):
+        # nothing weak (the covariance is then s sigma^2 H^-1 itself): no eigen-decomposition
+        lam, vec, strong = None, None, _ALL_STRONG
+    else:
+        lam, vec, strong = analyse_information(h, length, cfg.degeneracy_ratio)
     map_mask = np.zeros(0, dtype=bool)
     if need_map_mask:
         # final map positions may differ from the prior ones: re-check the line at the result
@@ -537,7 +574,7 @@ def _finish(grid, pts, pose, prior, base_w, over_line, free, cfg, total_iter, zo
                   residual_rms=residual_rms, n_points=len(pts), n_matched=n_matched,
                   n_rejected_line=n_line, n_rejected_free=int(np.count_nonzero(free)),
                   map_mask=map_mask, inlier_ratio=n_matched / max(len(pts) - n_line, 1))
-    if n_matched < cfg.min_points or lam[-1] <= 0:
+    if n_matched < cfg.min_points or (lam is not None and lam[-1] <= 0):
         why = (f'only {n_matched} matched points (min_points {cfg.min_points})'
                if n_matched < cfg.min_points else 'the map gives no gradient at the points')
         return MatchResult(ok=False, pose=prior, covariance=np.diag([1.0, 1.0, 1.0]),
