@@ -1,11 +1,12 @@
 """ros.selective_tf: which serialized /tf messages the scan matcher's listener deserializes."""
 import io
 import unittest
+from unittest import mock
 
 from geometry_msgs.msg import TransformStamped
 from tf2_msgs.msg import TFMessage
 
-from assembly_line_nav.ros.selective_tf import frame_needle, may_carry
+from assembly_line_nav.ros.selective_tf import frame_needle, may_carry, skip_own_publisher
 
 
 def serialized(*pairs):
@@ -34,6 +35,23 @@ class TestSelectiveTf(unittest.TestCase):
         self.assertFalse(may_carry(serialized(('odom', 'my_base_footprint')), needles))
         # the matcher's own map -> odom comes back on /tf and is skipped
         self.assertFalse(may_carry(serialized(('map', 'odom')), needles))
+
+    def test_the_own_publisher_is_reported_connected(self):
+        """skip_own_publisher: rospy asks has_connection before connecting to a publisher; the
+        node's own URI is reported connected (never connected to), the others as before."""
+        class Impl:
+            def has_connection(self, uri):
+                return uri == 'http://other:2/'
+
+        class Sub:
+            impl = Impl()
+
+        sub = Sub()
+        with mock.patch('rospy.core.get_node_uri', return_value='http://me:1/'):
+            skip_own_publisher(sub)
+        self.assertTrue(sub.impl.has_connection('http://me:1/'))
+        self.assertTrue(sub.impl.has_connection('http://other:2/'))
+        self.assertFalse(sub.impl.has_connection('http://third:3/'))
 
     def test_a_round_trip_keeps_the_frames(self):
         msg = TFMessage()
