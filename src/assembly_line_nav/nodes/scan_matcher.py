@@ -532,7 +532,13 @@ class ScanMatcherNode:
         return None if ob is None else se2_compose(self.last_map_odom, ob)
 
     def on_odom_transform(self):
-        """odom -> base_frame arrived (tf thread): publish the map -> odom waiting for it."""
+        """odom -> base_frame arrived (tf thread): publish the map -> odom waiting for it.
+        Nothing pending (the usual case: a match publishes its own as soon as tf has its odom)
+        returns at once, unlocked and untimed (a thread CPU clock read is a system call, a few
+        microseconds, twice per odometry message otherwise): a scan callback that appends after
+        this read finds the transform that called it already in the buffer."""
+        if not self.pending_tf:
+            return
         start = time.thread_time()
         with self.lock:
             if self.pending_tf:
