@@ -99,6 +99,9 @@ motion_refit: false
 # --- geometry
 # On-line hysteresis band around the line's edge for the wheel contact points, m.
 wheel_hysteresis_m: 0.02
+# The wheels' on-line flags are taken this far ahead along the robot's motion (a crossing wheel's
+# steering starts turning before it reaches the edge), s.
+wheel_lead_s: 0.12
 # Sensors closer than this to the line's edge are ignored, m.
 sensor_margin_m: 0.02
 # Output covariance: sigma across the belt for wheels on it, sigma of the zero off it, m/s.

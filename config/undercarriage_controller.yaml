@@ -35,6 +35,7 @@ limits:
                               # up to this (a wheel riding with the belt at a few mm/s must not
                               # slow the base); 0: every moving wheel's error in full
   wheel_deadband: 0.002       # m/s, a wheel with a smaller command holds its angle and stops
+  wheel_start_speed: 0.005    # m/s, ... and a standing wheel starts only above this one
   twist_deadband: 0.0001      # m/s, rad/s
   max_surface_speed: 1.0      # m/s, a surface velocity faster than this at any wheel is refused
                               # (5x the fastest line, 0.20 m/s): the last plausible one is kept

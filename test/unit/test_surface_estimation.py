@@ -178,6 +178,31 @@ class TestSurfaceEstimation(unittest.TestCase):
         assert on_at(0.3, y0 - 0.0)           # 1 cm outside: stays on (within half the band)
         assert not on_at(0.4, y0 + 0.02)      # 3 cm outside: off
 
+    def test_a_crossing_wheel_is_flagged_ahead_by_the_lead(self):
+        """Driving across the lower edge at 0.3 m/s, the fl wheel's flag turns on when the
+        wheel is ``wheel_lead_s`` from the hysteresis band's inner side, not when it gets
+        there; standing 1 mm outside, it stays off."""
+        fl = GEOMETRY.wheel_names.index('fl')
+        y_edge = -0.75 - GEOMETRY.steer_axes_xy[fl, 1]       # robot y with fl on the edge
+        y0, speed = y_edge - 0.06, 0.3                        # fl 6 cm below the edge
+
+        def flag_time(lead):
+            est = make_estimator(wheel_lead_s=lead)
+            for k in range(40):
+                t = 0.01 * k
+                est.add_robot_state(t, (0.0, y0 + speed * t, 0.0), (0.0, speed, 0.0))
+                if est.update(t).on_line[fl]:
+                    return t
+            return math.inf
+
+        arrival = (0.06 + 0.01) / speed                       # 1 cm inside: half the band
+        assert abs(flag_time(0.0) - arrival) <= 0.011, flag_time(0.0)
+        assert abs(flag_time(0.12) - (arrival - 0.12)) <= 0.011, flag_time(0.12)
+        est = make_estimator(wheel_lead_s=0.12)
+        for k in range(20):
+            est.add_robot_state(0.01 * k, (0.0, y_edge - 0.001, 0.0), (0.0, 0.0, 0.0))
+            assert not est.update(0.01 * k).on_line[fl]
+
     def test_line_on_and_off_detected_promptly_without_false_alarms(self):
         est = make_estimator()
         rng = np.random.default_rng(5)

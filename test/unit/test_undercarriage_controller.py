@@ -159,6 +159,38 @@ class TestDeadbandAndSteering(unittest.TestCase):
         out, steering, _ = run(ctrl, 1.0, twist=(1e-5, 0.0, 0.0), steering=steering)
         np.testing.assert_allclose(steering.angles, start, atol=1e-12)
 
+    def test_a_standing_wheel_starts_only_above_the_start_speed(self):
+        """A base at rest answering millimetres of localization noise keeps its wheels where
+        they are; a real command turns them, and a moving wheel goes on down to the deadband."""
+        ctrl = make_controller(compensate=False)
+        cfg = ctrl.config
+        assert cfg.wheel_deadband < 0.003 < cfg.wheel_start_speed < 0.008
+        out, steering, t = run(ctrl, 1.0, twist=(0.0, 0.003, 0.0))       # sideways, 3 mm/s
+        np.testing.assert_allclose(steering.angles, 0.0, atol=1e-12)
+        np.testing.assert_allclose(out.drive_velocity, 0.0)
+        # ... its part along the wheels' heading is still driven, without turning them
+        out, steering, t = run(ctrl, 1.0, twist=(0.003, 0.003, 0.0), steering=steering, t0=t)
+        np.testing.assert_allclose(steering.angles, 0.0, atol=1e-12)
+        np.testing.assert_allclose(out.drive_velocity * GEOMETRY.wheel_radius, 0.003)
+        out, steering, t = run(ctrl, 1.0, twist=(0.0, 0.008, 0.0), steering=steering, t0=t)
+        np.testing.assert_allclose(np.abs(wrap_angle(steering.angles)), math.pi / 2, atol=0.01)
+        out, steering, t = run(ctrl, 0.2, twist=(0.0, 0.003, 0.0), steering=steering, t0=t)
+        np.testing.assert_allclose(np.hypot(*wheel_ground_velocity(out, steering).T), 0.003,
+                                   atol=1e-4)
+
+    def test_slow_wheels_far_from_their_target_hold_the_base(self):
+        """All wheels slow (a start from rest, a hold): the fastest sets the scale of the
+        steering errors, so wheels 90 deg off do not drive at 1 cm/s (weighted by the absolute
+        speed, 1 cm/s of 0.05 would count a fifth of the error and let them drive)."""
+        ctrl = make_controller(compensate=False)
+        self.assertGreater(ctrl.config.align_weight_speed, 0.04)
+        off = math.radians(80.0)                              # beyond align_zero_speed_error
+        for i in range(10):
+            ctrl.set_command(i * DT, 0.01 * math.cos(off), 0.01 * math.sin(off), 0.0)
+            out = ctrl.update(i * DT, np.zeros(4))           # wheels held at 0 deg
+        self.assertTrue(np.all(np.abs(out.steer_error) > ctrl.config.align_zero_speed_error))
+        np.testing.assert_allclose(out.drive_velocity, 0.0, atol=1e-12)
+
     def test_steering_loop_converges_without_overshoot_past_target(self):
         ctrl = make_controller(compensate=False)
         steering = IdealSteering()
@@ -408,6 +440,8 @@ class TestConfig(unittest.TestCase):
             ControllerConfig(spring=-1.0).validate()
         with self.assertRaisesRegex(ControllerConfigError, 'align'):
             ControllerConfig(align_full_speed_error=1.4).validate()
+        with self.assertRaisesRegex(ControllerConfigError, 'wheel_start_speed'):
+            ControllerConfig(wheel_start_speed=0.001).validate()     # under the deadband
         # the reader's error (control.controller_params) and the core's are both ConfigErrors
         self.assertTrue(issubclass(ControllerConfigError, ConfigError))
 

@@ -37,6 +37,7 @@ CONTROLLER_PARAMS = {
     'align_zero_speed_error': ('limits', 'rad', {'low': 0.0, 'high': math.pi}),
     'align_weight_speed': ('limits', 'm/s', _NON_NEGATIVE),
     'wheel_deadband': ('limits', 'm/s', _NON_NEGATIVE),
+    'wheel_start_speed': ('limits', 'm/s', _NON_NEGATIVE),
     'twist_deadband': ('limits', 'm/s or rad/s', _NON_NEGATIVE),
     'cmd_timeout_s': ('safety', 's', _POSITIVE),
     'surface_timeout_s': ('safety', 's', _POSITIVE),
@@ -74,6 +75,11 @@ def _read_controller(params):
             f'~{parameter_name("align_full_speed_error")} must be < '
             f'~{parameter_name("align_zero_speed_error")} '
             f'({values["align_zero_speed_error"]} rad), got {values["align_full_speed_error"]}')
+    if not values['wheel_start_speed'] >= values['wheel_deadband']:
+        raise ConfigError(
+            f'~{parameter_name("wheel_start_speed")} must be >= '
+            f'~{parameter_name("wheel_deadband")} ({values["wheel_deadband"]} m/s), '
+            f'got {values["wheel_start_speed"]}')
     return ControllerConfig(**values).validate()
 
 

@@ -68,6 +68,11 @@ class ControllerConfig:
     # few mm/s in changing directions) must not slow the whole base.
     align_weight_speed: float = 0.05     # m/s (0: every moving wheel's error counts in full)
     wheel_deadband: float = 0.002        # m/s, below it a wheel holds its angle and stops
+    # A standing wheel turns to a new direction only above this speed (below it, it drives
+    # its command's part along the heading it has): the position hold of a base at rest on
+    # static floor, answering millimetres of localization noise, must not turn its wheels
+    # about (each a steering transient for the next real motion).
+    wheel_start_speed: float = 0.005     # m/s (>= wheel_deadband)
     twist_deadband: float = 1e-4         # m/s or rad/s, twists below it count as zero
     # Safety.
     cmd_timeout_s: float = 0.5             # s, no command for this long -> zero twist
@@ -99,6 +104,10 @@ class ControllerConfig:
                      'align_weight_speed', 'stale_hold_s'):
             if not getattr(self, name) >= 0:
                 raise ControllerConfigError(f'{name} must be >= 0')
+        if not self.wheel_start_speed >= self.wheel_deadband:
+            raise ControllerConfigError(
+                f'wheel_start_speed ({self.wheel_start_speed}) must be >= wheel_deadband '
+                f'({self.wheel_deadband})')
         if not 0 <= self.align_full_speed_error < self.align_zero_speed_error <= math.pi:
             raise ControllerConfigError(
                 'need 0 <= align_full_speed_error < align_zero_speed_error <= pi, got '
@@ -123,11 +132,18 @@ class WheelCommandArrays:
 
 
 def _weighted_worst_error(error, speed, weight_speed):
-    """The largest steering error (rad) of the moving wheels, each scaled by
-    ``min(1, speed / weight_speed)`` (its commanded speed, m/s); 0 without a moving wheel."""
+    """The largest steering error (rad) of the wheels, each scaled by ``min(1, speed / ref)``
+    (``speed``: the wheels' intended speeds, m/s), where ``ref`` is ``weight_speed`` or the
+    fastest wheel's speed if that is slower; 0 without a wheel.
+
+    A wheel far slower than the others errs little whatever its angle (one riding with the
+    belt). When all are slow (a start from rest, a hold on static floor) the fastest sets the
+    scale, so wheels that all point the wrong way hold the base until they have turned.
+    """
     if not len(error):
         return 0.0
-    scale = np.minimum(1.0, speed / weight_speed) if weight_speed > 0 else 1.0
+    ref = min(weight_speed, float(np.max(speed)))
+    scale = np.minimum(1.0, speed / ref) if ref > 0 else 1.0
     return float(np.max(np.abs(error) * scale))
 
 
@@ -221,6 +237,7 @@ class UndercarriageController:
         self._steer_cmd = np.zeros(self.n)
         self._prev_target = None
         self._gain = 1.0
+        self._moving = np.zeros(self.n, dtype=bool)
 
     # ----- the control cycle --------------------------------------------------------------
     def update(self, now, steer_angles, drive_rates=None):
@@ -257,13 +274,14 @@ class UndercarriageController:
 
         twist = self._limit_twist(target, dt)
         # Eq. 1 at the contact points, the nominal part slowed while wheels are misaligned.
-        nominal = contact_velocities(self.axes, twist * self._gain)
-        desired = nominal - surface                       # Algorithm 1
+        nominal = contact_velocities(self.axes, twist)
+        intended = nominal - surface                      # Algorithm 1, before the slow-down
+        desired = nominal * self._gain - surface
         desired = self._scale_to_limits(desired)
         wheel = self._slew_wheels(desired, dt)
 
         speed = np.hypot(wheel[:, 0], wheel[:, 1])
-        moving = speed > cfg.wheel_deadband
+        moving = self._moving_wheels(speed)
         steer_target, _ = choose_steering(wheel, measured, self._prev_target,
                                           cfg.flip_weight_measured, cfg.flip_weight_previous)
         # A wheel without a meaningful command holds its last target angle (deadband).
@@ -275,10 +293,16 @@ class UndercarriageController:
 
         steer_vel = self._steering_loop(error, target_rate, dt)
         heading = np.stack([np.cos(measured), np.sin(measured)], axis=-1)
-        drive = np.where(moving, np.sum(wheel * heading, axis=1) / self.radius, 0.0)
+        # a standing wheel with a command under the start speed drives its part along the
+        # heading it has (the hold's small corrections still act that way) without turning
+        drive = np.where(speed > cfg.wheel_deadband,
+                         np.sum(wheel * heading, axis=1) / self.radius, 0.0)
         drive = np.clip(drive, -self.drive_rate_limit, self.drive_rate_limit)
 
-        worst = _weighted_worst_error(error[moving], speed[moving], cfg.align_weight_speed)
+        # The slow-down follows the intended speeds, not the slowed ones it causes itself.
+        intent = np.hypot(intended[:, 0], intended[:, 1])
+        meant = np.where(moving, intent > cfg.wheel_deadband, intent > cfg.wheel_start_speed)
+        worst = _weighted_worst_error(error[meant], intent[meant], cfg.align_weight_speed)
         self._gain = float(_hermite_gain(worst, cfg.align_full_speed_error,
                                          cfg.align_zero_speed_error))
         return WheelCommandArrays(steer_target, steer_vel, error, drive, wheel, twist,
@@ -338,6 +362,14 @@ class UndercarriageController:
                                  cfg.max_angular_accel * dt))
         self._twist = self._twist + delta
         return self._twist.copy()
+
+    def _moving_wheels(self, speed):
+        """(N,) bool: the wheels that turn and drive this cycle (speed m/s); a standing wheel
+        starts above ``wheel_start_speed``, a moving one stops below ``wheel_deadband``."""
+        cfg = self.config
+        self._moving = np.where(self._moving, speed > cfg.wheel_deadband,
+                                speed > cfg.wheel_start_speed)
+        return self._moving.copy()
 
     def _scale_to_limits(self, wheel):
         """Scale all wheels together so that none exceeds the drive motors' speed."""

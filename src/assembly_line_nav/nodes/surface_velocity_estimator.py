@@ -66,6 +66,8 @@ line is flagged ``stale`` (the controller then stops).
     ``~reset_on_change`` (bool, default true): restart the filter at a detected change.
     ``~gate_output_by_line_state`` (bool, default true): zero output while the line rests.
     ``~wheel_hysteresis_m`` (float, default 0.02): on-line band around the line's edge, m.
+    ``~wheel_lead_s`` (float, default 0.12): the wheels' flags are those of their positions
+    this far ahead along the robot's motion (a crossing wheel starts steering early), s.
     ``~sensor_margin_m`` (float, default 0.02): sensors this close to the edge are ignored, m.
     ``~cross_gate_sigma`` (float, default 5): reject a measurement whose velocity across the
     belt exceeds this many sigma.

@@ -43,6 +43,7 @@ ESTIMATOR_PARAMS = {
     'detect_speed_mps': (float, _POSITIVE, 'm/s'),
     'detect_threshold': (float, _POSITIVE, 'nats'),
     'wheel_hysteresis_m': (float, _NON_NEGATIVE, 'm'),
+    'wheel_lead_s': (float, _NON_NEGATIVE, 's'),
     'sensor_margin_m': (float, _NON_NEGATIVE, 'm'),
     'cross_gate_sigma': (float, _POSITIVE, 'sigma'),
     'max_plausible_speed_mps': (float, _POSITIVE, 'm/s'),

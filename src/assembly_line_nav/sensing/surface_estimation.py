@@ -107,6 +107,12 @@ class EstimatorConfig:
     quality_weight_zero_below: int = 0
     quality_weight_full_at: int = 0
     wheel_hysteresis_m: float = 0.02
+    # The wheels' on-line flags (and velocities) are those of their positions this far ahead
+    # along the robot's motion: a wheel crossing an edge needs its steering turned by
+    # atan(v_line / v_robot) (18 deg at 0.10 / 0.30 m/s: 0.18 s at the steering's 40 rad/s^2),
+    # so its new floor is announced half of that, plus the pose's and the cycle's delay,
+    # before it arrives. A base at rest is unaffected.
+    wheel_lead_s: float = 0.12
     sensor_margin_m: float = 0.02
     cross_gate_sigma: float = 5.0
     cross_line_sigma_mps: float = 0.002
@@ -127,7 +133,7 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
-        for name in ('wheel_hysteresis_m', 'sensor_margin_m'):
+        for name in ('wheel_hysteresis_m', 'sensor_margin_m', 'wheel_lead_s'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f'{name} must be >= 0, got {value!r}')
@@ -810,9 +816,12 @@ class SurfaceVelocityEstimator:
         covariance = np.tile(np.eye(2) * cfg.off_line_sigma_mps ** 2, (n, 1, 1))
         if robot is None:
             return velocity, covariance, np.full(2, math.nan)
-        x, y, yaw = robot[:3]
+        x, y, yaw, vx, vy, wz = robot[:6]
         rot_map = rotation_2d(yaw)
-        wheels_map = np.array([x, y]) + self.wheel_xy @ rot_map.T
+        lead = cfg.wheel_lead_s
+        ahead = rotation_2d(yaw + wz * lead)
+        wheels_map = (np.array([x, y]) + rot_map @ np.array([vx, vy]) * lead
+                      + self.wheel_xy @ ahead.T)
         half = 0.5 * cfg.wheel_hysteresis_m
         enter = self.line.contains(wheels_map, margin=-half)
         stay = self.line.contains(wheels_map, margin=half)
