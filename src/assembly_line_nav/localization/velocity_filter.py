@@ -100,11 +100,6 @@ def _step(x, dt, alpha):
     return moved, (c, s), rows
 
 
-def _move(x, dt, alpha):
-    """Propagate the state (9,) by ``dt`` s (:func:`_step`'s state)."""
-    return _step(x, dt, alpha)[0]
-
-
 def _axis_noise(alpha, sigma, dt):
     """Discrete process noise of (position, velocity, acceleration) of one axis of Singer's
     model (acceleration RMS ``sigma``, decay rate ``alpha``), by Van Loan's method."""
@@ -243,12 +238,9 @@ class VelocityFilter:
             self._template_cache[dt] = f
         return f
 
-    def _matrices(self, dt):
-        """Jacobian F of :func:`_move` and process noise Q for a step of ``dt``."""
-        return self._transition(dt)[1:]
-
     def _transition(self, dt):
-        """(predicted state, Jacobian F, process noise Q) of a step of ``dt``."""
+        """(predicted state, its Jacobian F (:func:`_step`), process noise Q) of a step of
+        ``dt``."""
         x, (c, s), rows = _step(self.x, dt, self.alpha)
         f = self._jacobian_template(dt).copy()
         f[0:2] = rows
