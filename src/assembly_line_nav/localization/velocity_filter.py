@@ -258,10 +258,14 @@ class VelocityFilter:
         cached = self._prediction
         if cached is not None and cached[0] == dt:
             return cached[1].copy(), cached[2].copy(), cached[3]
-        x, f, q = self._transition(dt)
-        p = f @ self.P @ f.T + q
+        x, p, f = self._fresh_prediction(dt)
         self._prediction = (dt, x, p, f)
         return x.copy(), p.copy(), f
+
+    def _fresh_prediction(self, dt):
+        """(x, P, F) of a step of ``dt`` from the state, computed (no cache)."""
+        x, f, q = self._transition(dt)
+        return x, f @ self.P @ f.T + q, f
 
     def _take_prediction(self, dt):
         """:meth:`_predict` for the update that consumes it: the kept arrays themselves (the
@@ -270,8 +274,7 @@ class VelocityFilter:
         if cached is not None and cached[0] == dt:
             self._prediction = None
             return cached[1], cached[2], cached[3]
-        x, f, q = self._transition(dt)
-        return x, f @ self.P @ f.T + q, f
+        return self._fresh_prediction(dt)
 
     def predict_pose(self, stamp):
         """(pose (3,), covariance (3, 3)) predicted at ``stamp``, without changing the state."""

@@ -348,6 +348,14 @@ def _valid_cov(cov):
     return cov
 
 
+def pose_ahead(state, dt):
+    """(x, y, yaw) of ``state`` (x, y, yaw, vx, vy, wz: map pose, body twist) moved on by its
+    twist for ``dt`` s (straight, at the start heading: the steps here are a fraction of a s)."""
+    x, y, yaw, vx, vy, wz = state
+    dxy = rotation_2d(yaw) @ np.array([vx, vy]) * dt
+    return x + dxy[0], y + dxy[1], wrap_angle(yaw + wz * dt)
+
+
 class SurfaceVelocityEstimator:
     """Per-wheel absolute surface velocity, on-line flags, line state and staleness.
 
@@ -503,10 +511,8 @@ class SurfaceVelocityEstimator:
             t0 = self._odom_t[-1]
             if t - t0 > max_age:
                 return None
-            x, y, yaw, vx, vy, wz, cov = self._odom[-1]
-            dt = t - t0
-            dxy = rotation_2d(yaw) @ np.array([vx, vy]) * dt
-            return (x + dxy[0], y + dxy[1], wrap_angle(yaw + wz * dt), vx, vy, wz, cov)
+            state = self._odom[-1]
+            return (*pose_ahead(state[:6], t - t0), *state[3:])
         if i == 0 or self._odom_t[i] == t:
             if self._odom_t[i] - t > max_age:
                 return None
@@ -816,12 +822,9 @@ class SurfaceVelocityEstimator:
         covariance = np.tile(np.eye(2) * cfg.off_line_sigma_mps ** 2, (n, 1, 1))
         if robot is None:
             return velocity, covariance, np.full(2, math.nan)
-        x, y, yaw, vx, vy, wz = robot[:6]
-        rot_map = rotation_2d(yaw)
-        lead = cfg.wheel_lead_s
-        ahead = rotation_2d(yaw + wz * lead)
-        wheels_map = (np.array([x, y]) + rot_map @ np.array([vx, vy]) * lead
-                      + self.wheel_xy @ ahead.T)
+        rot_map = rotation_2d(robot[2])
+        x, y, yaw = pose_ahead(robot[:6], cfg.wheel_lead_s)
+        wheels_map = np.array([x, y]) + self.wheel_xy @ rotation_2d(yaw).T
         half = 0.5 * cfg.wheel_hysteresis_m
         enter = self.line.contains(wheels_map, margin=-half)
         stay = self.line.contains(wheels_map, margin=half)
