@@ -36,6 +36,8 @@ limits:
                               # slow the base); 0: every moving wheel's error in full
   wheel_deadband: 0.002       # m/s, a wheel with a smaller command holds its angle and stops
   wheel_start_speed: 0.005    # m/s, ... and a standing wheel starts only above this one
+  start_align_error: 0.05     # rad, a start from rest drives once every wheel that is to move
+                              # is this close to its steering angle (0: drive while turning)
   twist_deadband: 0.0001      # m/s, rad/s
   max_surface_speed: 1.0      # m/s, a surface velocity faster than this at any wheel is refused
                               # (5x the fastest line, 0.20 m/s): the last plausible one is kept

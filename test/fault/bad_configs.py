@@ -64,6 +64,7 @@ def _nodes(root):
                                          ('limits/max_angular_speed', INF),
                                          ('safety/cmd_timeout_s', True), ('bogus', 1),
                                          ('limits/wheel_start_speed', 0.001),
+                                         ('limits/start_align_error', -0.1),
                                          ('robot_description', BROKEN_URDF)]),
         'surface_velocity_estimator': ('scripts/surface_velocity_estimator',
                                        'config/surface_velocity_estimator.yaml',

@@ -108,6 +108,83 @@ class TestAlgorithm1(unittest.TestCase):
         np.testing.assert_allclose(out.wheel_velocity, [[0.3, -0.2]] * 4, atol=1e-9)
 
 
+def base_twist(ground_velocity):
+    """The base twist (vx, vy, wz) that best explains the wheels' ground velocities (N, 2)
+    (least squares of eq. 1): what the wheels do to the base."""
+    x, y = GEOMETRY.steer_axes_xy.T
+    ones, zeros = np.ones_like(x), np.zeros_like(x)
+    a = np.concatenate([np.stack([ones, zeros, -y], axis=1), np.stack([zeros, ones, x], axis=1)])
+    b = np.concatenate([ground_velocity[:, 0], ground_velocity[:, 1]])
+    return np.linalg.lstsq(a, b, rcond=None)[0]
+
+
+def start_from_sideways(ctrl, seconds=1.5, surface=None):
+    """Wheels at rest turned 90 deg (as a sideways hold leaves them), then 0.3 m/s forward:
+    (the base's sideways displacement, m, per cycle; the outputs; the steering)."""
+    steering = IdealSteering(np.full(4, math.pi / 2))
+    y, ys, outs = 0.0, [], []
+    for i in range(int(round(seconds / DT))):
+        ctrl.set_command(i * DT, 0.3, 0.0, 0.0)
+        if surface is not None:
+            ctrl.set_surface_velocity(i * DT, surface, np.ones(4, dtype=bool))
+        out = ctrl.update(i * DT, steering.angles)
+        steering.apply(out, DT)
+        relative = base_twist(wheel_ground_velocity(out, steering))
+        y += relative[1] * DT
+        ys.append(y)
+        outs.append(out)
+    return np.array(ys), outs, steering
+
+
+class TestStartFromRest(unittest.TestCase):
+    def test_the_wheels_turn_before_the_base_moves(self):
+        """No drive until every wheel is within start_align_error of its target; then the
+        ramp starts from zero, and the base has not been pushed sideways."""
+        ctrl = make_controller(compensate=False)
+        tol = ctrl.config.start_align_error
+        ys, outs, steering = start_from_sideways(ctrl)
+        started = next(i for i, o in enumerate(outs) if np.any(o.drive_velocity != 0))
+        self.assertGreater(started, 5)                        # a 90 deg turn takes a while
+        for out in outs[1:started]:        # (the first cycle, dt 0, has no twist yet)
+            np.testing.assert_allclose(out.twist, 0.0)
+            self.assertIn('steering the wheels first', out.message)
+            self.assertTrue(np.any(np.abs(out.steer_error) > tol))
+        self.assertTrue(np.all(np.abs(outs[started].steer_error) <= tol + 1e-12))
+        self.assertAlmostEqual(outs[started].twist[0], ctrl.config.max_linear_accel * DT)
+        self.assertEqual(outs[-1].message, 'running')
+        np.testing.assert_allclose(steering.angles, 0.0, atol=0.01)
+        self.assertLess(np.max(np.abs(ys)), 0.0015)           # 2.5 cm without (below)
+
+    def test_without_it_the_base_is_pushed_sideways(self):
+        """The same start with the alignment gain alone (start_align_error 0) drives while
+        the wheels turn: the case the steer-first start exists for (so the test above can
+        fail)."""
+        ys, _, _ = start_from_sideways(make_controller(compensate=False, start_align_error=0.0))
+        self.assertGreater(np.max(np.abs(ys)), 0.005)
+
+    def test_wheels_on_a_moving_line_compensate_while_they_align(self):
+        """On the line the floor wheels' part (minus the surface) is driven throughout; only
+        the base's own motion waits."""
+        surface = np.tile([0.0, 0.1], (4, 1))      # the line moving sideways under the robot
+        ctrl = make_controller()
+        _, settle, t = run(ctrl, 2.0, twist=(0.0, 0.0, 0.0), surface=surface)
+        for i in range(5):                     # the start: the wheels must turn from -90 deg
+            ctrl.set_command(t, 0.3, 0.0, 0.0)
+            ctrl.set_surface_velocity(t, surface, np.ones(4, dtype=bool))
+            out = ctrl.update(t, settle.angles)
+            settle.apply(out, DT)
+            t += DT
+            np.testing.assert_allclose(out.twist, 0.0)
+            np.testing.assert_allclose(out.wheel_velocity, -surface, atol=1e-9)
+
+    def test_a_wheel_already_aligned_starts_at_once(self):
+        ctrl = make_controller(compensate=False)
+        out, _, t = run(ctrl, 0.1, twist=(0.0, 0.0, 0.0))
+        ctrl.set_command(t, 0.3, 0.0, 0.0)
+        out = ctrl.update(t, np.zeros(4))
+        self.assertAlmostEqual(out.twist[0], ctrl.config.max_linear_accel * DT)
+
+
 class TestLimits(unittest.TestCase):
     def test_linear_speed_norm_limited(self):
         ctrl = make_controller(compensate=False)
@@ -442,6 +519,9 @@ class TestConfig(unittest.TestCase):
             ControllerConfig(align_full_speed_error=1.4).validate()
         with self.assertRaisesRegex(ControllerConfigError, 'wheel_start_speed'):
             ControllerConfig(wheel_start_speed=0.001).validate()     # under the deadband
+        for bad in (-0.1, 4.0, math.nan):
+            with self.assertRaisesRegex(ControllerConfigError, 'start_align_error'):
+                ControllerConfig(start_align_error=bad).validate()
         # the reader's error (control.controller_params) and the core's are both ConfigErrors
         self.assertTrue(issubclass(ControllerConfigError, ConfigError))
 

@@ -38,6 +38,7 @@ CONTROLLER_PARAMS = {
     'align_weight_speed': ('limits', 'm/s', _NON_NEGATIVE),
     'wheel_deadband': ('limits', 'm/s', _NON_NEGATIVE),
     'wheel_start_speed': ('limits', 'm/s', _NON_NEGATIVE),
+    'start_align_error': ('limits', 'rad', {'low': 0.0, 'high': math.pi}),
     'twist_deadband': ('limits', 'm/s or rad/s', _NON_NEGATIVE),
     'cmd_timeout_s': ('safety', 's', _POSITIVE),
     'surface_timeout_s': ('safety', 's', _POSITIVE),

@@ -7,7 +7,8 @@ steering angle (psi or psi + pi, with hysteresis) tracked by the cob spring-damp
 and a drive rate: the command's component along the wheel's *measured* heading.
 
 What cob lacks and is added here: a common gain that slows all wheels while one is far from its
-steering target; a per-wheel deadband that holds the wheel angles at zero command; a norm limit
+steering target; a start from rest that steers before it drives (``start_align_error``); a
+per-wheel deadband that holds the wheel angles at zero command; a norm limit
 on the linear speed and an angular limit; acceleration limits on the twist; a slew limit on each
 wheel's velocity command, so a wheel crossing the line's edge or a line starting under it never
 sees a step that saturates its motors; all wheels scaled together when one saturates.
@@ -73,6 +74,12 @@ class ControllerConfig:
     # static floor, answering millimetres of localization noise, must not turn its wheels
     # about (each a steering transient for the next real motion).
     wheel_start_speed: float = 0.005     # m/s (>= wheel_deadband)
+    # A start from rest steers first: the base's twist stays zero (the wheels still
+    # compensate the floor under them) until every wheel that is to move is within this of
+    # its steering target. Wheels turned the wrong way by a hold would otherwise drive while
+    # they turn and push the base sideways (unit model, all wheels 90 deg off, 0.3 m/s: 2.5 cm;
+    # 0.1 rad: 1.9 mm after 0.54 s; 0.05 rad: 0.9 mm after 0.66 s).
+    start_align_error: float = 0.05      # rad (0: off, the alignment gain alone)
     twist_deadband: float = 1e-4         # m/s or rad/s, twists below it count as zero
     # Safety.
     cmd_timeout_s: float = 0.5             # s, no command for this long -> zero twist
@@ -104,6 +111,9 @@ class ControllerConfig:
                      'align_weight_speed', 'stale_hold_s'):
             if not getattr(self, name) >= 0:
                 raise ControllerConfigError(f'{name} must be >= 0')
+        if not 0 <= self.start_align_error <= math.pi:
+            raise ControllerConfigError(
+                f'start_align_error must be in [0, pi] rad, got {self.start_align_error}')
         if not self.wheel_start_speed >= self.wheel_deadband:
             raise ControllerConfigError(
                 f'wheel_start_speed ({self.wheel_start_speed}) must be >= wheel_deadband '
@@ -238,6 +248,7 @@ class UndercarriageController:
         self._prev_target = None
         self._gain = 1.0
         self._moving = np.zeros(self.n, dtype=bool)
+        self._start = 'rest'              # 'rest', 'aligning' (steer first) or 'moving'
 
     # ----- the control cycle --------------------------------------------------------------
     def update(self, now, steer_angles, drive_rates=None):
@@ -273,16 +284,20 @@ class UndercarriageController:
             self._holding = False
 
         twist = self._limit_twist(target, dt)
+        aligning = self._start_phase(twist, surface, measured)
         # Eq. 1 at the contact points, the nominal part slowed while wheels are misaligned.
         nominal = contact_velocities(self.axes, twist)
         intended = nominal - surface                      # Algorithm 1, before the slow-down
-        desired = nominal * self._gain - surface
+        desired = (0.0 if aligning else nominal * self._gain) - surface
         desired = self._scale_to_limits(desired)
         wheel = self._slew_wheels(desired, dt)
 
-        speed = np.hypot(wheel[:, 0], wheel[:, 1])
+        # Steering follows the slewed commands; while a start steers first, the intended ones
+        # (the twist's first step, so the direction it will take).
+        steer_by = intended if aligning else wheel
+        speed = np.hypot(steer_by[:, 0], steer_by[:, 1])
         moving = self._moving_wheels(speed)
-        steer_target, _ = choose_steering(wheel, measured, self._prev_target,
+        steer_target, _ = choose_steering(steer_by, measured, self._prev_target,
                                           cfg.flip_weight_measured, cfg.flip_weight_previous)
         # A wheel without a meaningful command holds its last target angle (deadband).
         steer_target = np.where(moving, steer_target, self._prev_target)
@@ -295,7 +310,8 @@ class UndercarriageController:
         heading = np.stack([np.cos(measured), np.sin(measured)], axis=-1)
         # a standing wheel with a command under the start speed drives its part along the
         # heading it has (the hold's small corrections still act that way) without turning
-        drive = np.where(speed > cfg.wheel_deadband,
+        wheel_speed = np.hypot(wheel[:, 0], wheel[:, 1])
+        drive = np.where(wheel_speed > cfg.wheel_deadband,
                          np.sum(wheel * heading, axis=1) / self.radius, 0.0)
         drive = np.clip(drive, -self.drive_rate_limit, self.drive_rate_limit)
 
@@ -305,6 +321,11 @@ class UndercarriageController:
         worst = _weighted_worst_error(error[meant], intent[meant], cfg.align_weight_speed)
         self._gain = float(_hermite_gain(worst, cfg.align_full_speed_error,
                                          cfg.align_zero_speed_error))
+        if aligning:
+            self._twist = np.zeros(3)            # the ramp starts once the wheels point right
+            twist = self._twist.copy()
+            if status == OK:
+                message = 'starting from rest: steering the wheels first'
         return WheelCommandArrays(steer_target, steer_vel, error, drive, wheel, twist,
                                   status, message)
 
@@ -362,6 +383,29 @@ class UndercarriageController:
                                  cfg.max_angular_accel * dt))
         self._twist = self._twist + delta
         return self._twist.copy()
+
+    def _start_phase(self, twist, surface, measured):
+        """True while a start from rest steers first (``twist``: this cycle's limited twist,
+        ``surface`` (N, 2) m/s, ``measured`` steering angles). The base is at rest once its
+        twist is zero; a nonzero one from rest starts only when every wheel that is to move
+        (faster than the start speed, or the deadband if it moves) is within
+        ``start_align_error`` of the angle that twist asks of it."""
+        cfg = self.config
+        if not twist.any():
+            self._start = 'rest'
+        elif self._start == 'rest':
+            self._start = 'aligning' if cfg.start_align_error > 0 else 'moving'
+        if self._start != 'aligning':
+            return False
+        intended = contact_velocities(self.axes, twist) - surface
+        angle, _ = choose_steering(intended, measured, self._prev_target,
+                                   cfg.flip_weight_measured, cfg.flip_weight_previous)
+        speed = np.hypot(intended[:, 0], intended[:, 1])
+        meant = np.where(self._moving, speed > cfg.wheel_deadband, speed > cfg.wheel_start_speed)
+        if np.all(np.abs(wrap_angle(angle - measured))[meant] <= cfg.start_align_error):
+            self._start = 'moving'
+            return False
+        return True
 
     def _moving_wheels(self, speed):
         """(N,) bool: the wheels that turn and drive this cycle (speed m/s); a standing wheel
