@@ -2,6 +2,7 @@
 """Benchmark: process CPU of the real scan_matcher node per pair of scans, on a recorded run.
 
     bench/bench_scan_matcher_node.py [--runs 3] [--mode localization|mapping|both] [--record]
+                                     [--odom topic|tf] [--wall-clock]
 
 The run is config/scenarios/matcher_loop.yaml (a loop at 0.5 m/s across the running line among
 two cars, 60 s of sim time at real time, ideal sensing), recorded once by
@@ -9,8 +10,11 @@ experiments/run_experiment.py with bench/record_scans.launch (rosbag record of b
 /tf_static and /joint_states) and cached under ~/.cache/assembly_line_nav/bench/ (the file
 name carries a hash of the scenario; ``--record`` records it again). The cached bag is the
 recording with line_sim's identity map -> odom taken out of /tf (the node under test publishes
-map -> odom) and every time shifted by OFFSET_S, so that the node's clock can run before the
-playback starts.
+map -> odom), every time shifted by OFFSET_S, so that the node's clock can run before the
+playback starts, and /odom added: a nav_msgs/Odometry for each odom -> base_footprint transform
+of /tf (same stamp, pose and receive time), as the odometry node publishes both on the robot.
+The node reads odom -> base_footprint from /odom (``~odom_topic``, as launch/localization.launch
+starts it) or, with ``--odom tf``, from /tf.
 
 On a master of its own (roscore on a free port, its own ROS_HOME; one for all the runs), each
 run starts the real node with bench/matcher_replay.launch (nodes/scan_matcher.py with
@@ -57,6 +61,12 @@ NODE = '/scan_matcher'
 TARGET_MS = 5.0
 #: s of sim time added to every stamp of the bag: the clock runs from here before the playback
 OFFSET_S = 100.0
+#: the prepared bag's format: 2 adds /odom (nav_msgs/Odometry from the bag's odom -> base
+#: transforms); a cached version 1 is converted, not recorded again
+BAG_VERSION = 2
+ODOM_TOPIC = '/odom'
+#: what the bag carries besides the scans
+BAG_OTHERS = ['/tf', '/tf_static', '/joint_states', ODOM_TOPIC]
 CLOCK_LEAD_S = 60.0     # s, the bench's clock starts this far before the bag
 SETTLE_S = 1.0          # s wall after the node is up, before the idle measurement
 IDLE_S = 5.0            # s wall of idle measurement (clock running, no scans)
@@ -79,8 +89,9 @@ def scenario_digest():
         return hashlib.sha256(f.read()).hexdigest()[:10]
 
 
-def bag_path():
-    return os.path.join(CACHE_DIR, f'matcher_loop-{scenario_digest()}.bag')
+def bag_path(version=BAG_VERSION):
+    suffix = '' if version == 1 else f'-v{version}'
+    return os.path.join(CACHE_DIR, f'matcher_loop-{scenario_digest()}{suffix}.bag')
 
 
 def record_bag(path):
@@ -101,20 +112,37 @@ def record_bag(path):
     if proc.returncode != 0 or not os.path.exists(raw):
         raise BenchError(f'recording failed (exit {proc.returncode}, bag '
                          f'{"written" if os.path.exists(raw) else "missing"}); see {tmp}')
-    prepare_bag(raw, path)
+    prepare_bag(raw, path, OFFSET_S)
     print(f'recorded in {time.monotonic() - start:.0f} s wall: {path}')
     shutil.rmtree(tmp, ignore_errors=True)
 
 
-def prepare_bag(raw, out):
-    """Copy ``raw`` to ``out`` without line_sim's map -> odom and with every time (receive
-    times, header stamps, transform stamps) OFFSET_S later."""
+def odometry_of(transform):
+    """nav_msgs/Odometry with the pose of an odom -> base transform (stamp, frames, pose; the
+    twist and covariances zero: the node reads only the pose), as the odometry node's /odom."""
+    from nav_msgs.msg import Odometry
+    msg = Odometry()
+    msg.header.stamp = transform.header.stamp
+    msg.header.frame_id = transform.header.frame_id
+    msg.child_frame_id = transform.child_frame_id
+    p, q = transform.transform.translation, transform.transform.rotation
+    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = p.x, p.y, p.z
+    msg.pose.pose.orientation = q
+    return msg
+
+
+def prepare_bag(raw, out, shift_s):
+    """Copy ``raw`` to ``out`` without line_sim's map -> odom, with every time (receive
+    times, header stamps, transform stamps) ``shift_s`` later and with ODOM_TOPIC beside /tf:
+    an Odometry for each odom -> base_footprint transform, at the same receive time."""
     import rosbag
     import rospy
-    shift = rospy.Duration(OFFSET_S)
+    shift = rospy.Duration(shift_s)
     part = out + '.part'
     with rosbag.Bag(raw) as src, rosbag.Bag(part, 'w') as dst:
         for topic, msg, t, header in src.read_messages(return_connection_header=True):
+            if topic == ODOM_TOPIC:
+                continue                            # made again from /tf below
             if topic in ('/tf', '/tf_static'):
                 msg.transforms = [x for x in msg.transforms
                                   if (x.header.frame_id.lstrip('/'), x.child_frame_id.lstrip('/'))
@@ -126,6 +154,11 @@ def prepare_bag(raw, out):
             elif hasattr(msg, 'header'):
                 msg.header.stamp += shift
             dst.write(topic, msg, t + shift, connection_header=header)
+            if topic == '/tf':
+                for x in msg.transforms:
+                    if (x.header.frame_id.lstrip('/'), x.child_frame_id.lstrip('/')) == \
+                            ('odom', 'base_footprint'):
+                        dst.write(ODOM_TOPIC, odometry_of(x), t + shift)
     os.replace(part, out)
 
 
@@ -137,12 +170,11 @@ def check_bag(path):
     stamps = {}
     with rosbag.Bag(path) as bag:
         start, end = bag.get_start_time(), bag.get_end_time()
-        for topic, msg, t in bag.read_messages(topics=list(SCAN_TOPICS) + ['/tf', '/tf_static',
-                                                                           '/joint_states']):
+        for topic, msg, t in bag.read_messages(topics=list(SCAN_TOPICS) + BAG_OTHERS):
             s = msg.header.stamp.to_sec() if hasattr(msg, 'header') else t.to_sec()
             stamps.setdefault(topic, []).append(s)
     lines = []
-    for topic in list(SCAN_TOPICS) + ['/tf', '/tf_static', '/joint_states']:
+    for topic in list(SCAN_TOPICS) + BAG_OTHERS:
         s = sorted(stamps.get(topic, []))
         if len(s) < 2:
             lines.append(f'  {topic:<24} {len(s)} msgs')
@@ -156,8 +188,8 @@ def check_bag(path):
         rate = (len(s) - 1) / (s[-1] - s[0]) if len(s) > 1 else 0.0
         if not 24.0 <= rate <= 26.0 or max(b - a for a, b in zip(s, s[1:])) > 0.2:
             raise BenchError(f'{topic} in {path}: {rate:.1f} Hz or gaps > 0.2 s; --record')
-    if not stamps.get('/tf') or not stamps.get('/tf_static'):
-        raise BenchError(f'{path} has no /tf or /tf_static; --record')
+    if not stamps.get('/tf') or not stamps.get('/tf_static') or not stamps.get(ODOM_TOPIC):
+        raise BenchError(f'{path} has no /tf, /tf_static or {ODOM_TOPIC}; --record')
     return start, end - start, min(len(stamps[t]) for t in SCAN_TOPICS)
 
 
@@ -323,7 +355,7 @@ def stop(proc, timeout=20.0):
 # -- one run -------------------------------------------------------------------------------------
 
 def one_run(client, bag, bag_start, bag_duration, mode, initial_pose, k, play_topics,
-            wall_clock):
+            wall_clock, odom_topic):
     """Start the node, measure idle and playback CPU, stop it; returns a dict of numbers."""
     out_dir = os.path.join(os.environ['ROS_HOME'], f'run_{mode}_{k}')
     os.makedirs(out_dir, exist_ok=True)
@@ -332,7 +364,7 @@ def one_run(client, bag, bag_start, bag_duration, mode, initial_pose, k, play_to
     cmd = ['roslaunch', REPLAY_LAUNCH, f'mode:={mode}', f'map_file:={MAP_FILE}',
            f'world_file:={WORLD_FILE}', f'initial_pose:={pose}',
            f'save_map_path:={os.path.join(out_dir, "map.yaml")}',
-           f'use_sim_time:={"false" if wall_clock else "true"}']
+           f'use_sim_time:={"false" if wall_clock else "true"}', f'odom_topic:={odom_topic}']
     client.reset()
     with open(console, 'w', encoding='utf-8') as log:
         launch = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
@@ -482,6 +514,10 @@ def main(argv=None):
     ap.add_argument('--bag', default='', help='a prepared bag instead of the cached recording')
     ap.add_argument('--topics', nargs='+', default=[],
                     help='play only these topics (diagnosis, e.g. /tf /tf_static)')
+    ap.add_argument('--odom', choices=('topic', 'tf'), default='topic',
+                    help=f'odom -> base_footprint from {ODOM_TOPIC} (default, as '
+                         'launch/localization.launch runs the node with the odometry node), '
+                         'or from /tf')
     ap.add_argument('--wall-clock', action='store_true',
                     help='no sim time: the node on the wall clock, the bag played without '
                          '/clock (as on the robot; diagnosis)')
@@ -498,7 +534,11 @@ def main(argv=None):
     bag = args.bag or bag_path()
     try:
         if not args.bag and (args.record or not os.path.exists(bag)):
-            record_bag(bag)
+            if not args.record and os.path.exists(bag_path(1)):
+                print(f'adding {ODOM_TOPIC} to {os.path.basename(bag_path(1))}', flush=True)
+                prepare_bag(bag_path(1), bag, 0.0)      # already cut and shifted
+            else:
+                record_bag(bag)
         bag_start, bag_duration, bag_pairs = check_bag(bag)
     except BenchError as exc:
         print(f'error: {exc}', file=sys.stderr)
@@ -514,7 +554,8 @@ def main(argv=None):
             for k in range(1, args.runs + 1):
                 try:
                     r = one_run(client, bag, bag_start, bag_duration, mode, initial_pose, k,
-                                args.topics, args.wall_clock)
+                                args.topics, args.wall_clock,
+                                ODOM_TOPIC if args.odom == 'topic' else '')
                 except BenchError as exc:
                     print(f'run {k} ({mode}) failed: {exc}', file=sys.stderr, flush=True)
                     status = 1
@@ -526,6 +567,7 @@ def main(argv=None):
     finally:
         master.close()
     clock = 'wall clock, no /clock' if args.wall_clock else f'sim time, /clock at {CLOCK_HZ} Hz'
+    clock += f', odom -> base from {ODOM_TOPIC if args.odom == "topic" else "/tf"}'
     for mode in modes:
         if results.get(mode):
             print_table(mode, results[mode], clock)

@@ -10,6 +10,7 @@
   <arg name="initial_pose" doc="[x m, y m, yaw rad] in map: the scenario's start pose"/>
   <arg name="save_map_path" default="/tmp/bench_scan_matcher_node/map.yaml"/>
   <arg name="use_sim_time" default="true" doc="false: the bag's stamps on the wall clock (no /clock)"/>
+  <arg name="odom_topic" default="/odom" doc="odom -> base_footprint from this Odometry topic; empty: from /tf"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
   <param name="robot_description" textfile="$(find assembly_line_nav)/urdf/rob_work3.urdf"/>
@@ -21,6 +22,7 @@
     <param name="map_file" value="$(arg map_file)"/>
     <param name="world_file" value="$(arg world_file)"/>
     <param name="save_map_path" value="$(arg save_map_path)"/>
+    <param name="odom_topic" value="$(arg odom_topic)"/>
     <rosparam param="initial_pose" subst_value="true">$(arg initial_pose)</rosparam>
     <remap from="scan_front" to="/base_laser_front/scan"/>
     <remap from="scan_rear" to="/base_laser_rear/scan"/>

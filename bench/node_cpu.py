@@ -27,9 +27,10 @@ NAME_ARG = re.compile(r'^__name:=(.+)$')
 INFRA = ('rosmaster', 'rosout', 'roslaunch', 'rosbag')
 
 
-def node_name(argv):
-    """The ROS node a command line starts, or None when it is not one."""
-    ns = ''
+def node_name(argv, environ_ns=''):
+    """The ROS node a command line starts, or None when it is not one (``environ_ns``: the
+    process's ROS_NAMESPACE, which roslaunch sets instead of a ``__ns:=``)."""
+    ns = environ_ns.rstrip('/')
     name = None
     for arg in argv:
         if arg.startswith('__ns:='):
@@ -51,6 +52,15 @@ def read_cmdline(pid):
         return [a.decode(errors='replace') for a in f.read().split(b'\0') if a]
 
 
+def read_namespace(pid):
+    """The process's ROS_NAMESPACE ('' without one)."""
+    with open(f'/proc/{pid}/environ', 'rb') as f:
+        for entry in f.read().split(b'\0'):
+            if entry.startswith(b'ROS_NAMESPACE='):
+                return entry[len(b'ROS_NAMESPACE='):].decode(errors='replace')
+    return ''
+
+
 def read_cpu_s(pid):
     """utime + stime of the process (all its threads) in seconds."""
     with open(f'/proc/{pid}/stat') as f:
@@ -59,25 +69,28 @@ def read_cpu_s(pid):
 
 
 class Sampler:
+    """The command line is read again at every sample: a process seen between its fork and
+    its exec still has roslaunch's (so a pid's node name is the last one it had)."""
+
     def __init__(self):
         self.seen = {}          # pid -> dict(name, cpu_s, first_s, last_s)
-        self.ignored = set()
 
     def sample(self, now):
         for entry in os.listdir('/proc'):
             if not entry.isdigit():
                 continue
             pid = int(entry)
-            if pid in self.ignored:
-                continue
             try:
+                argv = read_cmdline(pid)
+                name = node_name(argv)
+                if name is None:
+                    continue
+                if name not in INFRA:
+                    name = node_name(argv, read_namespace(pid))
                 rec = self.seen.get(pid)
                 if rec is None:
-                    name = node_name(read_cmdline(pid))
-                    if name is None:
-                        self.ignored.add(pid)
-                        continue
                     rec = self.seen[pid] = dict(name=name, cpu_s=0.0, first_s=now, last_s=now)
+                rec['name'] = name
                 rec['cpu_s'] = read_cpu_s(pid)
                 rec['last_s'] = now
             except (FileNotFoundError, ProcessLookupError, PermissionError):
@@ -128,7 +141,8 @@ def main(argv=None):
     report(nodes, wall, (load0, os.getloadavg()[0]))
     if args.json:
         with open(args.json, 'w') as f:
-            json.dump({n: dict(cpu_s=c, life_s=l) for n, (c, l) in nodes.items()}, f, indent=1)
+            json.dump({n: dict(cpu_s=cpu, life_s=life) for n, (cpu, life) in nodes.items()},
+                      f, indent=1)
     return proc.returncode
 
 

@@ -5,6 +5,10 @@
 mode: localization               # mapping (SLAM from an empty map) | localization (saved map)
 base_frame: base_footprint
 odom_frame: odom
+# Where odom -> base_frame comes from: "" = /tf; a nav_msgs/Odometry topic (pose of base_frame in
+# odom_frame) instead, and /tf is not read. launch/localization.launch sets /odom when its
+# odometry node owns that transform.
+odom_topic: ""
 map_frame: map
 publish_map_odom_tf: true        # map -> odom (REP 105); needs odom -> base_footprint
 scan_topics: [scan_front, scan_rear]   # remapped by launch/localization.launch

@@ -31,6 +31,9 @@
     <remap from="scan_front" to="/base_laser_front/scan"/>
     <remap from="scan_rear" to="/base_laser_rear/scan"/>
     <remap from="initialpose" to="/initialpose"/>
+    <!-- odom -> base_footprint from the odometry below when it owns that transform (/tf then
+         need not be read: robot_state_publisher's wheels are most of it) -->
+    <param name="odom_topic" value="/odom" if="$(arg publish_odom_tf)"/>
   </node>
 
   <node pkg="assembly_line_nav" type="odometry" name="odometry" output="screen"

@@ -1,7 +1,11 @@
 """StampedHistory: nearest-stamp lookup within a gap, bounded by age and count, restart on a
-time jump back."""
+time jump back; interpolated poses."""
+import math
 import unittest
 
+import numpy as np
+
+from assembly_line_nav.common.se2 import interpolate_pose, wrap_angle
 from assembly_line_nav.localization.stamped_history import StampedHistory
 
 
@@ -57,6 +61,32 @@ class TestBounds(unittest.TestCase):
                 StampedHistory(age, n)
         with self.assertRaises(ValueError):
             StampedHistory(1.0, 10).add(float('nan'), 0)
+
+
+class TestInterpolated(unittest.TestCase):
+    """The scan matcher's odom -> base lookups from an Odometry topic: as tf, interpolated
+    between messages, never extrapolated."""
+
+    def history(self):
+        h = StampedHistory(max_age_s=10.0, max_items=100)
+        h.add(1.0, np.array([0.0, 0.0, 3.0]))
+        h.add(2.0, np.array([1.0, -2.0, -3.0]))     # yaw across +-pi: 0.283 rad the short way
+        return h
+
+    def test_between_two_messages(self):
+        p = self.history().interpolated(1.25, interpolate_pose)
+        np.testing.assert_allclose(p[:2], [0.25, -0.5])
+        short = 2 * math.pi - 6.0
+        self.assertAlmostEqual(p[2], wrap_angle(3.0 + 0.25 * short), places=12)
+
+    def test_at_a_message_and_outside(self):
+        h = self.history()
+        np.testing.assert_allclose(h.interpolated(2.0, interpolate_pose), [1.0, -2.0, -3.0])
+        self.assertIsNone(h.interpolated(0.999, interpolate_pose))
+        self.assertIsNone(h.interpolated(2.001, interpolate_pose))      # no extrapolation
+        np.testing.assert_allclose(h.newest(), [1.0, -2.0, -3.0])
+        self.assertIsNone(StampedHistory(1.0, 5).newest())
+        self.assertIsNone(StampedHistory(1.0, 5).interpolated(1.0, interpolate_pose))
 
 
 if __name__ == '__main__':

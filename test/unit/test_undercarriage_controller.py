@@ -168,7 +168,7 @@ class TestStartFromRest(unittest.TestCase):
         surface = np.tile([0.0, 0.1], (4, 1))      # the line moving sideways under the robot
         ctrl = make_controller()
         _, settle, t = run(ctrl, 2.0, twist=(0.0, 0.0, 0.0), surface=surface)
-        for i in range(5):                     # the start: the wheels must turn from -90 deg
+        for _ in range(5):                     # the start: the wheels must turn from -90 deg
             ctrl.set_command(t, 0.3, 0.0, 0.0)
             ctrl.set_surface_velocity(t, surface, np.ones(4, dtype=bool))
             out = ctrl.update(t, settle.angles)

@@ -13,6 +13,14 @@ def wrap_angle(angle):
     return float(wrapped) if wrapped.ndim == 0 else wrapped
 
 
+def interpolate_pose(p0, p1, a):
+    """The pose ``a`` of the way from ``p0`` to ``p1`` (x, y, yaw), an array (3,): position
+    linear, yaw along the shorter way round (tf interpolates a planar rotation so)."""
+    dyaw = wrap_angle(p1[2] - p0[2])
+    return np.array([p0[0] + a * (p1[0] - p0[0]), p0[1] + a * (p1[1] - p0[1]),
+                     wrap_angle(p0[2] + a * dyaw)])
+
+
 def yaw_from_quaternion(x, y, z, w):
     """Yaw (rad) of a quaternion: the rotation about z of its heading (roll/pitch ignored)."""
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

@@ -49,6 +49,7 @@ class ScanMatcherConfig:
     initial_pose: np.ndarray
     base_frame: str
     odom_frame: str
+    odom_topic: str                # '' : odom -> base_frame from /tf; else nav_msgs/Odometry
     map_frame: str
     publish_tf: bool
     scan_topics: tuple
@@ -165,6 +166,7 @@ def read_config(params):
         initial_pose=read_pose(params, 'initial_pose'),
         base_frame=params.get('base_frame', 'base_footprint', str),
         odom_frame=params.get('odom_frame', 'odom', str),
+        odom_topic=params.get('odom_topic', '', str, allow_empty=True),
         map_frame=params.get('map_frame', 'map', str),
         publish_tf=params.get('publish_map_odom_tf', True, bool),
         scan_topics=read_scan_topics(params),

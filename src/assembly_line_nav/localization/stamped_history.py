@@ -70,3 +70,20 @@ class StampedHistory:
         if not abs(self._stamps[best] - stamp) <= max_gap_s:
             return None
         return self._items[best]
+
+    def interpolated(self, stamp, interpolate):
+        """``interpolate(item0, item1, a)`` between the two items whose stamps enclose
+        ``stamp`` (``a`` in [0, 1] from the older), the item itself at an equal stamp, None
+        before the oldest or after the newest (as a tf lookup that would extrapolate)."""
+        stamps = self._stamps
+        if not stamps or not stamps[0] <= stamp <= stamps[-1]:
+            return None
+        i = bisect.bisect_left(stamps, stamp)
+        if stamps[i] == stamp:
+            return self._items[i]
+        t0, t1 = stamps[i - 1], stamps[i]
+        return interpolate(self._items[i - 1], self._items[i], (stamp - t0) / (t1 - t0))
+
+    def newest(self):
+        """The newest item, or None."""
+        return self._items[-1] if self._items else None

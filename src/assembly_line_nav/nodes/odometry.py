@@ -172,6 +172,14 @@ class OdometryNode:
             self.counters['surface'] += 1
 
     def on_joints(self, msg):
+        try:
+            self.take_joints(msg)
+        except rospy.ROSException:
+            if not rospy.is_shutdown():
+                raise
+            # a joint state in flight while rospy shuts down: its publishers are closed
+
+    def take_joints(self, msg):
         joints = self.joints.read(msg)
         if joints is None:
             with self.lock:

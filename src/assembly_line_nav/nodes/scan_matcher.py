@@ -21,6 +21,13 @@ written. Points over the moving line and points in known free space never reach 
   streaming), starts from it moved on by the odometry since the start (odom -> base_frame at
   both stamps, when tf has them), so that a robot carried meanwhile is looked for where it is.
   ``~base_frame`` (base_footprint), ``~odom_frame`` (odom), ``~map_frame`` (map).
+  ``~odom_topic`` (str, ""): where odom -> base_frame comes from. Empty: /tf (whoever
+  broadcasts it). A topic (nav_msgs/Odometry, pose of base_frame in odom_frame, as the
+  odometry node's ``/odom``): read from it instead, and /tf is not subscribed (only
+  /tf_static, for the scanner mounts): a /tf carrying robot_state_publisher's wheels costs the
+  node a receive per message it never reads. The poses are interpolated between messages as tf
+  would (never extrapolated; ``~odom_history_s``, 10 s, are kept). Messages in other frames are
+  counted and dropped.
   ``~publish_map_odom_tf`` (bool, true): broadcast map -> odom (needs odom -> base_frame).
   ``~scan_topics`` (list, [scan_front, scan_rear]): LaserScan topics, one per scanner.
   ``~scan_wait_s`` (s, 0.06): match without a silent scanner after this wait.
@@ -57,8 +64,9 @@ written. Points over the moving line and points in known free space never reach 
   All read by localization.scan_matcher_config.read_config: an unknown name at any depth, a
   wrong type, NaN or an out-of-range value stops the node at start-up with one line naming the
   parameter (exit status 2).
-Threads and locks: the scan callbacks (one thread per scanner), ``initialpose``, the tf
-callback (odom -> base_frame arrived: the pending map -> odom are flushed) and the timer's
+Threads and locks: the scan callbacks (one thread per scanner), ``initialpose``, the tf (or
+``~odom_topic``) callback (odom -> base_frame arrived: the pending map -> odom are flushed,
+and the topic's pose is kept) and the timer's
 diagnostics (one thread, every 0.1 s of wall time, not a rospy.Timer: under sim time that wakes
 on every /clock) share the matcher state under ``self.lock`` (the core, the pending
 scans, the counters and timings, the last result, the pending map -> odom transforms). The map
@@ -80,7 +88,9 @@ tf listener (ros.selective_tf) deserializes only /tf messages that carry odom ->
 
 :ROS Subscribers:
   ``~scan_topics`` (sensor_msgs/LaserScan), ``initialpose``
-  (geometry_msgs/PoseWithCovarianceStamped, in map).
+  (geometry_msgs/PoseWithCovarianceStamped, in map), ``~odom_topic`` (nav_msgs/Odometry,
+  when set; read as raw bytes: ros.odometry_pose), ``/tf`` (without ``~odom_topic``),
+  ``/tf_static``.
 :ROS Publishers:
   ``~pose`` (geometry_msgs/PoseWithCovarianceStamped, map; covariance in m^2 / rad^2, x, y,
   yaw rows; z, roll, pitch given 1e-6 for a planar robot; a poor match, fewer than
@@ -117,6 +127,7 @@ from std_srvs.srv import Trigger, TriggerResponse
 from assembly_line_nav.common.robot_geometry import GeometryError
 from assembly_line_nav.common.se2 import (
     PLANAR_INDICES,
+    interpolate_pose,
     planar_covariance_6x6,
     quaternion_from_yaw,
 )
@@ -130,6 +141,7 @@ from assembly_line_nav.localization.scan_matching import (
     se2_compose,
     se2_inverse,
 )
+from assembly_line_nav.localization.stamped_history import StampedHistory
 from assembly_line_nav.localization.startup_files import load_saved_map, load_world
 from assembly_line_nav.localization.velocity_filter import VelocityFilter
 from assembly_line_nav.msg import LineEdges
@@ -141,6 +153,7 @@ from assembly_line_nav.ros.conversions import (
     yaw_of,
 )
 from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.odometry_pose import OdometryBytesError, planar_odometry
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import load_geometry
 from assembly_line_nav.ros.selective_tf import SelectiveTransformListener
@@ -161,6 +174,9 @@ MAP_CPU_PARTS = ('map_update', 'map_timer')
 #: s, the map worker rebuilds the matcher's view of the map at least this often while updates
 #: keep it busy.
 MAX_STALE_S = 1.0
+#: s and messages of ``~odom_topic`` kept (as the tf buffer's 10 s; 100 Hz odometry at most).
+ODOM_HISTORY_S = 10.0
+ODOM_HISTORY_ITEMS = 1000
 
 
 def transform_to_matrix(tf):
@@ -244,7 +260,8 @@ class ScanMatcherNode:
                              poor=0, searches=0, recoveries=0, tracked=0, retracked=0,
                              too_early=0, degenerate=0,
                              map_updates_dropped=0, self_filtered=0, rejected_line=0,
-                             rejected_free=0, map_odom_failures=0, line_updates=0)
+                             rejected_free=0, map_odom_failures=0, line_updates=0,
+                             odom_messages=0, odom_refused=0)
         self.match_times = []
         self.cpu = dict.fromkeys(CPU_PARTS, 0.0)          # s thread CPU, under lock
         self.map_cpu = dict.fromkeys(MAP_CPU_PARTS, 0.0)  # s thread CPU, under map_lock
@@ -252,6 +269,8 @@ class ScanMatcherNode:
         self.last_tf_stamp = None
         self.last_map_odom = None
         self.odom_memo = None                  # ((secs, nsecs), odom -> base): odom_base
+        # ~odom_topic's poses (x, y, yaw) by stamp (s), under lock
+        self.odom_history = StampedHistory(ODOM_HISTORY_S, ODOM_HISTORY_ITEMS)
         self.pending_tf = []
         self.map_jobs = queue.Queue(maxsize=4)
         self.first_map_done = False            # under lock
@@ -263,10 +282,16 @@ class ScanMatcherNode:
     def init_ros(self, topics):
         self.tf_buffer = tf2_ros.Buffer(rospy.Duration(10.0))
         # only odom -> base_frame from /tf (and the mounts from /tf_static): see selective_tf
-        # (its own map -> odom never comes back to it: ignore_own_publications)
-        self.tf_listener = SelectiveTransformListener(self.tf_buffer, [self.cfg.base_frame],
-                                                      on_transform=self.on_odom_transform,
-                                                      ignore_own_publications=True)
+        # (its own map -> odom never comes back to it: ignore_own_publications); with
+        # ~odom_topic, /tf_static alone
+        odom_topic = self.cfg.odom_topic
+        self.tf_listener = SelectiveTransformListener(
+            self.tf_buffer, [] if odom_topic else [self.cfg.base_frame],
+            on_transform=self.on_odom_transform, ignore_own_publications=True,
+            dynamic=not odom_topic)
+        if odom_topic:
+            rospy.Subscriber(odom_topic, rospy.AnyMsg, self.on_odom_message, queue_size=100,
+                             tcp_nodelay=True)
         self.tf_broadcaster = tf2_ros.TransformBroadcaster()
         self.map_odom_msg = TransformStamped()                # refilled by publish_map_odom()
         self.map_odom_msg.header.frame_id = self.cfg.map_frame
@@ -497,14 +522,21 @@ class ScanMatcherNode:
             self.flush_map_odom()
 
     def odom_base(self, stamp):
-        """odom -> base_frame at ``stamp`` as (x, y, yaw), or None if tf does not have it yet
-        (never blocks: the odometry may lag behind the scans). The last one found is kept: the
-        prior of a match and its map -> odom ask for the same stamp (the caller must not
-        modify the array)."""
+        """odom -> base_frame at ``stamp`` as (x, y, yaw), or None if tf (or ``~odom_topic``)
+        does not have it yet (never blocks: the odometry may lag behind the scans); the newest
+        for ``rospy.Time(0)``. The last one found is kept: the prior of a match and its
+        map -> odom ask for the same stamp (the caller must not modify the array)."""
         key = (stamp.secs, stamp.nsecs)
         memo = self.odom_memo
         if memo is not None and memo[0] == key:
             return memo[1]
+        if self.cfg.odom_topic:
+            history = self.odom_history
+            ob = (history.newest() if key == (0, 0)
+                  else history.interpolated(stamp.to_sec(), interpolate_pose))
+            if ob is not None and key != (0, 0):
+                self.odom_memo = (key, ob)
+            return ob
         try:
             # the core lookup (raises as lookup_transform does; that one first asks
             # can_transform, which a lookup that never waits need not)
@@ -530,6 +562,28 @@ class ScanMatcherNode:
             return None
         ob = self.odom_base_near(stamp)
         return None if ob is None else se2_compose(self.last_map_odom, ob)
+
+    def on_odom_message(self, msg):
+        """A serialized nav_msgs/Odometry of ``~odom_topic`` (its thread): its pose kept, then
+        the pending map -> odom flushed as for a transform. One in other frames, truncated or
+        not finite is counted and dropped."""
+        try:
+            t, frame, child, x, y, yaw = planar_odometry(msg._buff)
+        except OdometryBytesError as exc:
+            self.refuse_odom(f'{self.cfg.odom_topic}: {exc}')
+            return
+        if frame.lstrip('/') != self.cfg.odom_frame or child.lstrip('/') != self.cfg.base_frame:
+            self.refuse_odom(f'{self.cfg.odom_topic} is {frame!r} -> {child!r}, expected '
+                             f'{self.cfg.odom_frame!r} -> {self.cfg.base_frame!r}')
+            return
+        with self.lock:
+            self.odom_history.add(t, np.array([x, y, yaw]))
+            self.counters['odom_messages'] += 1
+        self.on_odom_transform()
+
+    def refuse_odom(self, why):
+        self.count('odom_refused')
+        rospy.logwarn_throttle(5.0, f'scan_matcher: {why}: dropped')
 
     def on_odom_transform(self):
         """odom -> base_frame arrived (tf thread): publish the map -> odom waiting for it.

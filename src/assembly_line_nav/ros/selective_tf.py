@@ -61,11 +61,14 @@ class SelectiveTransformListener:
     :param ignore_own_publications: never connect to this node's own /tf publisher (for a node
         that wants none of the transforms it broadcasts; it applies to every /tf subscriber of
         the process, which share one rospy connection per publisher).
+    :param dynamic: subscribe /tf (False: /tf_static alone, for a node whose moving transform
+        comes from elsewhere, e.g. an odometry topic).
     """
 
     AUTHORITY = 'selective_tf'
 
-    def __init__(self, buffer, child_frames, on_transform=None, ignore_own_publications=False):
+    def __init__(self, buffer, child_frames, on_transform=None, ignore_own_publications=False,
+                 dynamic=True):
         self.buffer = buffer
         self.child_frames = frozenset(f.lstrip('/') for f in child_frames)
         self._needles = tuple(frame_needle(f) for f in sorted(self.child_frames))
@@ -73,10 +76,11 @@ class SelectiveTransformListener:
         self.taken = 0          # /tf messages deserialized
         self.skipped = 0        # /tf messages without a wanted frame (never deserialized)
         self._last_now = None
-        sub = rospy.Subscriber('/tf', rospy.AnyMsg, self._on_tf, queue_size=100,
-                               tcp_nodelay=True)
-        if ignore_own_publications:
-            skip_own_publisher(sub)
+        if dynamic:
+            sub = rospy.Subscriber('/tf', rospy.AnyMsg, self._on_tf, queue_size=100,
+                                   tcp_nodelay=True)
+            if ignore_own_publications:
+                skip_own_publisher(sub)
         rospy.Subscriber('/tf_static', TFMessage, self._on_static, queue_size=100)
 
     def _check_time_jump(self):
