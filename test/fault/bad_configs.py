@@ -87,7 +87,7 @@ def _nodes(root):
                              ('mode', 'mapp'), ('matcher/bogus', 1),
                              ('footprint_margin_m', NAN), ('world_file', NOT_YAML),
                              ('bogus', 1), ('line_edges_topic', 5),
-                             ('line_edges_sigmas', -1.0)]),
+                             ('line_edges_sigmas', -1.0), ('odom_topic', 5)]),
         'line_sim': ('scripts/line_sim', 'config/line_sim.yaml', {}, [
             ('world', NOT_YAML), ('real_time_factor', NAN), ('motors/bogus', 1),
             ('seed', 1.5), ('world', MISSING_FILE), ('lockstep', 'true'), ('scan/rate', 'fast'),

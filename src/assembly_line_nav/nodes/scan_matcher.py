@@ -26,8 +26,8 @@ written. Points over the moving line and points in known free space never reach 
   odometry node's ``/odom``): read from it instead, and /tf is not subscribed (only
   /tf_static, for the scanner mounts): a /tf carrying robot_state_publisher's wheels costs the
   node a receive per message it never reads. The poses are interpolated between messages as tf
-  would (never extrapolated; ``~odom_history_s``, 10 s, are kept). Messages in other frames are
-  counted and dropped.
+  would (never extrapolated; the last 10 s are kept). Messages in other frames are counted and
+  dropped.
   ``~publish_map_odom_tf`` (bool, true): broadcast map -> odom (needs odom -> base_frame).
   ``~scan_topics`` (list, [scan_front, scan_rear]): LaserScan topics, one per scanner.
   ``~scan_wait_s`` (s, 0.06): match without a silent scanner after this wait.
@@ -420,10 +420,10 @@ class ScanMatcherNode:
             rospy.logerr('initialpose is not finite: ignored')
             return
         stamp = msg.header.stamp.to_sec() or rospy.get_time()
-        ob = self.odom_base_near(stamp)
         # a pose set before the first scan: the first match starts from it (not initial_pose);
         # map -> odom follows it, so that the odometry's prior agrees until the next match
         with self.lock:
+            ob = self.odom_base_near(stamp)         # (the odometry's history is under lock)
             self.core.set_pose(pose, stamp, initialpose=True)
             self.last_map_odom = None if ob is None else se2_compose(pose, se2_inverse(ob))
         rospy.loginfo('scan_matcher: pose set to (%.3f, %.3f, %.3f)', *pose)
