@@ -26,8 +26,6 @@ control_period: 0.02               # s, one lockstep cycle (joint_states out, wh
 timestep: 0.002                    # s, physics step (the control period is a multiple of it)
 settle_time: 0.2                   # s, wheels held while the robot settles; first stamp
 real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible
-max_catch_up_s: 0.05               # s wall a late loop catches up; a longer stall slips (sim time
-                                   # never rushes to make up for it)
 lockstep: true                     # wait for the WheelCommands stamped like each joint_states
 command_timeout: 0.5               # s wall, longest wait for them (misses go to /diagnostics)
 max_waiting_misses: 10             # misses in a row after which waiting stops until resync

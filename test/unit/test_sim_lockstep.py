@@ -124,23 +124,7 @@ class RealTimePacerTest(unittest.TestCase):
         pacer = RealTimePacer(0.5)
         pacer.start(100.0, 2.0)
         self.assertAlmostEqual(pacer.delay(100.01, 2.02), 0.03)    # 20 ms sim = 40 ms wall
-        self.assertAlmostEqual(pacer.delay(100.43, 2.2), -0.03)     # behind: no sleep
-        self.assertEqual(pacer.slips, 0)
-
-    def test_a_long_stall_slips_instead_of_rushing_sim_time(self):
-        """0.5 s wall lost at factor 1: the loop catches up max_lag_s, the rest slips, and the
-        steps after it are paced again (not run flat out for 0.45 s of sim time)."""
-        pacer = RealTimePacer(1.0, max_lag_s=0.05)
-        pacer.start(0.0, 0.0)
-        self.assertAlmostEqual(pacer.delay(0.52, 0.02), -0.05)      # the stall: 0.5 s late
-        self.assertEqual(pacer.slips, 1)
-        self.assertAlmostEqual(pacer.slipped_s, 0.45)
-        self.assertAlmostEqual(pacer.delay(0.53, 0.04), -0.04)      # catching up 50 ms only
-        self.assertAlmostEqual(pacer.delay(0.53, 0.10), 0.02)       # then paced again
-        self.assertEqual(pacer.slips, 1)
-        unbounded = RealTimePacer(1.0, max_lag_s=float('inf'))      # the former behaviour
-        unbounded.start(0.0, 0.0)
-        self.assertAlmostEqual(unbounded.delay(0.52, 0.02), -0.5)
+        self.assertAlmostEqual(pacer.delay(100.5, 2.2), -0.1)       # behind: no sleep
 
     def test_as_fast_as_possible_and_the_achieved_factor(self):
         pacer = RealTimePacer(0.0, window_s=2.0)

@@ -19,9 +19,6 @@ command arrives the wheels are held at zero. Deterministic for a given ``~seed``
     ``~seed`` (int, default 0). ``~control_period`` (s, 0.02). ``~timestep`` (s, 0.002).
     ``~settle_time`` (s, 0.2): wheels held while the robot settles; the first stamp is this.
     ``~real_time_factor`` (float, 1.0; 0 = as fast as possible).
-    ``~max_catch_up_s`` (s wall, 0.05): a loop behind its real-time schedule catches up at most
-    this much; the rest slips (simulated time never rushes after a stall; counted on
-    /diagnostics as real-time slips).
     ``~lockstep`` (bool, true): wait for the WheelCommands matching each joint_states stamp.
     ``~command_timeout`` (s wall, 0.5): longest wait for it; a miss is counted on /diagnostics.
     ``~max_waiting_misses`` (int, 10): after this many misses in a row, stop waiting until the
@@ -144,8 +141,7 @@ class LineSimNode:
         self._sync_subs = [rospy.Subscriber(t, rospy.AnyMsg, lambda _m, t=t: counter.on_message(t),
                                             queue_size=10) for t in settings.wait_for_messages]
         self.sync = MessageSync(counter, settings.message_timeout, settings.max_waiting_misses)
-        self.pacer = RealTimePacer(settings.real_time_factor,
-                                   max_lag_s=settings.max_catch_up_s)
+        self.pacer = RealTimePacer(settings.real_time_factor)
         self.bad_commands = 0
         period = sim.control_period
         self.scan_every = max(1, round(1.0 / (settings.sim.scan.rate * period)))
@@ -220,7 +216,6 @@ class LineSimNode:
         stat.summary(level, msg)
         stat.add('sim time (s)', f'{self.sim.time:.3f}')
         stat.add('real-time factor (achieved)', f'{self.pacer.achieved:.2f}')
-        stat.add('real-time slips', f'{self.pacer.slips} ({self.pacer.slipped_s:.2f} s wall)')
         stat.add('real-time factor (requested, 0 = max)', f'{self.s.real_time_factor:g}')
         stat.add('missed lockstep commands', str(self.policy.misses))
         stat.add('refused wheel commands', str(self.bad_commands))

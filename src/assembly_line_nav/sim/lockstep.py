@@ -182,23 +182,12 @@ class MessageSync:
 
 class RealTimePacer:
     """Wall-time pacing of the loop at ``real_time_factor`` (0: as fast as possible) and the
-    achieved factor, measured over windows of ``window_s`` s wall.
+    achieved factor, measured over windows of ``window_s`` s wall."""
 
-    A loop that fell behind its schedule (starved of CPU) catches up by at most ``max_lag_s``
-    s wall; beyond that the schedule slips (as Gazebo's real-time factor: simulated time never
-    runs faster than the factor to make up for lost wall time). Catching up a long stall would
-    run simulated time at many times the factor for a while, and every node on sim time would
-    see its inputs come late in sim time (a stale-data stop) for what was only a pause.
-    ``slips`` counts the slips and ``slipped_s`` sums the wall time given up.
-    """
-
-    def __init__(self, real_time_factor, window_s=2.0, max_lag_s=0.05):
+    def __init__(self, real_time_factor, window_s=2.0):
         self.real_time_factor = float(real_time_factor)
         self.window_s = float(window_s)
-        self.max_lag_s = float(max_lag_s)
         self.achieved = 0.0
-        self.slips = 0
-        self.slipped_s = 0.0
         self._start = None
         self._window = None
 
@@ -215,14 +204,7 @@ class RealTimePacer:
         if self.real_time_factor <= 0:
             return 0.0
         wall0, sim0 = self._start
-        delay = wall0 + (sim_time - sim0) / self.real_time_factor - wall
-        if delay < -self.max_lag_s:
-            slip = -self.max_lag_s - delay
-            self._start = (wall0 + slip, sim0)
-            self.slips += 1
-            self.slipped_s += slip
-            delay = -self.max_lag_s
-        return delay
+        return wall0 + (sim_time - sim0) / self.real_time_factor - wall
 
 
 class StartupWait:

@@ -69,7 +69,6 @@ class NodeSettings:
     seed: int = 0
     sim: SimConfig = field(default_factory=SimConfig)
     real_time_factor: float = 1.0               # 0 = as fast as possible
-    max_catch_up_s: float = 0.05                # s wall a late loop catches up; beyond: slips
     lockstep: bool = True
     command_timeout: float = 0.5                # s wall, wait for the matching WheelCommands
     startup_timeout: float = 30.0               # s wall, wait for the controller and subscribers
@@ -160,8 +159,7 @@ def settings_from_params(params, package_dir=''):
 
 #: The scalar parameters: name -> (kind, bounds), defaults from NodeSettings.
 _SCALARS = {
-    'real_time_factor': (float, NON_NEGATIVE), 'max_catch_up_s': (float, NON_NEGATIVE),
-    'lockstep': (bool, {}),
+    'real_time_factor': (float, NON_NEGATIVE), 'lockstep': (bool, {}),
     'command_timeout': (float, POSITIVE), 'startup_timeout': (float, NON_NEGATIVE),
     'wait_for_controller': (bool, {}), 'message_timeout': (float, POSITIVE),
     'command_hold_time': (float, NON_NEGATIVE), 'max_waiting_misses': (int, {'low': 1}),
