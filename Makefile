@@ -170,10 +170,12 @@ localization: setup $(HALL_MAP)
 onboard: setup $(HALL_MAP)
 	@$(WSRUN) $(PY) experiments/run_experiment.py --scenario onboard
 
-# The in-process benchmarks on one core; the scan matcher node's (roscore, rosbag play and the
-# node, on a recorded run: bench/bench_scan_matcher_node.py) unpinned, as the robot runs it.
+# The in-process benchmarks (bench/bench_*.py) on one core; the scan matcher node's (roscore,
+# rosbag play and the node, on a recorded run: bench/bench_scan_matcher_node.py) unpinned, as the
+# robot runs it. bench/node_cpu.py (CPU per node over a run) and bench/replay_scan_matcher_node.py
+# are tools, run by hand with their arguments.
 bench: setup $(HALL_MAP)
-	@$(WSRUN) for b in bench/*.py; do [ $$b = bench/bench_scan_matcher_node.py ] && continue; echo "== $$b"; taskset -c 0 $(PY) $$b; done
+	@$(WSRUN) for b in bench/bench_*.py; do [ $$b = bench/bench_scan_matcher_node.py ] && continue; echo "== $$b"; taskset -c 0 $(PY) $$b; done
 	echo "== bench/bench_scan_matcher_node.py"; $(PY) bench/bench_scan_matcher_node.py --mode both
 
 # Optic-flow calibration (issue 11 item 5) beside the running stack (bringup.launch: px4flow_nodes
