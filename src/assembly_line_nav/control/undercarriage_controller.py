@@ -284,10 +284,10 @@ class UndercarriageController:
             self._holding = False
 
         twist = self._limit_twist(target, dt)
-        aligning = self._start_phase(twist, surface, measured)
         # Eq. 1 at the contact points, the nominal part slowed while wheels are misaligned.
         nominal = contact_velocities(self.axes, twist)
         intended = nominal - surface                      # Algorithm 1, before the slow-down
+        aligning = self._start_phase(twist, intended, measured)
         desired = (0.0 if aligning else nominal * self._gain) - surface
         desired = self._scale_to_limits(desired)
         wheel = self._slew_wheels(desired, dt)
@@ -384,12 +384,12 @@ class UndercarriageController:
         self._twist = self._twist + delta
         return self._twist.copy()
 
-    def _start_phase(self, twist, surface, measured):
+    def _start_phase(self, twist, intended, measured):
         """True while a start from rest steers first (``twist``: this cycle's limited twist,
-        ``surface`` (N, 2) m/s, ``measured`` steering angles). The base is at rest once its
-        twist is zero; a nonzero one from rest starts only when every wheel that is to move
-        (faster than the start speed, or the deadband if it moves) is within
-        ``start_align_error`` of the angle that twist asks of it."""
+        ``intended`` (N, 2) m/s the wheel velocities it asks for, ``measured`` steering
+        angles). The base is at rest once its twist is zero; a nonzero one from rest starts
+        only when every wheel that is to move (faster than the start speed, or the deadband if
+        it moves) is within ``start_align_error`` of the angle that twist asks of it."""
         cfg = self.config
         if not twist.any():
             self._start = 'rest'
@@ -397,7 +397,6 @@ class UndercarriageController:
             self._start = 'aligning' if cfg.start_align_error > 0 else 'moving'
         if self._start != 'aligning':
             return False
-        intended = contact_velocities(self.axes, twist) - surface
         angle, _ = choose_steering(intended, measured, self._prev_target,
                                    cfg.flip_weight_measured, cfg.flip_weight_previous)
         speed = np.hypot(intended[:, 0], intended[:, 1])
