@@ -530,13 +530,19 @@ class ScanMatcherNode:
         memo = self.odom_memo
         if memo is not None and memo[0] == key:
             return memo[1]
-        if self.cfg.odom_topic:
-            history = self.odom_history
-            ob = (history.newest() if key == (0, 0)
-                  else history.interpolated(stamp.to_sec(), interpolate_pose))
-            if ob is not None and key != (0, 0):
-                self.odom_memo = (key, ob)
-            return ob
+        newest = key == (0, 0)            # rospy.Time(0): never kept
+        ob = (self.odom_base_from_topic(stamp, newest) if self.cfg.odom_topic
+              else self.odom_base_from_tf(stamp))
+        if ob is not None and not newest:
+            self.odom_memo = (key, ob)
+        return ob
+
+    def odom_base_from_topic(self, stamp, newest):
+        history = self.odom_history
+        return history.newest() if newest else history.interpolated(stamp.to_sec(),
+                                                                     interpolate_pose)
+
+    def odom_base_from_tf(self, stamp):
         try:
             # the core lookup (raises as lookup_transform does; that one first asks
             # can_transform, which a lookup that never waits need not)
@@ -545,10 +551,7 @@ class ScanMatcherNode:
         except TF_ERRORS:
             return None
         t = tf.transform
-        ob = np.array([t.translation.x, t.translation.y, yaw_of(t.rotation)])
-        if key != (0, 0):                 # not the newest transform (rospy.Time(0))
-            self.odom_memo = (key, ob)
-        return ob
+        return np.array([t.translation.x, t.translation.y, yaw_of(t.rotation)])
 
     def odom_base_near(self, stamp):
         """odom -> base_frame at ``stamp`` (s), else the newest (the odometry lags the scans),

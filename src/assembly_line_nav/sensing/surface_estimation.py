@@ -52,7 +52,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from assembly_line_nav.common.se2 import rotation_2d, wrap_angle
+from assembly_line_nav.common.se2 import interpolate_pose, rotation_2d, wrap_angle
 from assembly_line_nav.sensing.line_motion_model import (
     START,
     LineMotionConfig,
@@ -520,9 +520,7 @@ class SurfaceVelocityEstimator:
         t0, t1 = self._odom_t[i - 1], self._odom_t[i]
         a = (t - t0) / (t1 - t0)
         s0, s1 = self._odom[i - 1], self._odom[i]
-        x = s0[0] + a * (s1[0] - s0[0])
-        y = s0[1] + a * (s1[1] - s0[1])
-        yaw = wrap_angle(s0[2] + a * wrap_angle(s1[2] - s0[2]))
+        x, y, yaw = interpolate_pose(s0, s1, a).tolist()
         vx, vy, wz = (s0[k] + a * (s1[k] - s0[k]) for k in (3, 4, 5))
         cov = s1[6] if s1[6] is not None else s0[6]
         return (x, y, yaw, vx, vy, wz, cov)
