@@ -8,7 +8,7 @@ import numpy as np
 import yaml
 
 from assembly_line_nav.common.package_paths import SOURCE_DIR
-from assembly_line_nav.control.follower_params import DEFAULT_POSE_TOPIC, IGNORED, read_config
+from assembly_line_nav.control.follower_params import DEFAULT_POSE_TOPIC, read_config
 from assembly_line_nav.control.path_following import (
     DrivenPath,
     FollowerConfig,
@@ -176,7 +176,7 @@ class TestDrivenPath(unittest.TestCase):
 
 class TestFollowerParams(unittest.TestCase):
     def read(self, values):
-        return read_config(ParamReader(values, ignore=IGNORED))
+        return read_config(ParamReader(values))
 
     def assert_refused(self, values, *fragments):
         return refusals.assert_refused(self, lambda: self.read(values), *fragments)

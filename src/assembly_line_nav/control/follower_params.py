@@ -10,7 +10,12 @@ from dataclasses import dataclass
 
 from assembly_line_nav.control.car_goal import NEAREST, CarGoal
 from assembly_line_nav.control.path_following import FollowerConfig, Path, PathError
-from assembly_line_nav.ros.params import ConfigError, coerce
+from assembly_line_nav.ros.params import (
+    DEFAULT_DIAGNOSTIC_PERIOD_S,
+    ConfigError,
+    coerce,
+    read_diagnostic_period,
+)
 
 _POSITIVE = {'low': 0.0, 'low_inclusive': False}
 _NON_NEGATIVE = {'low': 0.0}
@@ -34,10 +39,6 @@ POSE_TYPES = ('odometry', 'pose_with_covariance')
 #: The on-board localization's output (launch/localization.launch); simulation launch files
 #: set ``~pose_topic`` to the ground truth.
 DEFAULT_POSE_TOPIC = '/localization/odom'
-
-#: Parameters read by diagnostic_updater itself, not by the node.
-IGNORED = ('diagnostic_period',)
-
 
 @dataclass(frozen=True)
 class FollowerNodeConfig:
@@ -63,6 +64,7 @@ class FollowerNodeConfig:
                                   # forward is the one this long after the pose
     car_accel_window_s: float = 0.2      # s, the car's acceleration from its velocities of this
     car_max_accel: float = 1.0    # m/s^2, its bound
+    diagnostic_period_s: float = DEFAULT_DIAGNOSTIC_PERIOD_S   # s, /diagnostics
 
 
 def read_waypoints(value):
@@ -110,7 +112,7 @@ def _read_follower(params):
 
 def read_config(params):
     """:class:`FollowerNodeConfig` from a :class:`ParamReader` of the node's ``~`` namespace
-    (built with ``ignore=IGNORED``); then checks that nothing else was set (typos)."""
+    ; then checks that nothing else was set (typos)."""
     waypoints = params.get('waypoints', None, list)
     path_topic = params.get('path_topic', '', str, allow_empty=True)
     car_goal = params.get('car_goal', None, dict)
@@ -139,6 +141,7 @@ def read_config(params):
                                         **_NON_NEGATIVE),
         car_lead_s=params.get('car_lead_s', 0.04, float, unit='s', **_NON_NEGATIVE),
         car_accel_window_s=params.get('car_accel_window_s', 0.2, float, unit='s', **_POSITIVE),
-        car_max_accel=params.get('car_max_accel', 1.0, float, unit='m/s^2', **_NON_NEGATIVE))
+        car_max_accel=params.get('car_max_accel', 1.0, float, unit='m/s^2', **_NON_NEGATIVE),
+        diagnostic_period_s=read_diagnostic_period(params))
     params.check_unknown()
     return config

@@ -23,6 +23,7 @@ map's (``~world_file``) with ``~prior_sigma_m``. Consumers (surface_velocity_est
     ``~base_frame`` (str, default ``base_footprint``).
     ``~publish_rate_hz`` (float, default 10): processing and ``line_edges`` rate, Hz.
     ``~marker_period_s`` (float, default 0.5): rviz markers every so often, s.
+    ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
     The core's parameters (EdgeEstimatorConfig, config/line_edge_estimator.yaml): ``~prior_sigma_m``
     (0.05 m), ``~prior_slope_sigma`` (0.005 m/m), ``~process_sigma_m`` (1e-4 m/sqrt(s)),
     ``~gate_sigma`` (4), ``~min_line_speed_mps`` (0.05), ``~detect_threshold`` (16 nats),
@@ -47,7 +48,6 @@ map's (``~world_file``) with ``~prior_sigma_m``. Consumers (surface_velocity_est
 import math
 import threading
 
-import diagnostic_updater
 import numpy as np
 import rospy
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -59,8 +59,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 from assembly_line_nav.common.se2 import planar_covariance_3x3
 from assembly_line_nav.msg import LineEdges
 from assembly_line_nav.ros.conversions import yaw_of
-from assembly_line_nav.ros.node import node_main, wait_for_clock
-from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.node import diagnostic_updater_for, node_main, wait_for_clock
+from assembly_line_nav.ros.params import (
+    REQUIRED,
+    ConfigError,
+    ParamReader,
+    exit_on_config_error,
+    read_diagnostic_period,
+)
 from assembly_line_nav.ros.robot_description import lookup_frames
 from assembly_line_nav.sensing.estimator_params import load_world, read_geometry, read_sensors
 from assembly_line_nav.sensing.line_edge_estimation import (
@@ -112,7 +118,8 @@ def read_config(params, robot_description, lookup=None):
                rate_hz=params.get('publish_rate_hz', 10.0, float, unit='Hz', low=0.0,
                                   low_inclusive=False, high=100.0),
                marker_period_s=params.get('marker_period_s', 0.5, float, unit='s', low=0.0,
-                                          low_inclusive=False))
+                                          low_inclusive=False),
+               diagnostic_period_s=read_diagnostic_period(params))
     core = {name: params.get(name, getattr(EdgeEstimatorConfig, name), kind, unit=unit,
                              **checks)
             for name, (kind, checks, unit) in CORE_PARAMS.items()}
@@ -188,8 +195,7 @@ class LineEdgeEstimatorNode:
         self._dropped_robot = 0
         self.pub = rospy.Publisher('line_edges', LineEdges, queue_size=5, latch=True)
         self.marker_pub = rospy.Publisher('~markers', MarkerArray, queue_size=1, latch=True)
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID('line_edge_estimator')
+        self.updater = diagnostic_updater_for('line_edge_estimator', cfg['diagnostic_period_s'])
         self.updater.add('edges', self._diag_edges)
         self.updater.add('sensors', self._diag_sensors)
         self.subs = [rospy.Subscriber(cfg['odom_topic'], Odometry, self._on_odom,

@@ -19,6 +19,7 @@ command arrives the wheels are held at zero. Deterministic for a given ``~seed``
     ``~seed`` (int, default 0). ``~control_period`` (s, 0.02). ``~timestep`` (s, 0.002).
     ``~settle_time`` (s, 0.2): wheels held while the robot settles; the first stamp is this.
     ``~real_time_factor`` (float, 1.0; 0 = as fast as possible).
+    ``~diagnostic_period`` (s, 1.0): period of the /diagnostics report (sim time).
     ``~lockstep`` (bool, true): wait for the WheelCommands matching each joint_states stamp.
     ``~command_timeout`` (s wall, 0.5): longest wait for it; a miss is counted on /diagnostics.
     ``~max_waiting_misses`` (int, 10): after this many misses in a row, stop waiting until the
@@ -78,7 +79,6 @@ import math
 import os
 import time
 
-import diagnostic_updater
 import numpy as np
 import rospkg
 import rospy
@@ -96,7 +96,7 @@ from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, GeometryError
 from assembly_line_nav.msg import SurfaceVelocityArray, WheelCommands, WheelSurfaceVelocity
 from assembly_line_nav.ros.conversions import quaternion_msg
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import diagnostic_updater_for, node_main
 from assembly_line_nav.ros.params import ConfigError, exit_on_config_error
 from assembly_line_nav.sim.device_set import ENCODER_NAME, DeviceSet, device_factory, optic_heights
 from assembly_line_nav.sim.line_simulation import LineSimulation
@@ -150,8 +150,7 @@ class LineSimNode:
         self._make_publishers(settings)
         self.sub_cmd = rospy.Subscriber('base/twist_controller/wheel_commands', WheelCommands,
                                         self._on_command, queue_size=5)
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID('line_sim')
+        self.updater = diagnostic_updater_for('line_sim', self.s.diagnostic_period_s)
         self.updater.add('simulation', self.diagnose)
         self.devices = self._open_devices()
         self._scan_template = {name: self._make_scan_template(name) for name in self.pub_scans}

@@ -38,6 +38,7 @@ controller runs.
     ``~actual_path_period`` (s sim, 0.5): sampling of the driven path for rviz;
     ``~actual_path_max_poses`` (int, 600): the driven path keeps the newest this many poses
     (5 min at 0.5 s), and is only built into a message while someone subscribes.
+    ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
 
 :ROS Subscribers:
     ``~pose_topic`` (see above); ``~path_topic`` (nav_msgs/Path, optional);
@@ -59,7 +60,6 @@ and published outside the lock.
 """
 import threading
 
-import diagnostic_updater
 import rospy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, Twist, TwistStamped
@@ -67,7 +67,7 @@ from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 
 from assembly_line_nav.control.car_goal import CarGoal, CarGoalFollower, CarState
-from assembly_line_nav.control.follower_params import IGNORED, read_config
+from assembly_line_nav.control.follower_params import read_config
 from assembly_line_nav.control.path_following import (
     DrivenPath,
     FollowingSession,
@@ -77,7 +77,7 @@ from assembly_line_nav.control.path_following import (
 from assembly_line_nav.msg import CarGoal as CarGoalMsg
 from assembly_line_nav.msg import Cars
 from assembly_line_nav.ros.conversions import quaternion_msg, yaw_of
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import diagnostic_updater_for, node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 
 POSE_MESSAGES = {'odometry': Odometry, 'pose_with_covariance': PoseWithCovarianceStamped}
@@ -130,8 +130,7 @@ class PathFollowerNode:
                                                TwistStamped, queue_size=10, tcp_nodelay=True)
         self.pub_path = rospy.Publisher('~path', PathMsg, queue_size=1, latch=True)
         self.pub_actual = rospy.Publisher('~actual_path', PathMsg, queue_size=1)
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID('path_follower')
+        self.updater = diagnostic_updater_for('path_follower', config.diagnostic_period_s)
         self.updater.add('tracking', self.diagnose)
         if config.path is not None:
             self.set_path(config.path, None)
@@ -252,7 +251,7 @@ class PathFollowerNode:
 def main():
     rospy.init_node('path_follower')
     try:
-        PathFollowerNode(read_config(ParamReader.from_ros(ignore=IGNORED)))
+        PathFollowerNode(read_config(ParamReader.from_ros()))
     except ConfigError as exc:
         exit_on_config_error(exc)
     rospy.spin()

@@ -46,6 +46,7 @@ line is flagged ``stale`` (the controller then stops).
     most this long (the scan matcher's smoothed velocity is stamped about 0.16 s back), s.
     ``~base_frame`` (str, default ``base_footprint``): frame of the output and the twist.
     ``~publish_rate_hz`` (float, default 50): output rate, Hz (rospy.Timer on ROS time).
+    ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
     ``~measurement_timeout_s`` (float, default 0.3): a wheel on the line is stale when the
     newest accepted over-line measurement is older than this, s.
     ``~odom_timeout_s`` (float, default 0.2): older robot state makes every wheel stale, s.
@@ -113,7 +114,6 @@ line is flagged ``stale`` (the controller then stops).
 import math
 import threading
 
-import diagnostic_updater
 import numpy as np
 import rospy
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -128,7 +128,7 @@ from assembly_line_nav.msg import (
     WheelSurfaceVelocity,
 )
 from assembly_line_nav.ros.conversions import line_of_edges, yaw_of
-from assembly_line_nav.ros.node import node_main, wait_for_clock
+from assembly_line_nav.ros.node import diagnostic_updater_for, node_main, wait_for_clock
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frames
 from assembly_line_nav.sensing.estimator_params import read_config
@@ -169,8 +169,8 @@ class SurfaceVelocityEstimatorNode:
                                         queue_size=5)
         self.pub_raw = rospy.Publisher('~line_velocity_raw', TwistWithCovarianceStamped,
                                        queue_size=5)
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID('surface_velocity_estimator')
+        self.updater = diagnostic_updater_for('surface_velocity_estimator',
+                                              cfg.diagnostic_period_s)
         self.updater.add('line state', self._diag_line)
         self.updater.add('line motion (scan poses)', self._diag_motion)
         for name in self.sensors:

@@ -2,7 +2,10 @@
 import functools
 import time
 
+import diagnostic_updater
 import rospy
+
+from assembly_line_nav.ros.params import DIAGNOSTIC_PERIOD_PARAM
 
 
 def node_main(main):
@@ -40,3 +43,18 @@ def spin_until_stopped(step, close, stop):
     finally:
         close()
         rospy.signal_shutdown(stop.signal_name or 'ROS shutdown')
+
+
+def diagnostic_updater_for(hardware_id, period_s):
+    """The node's diagnostic_updater.Updater, reporting every ``period_s`` (s, the node's
+    ``~diagnostic_period`` as its configuration read it).
+
+    The updater re-reads ``~diagnostic_period`` through ``rospy.get_param_cached`` every 0.25 s
+    of ROS time. While that parameter is unset each read misses the cache and is an XML-RPC call
+    to the master (about two a second per node, measured). So the value is written to the
+    parameter server first: the first read subscribes to it, the others hit the cache.
+    """
+    rospy.set_param('~' + DIAGNOSTIC_PERIOD_PARAM, float(period_s))
+    updater = diagnostic_updater.Updater()
+    updater.setHardwareID(hardware_id)
+    return updater

@@ -19,6 +19,12 @@ CONFIG_EXIT_STATUS = 2
 #: ``default`` for a parameter that has none: leaving it out is a ConfigError.
 REQUIRED = object()
 
+#: The /diagnostics report period that diagnostic_updater reads, a private parameter of every
+#: node with an updater (:func:`assembly_line_nav.ros.node.diagnostic_updater_for`).
+DIAGNOSTIC_PERIOD_PARAM = 'diagnostic_period'
+#: Its default, diagnostic_updater's own, s.
+DEFAULT_DIAGNOSTIC_PERIOD_S = 1.0
+
 
 class ConfigError(ValueError):
     """A parameter is missing, mistyped or out of range; the message says what to fix."""
@@ -138,6 +144,12 @@ class ParamReader:
             raise ConfigError(f'unknown parameter{"s" if len(unknown) > 1 else ""} '
                               + ', '.join(f'~{u}' for u in sorted(unknown))
                               + f' (known: {known})')
+
+
+def read_diagnostic_period(reader):
+    """``~diagnostic_period`` (float, s, > 0, default 1.0): the /diagnostics report period."""
+    return reader.get(DIAGNOSTIC_PERIOD_PARAM, DEFAULT_DIAGNOSTIC_PERIOD_S, float, low=0.0,
+                      low_inclusive=False, unit='s')
 
 
 def exit_on_config_error(exc, log=None):

@@ -14,12 +14,11 @@ simulated clock only moves in whole ``/clock`` periods and lags when a message i
 """
 import time
 
-import diagnostic_updater
 import rospy
 from rosgraph_msgs.msg import Clock
 
 from assembly_line_nav.common.sim_clock import SimClockExtrapolator
-from assembly_line_nav.ros.node import spin_until_stopped
+from assembly_line_nav.ros.node import diagnostic_updater_for, spin_until_stopped
 from assembly_line_nav.sensing.serial_link import (
     LinkMonitor,
     ReconnectingSerialReader,
@@ -39,8 +38,7 @@ class SerialDriverNode:
             pyserial_opener(link.port, link.baud), backoff_min_s=link.backoff_min_s,
             backoff_max_s=link.backoff_max_s, silence_timeout_s=link.silence_timeout_s)
         self.monitor = LinkMonitor()
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID(hardware_id)
+        self.updater = diagnostic_updater_for(hardware_id, link.diagnostic_period_s)
         self.updater.add(status_name, self.diagnose)
         self.sim_clock = None
         if rospy.get_param('/use_sim_time', False):

@@ -15,7 +15,7 @@ import re
 from dataclasses import dataclass
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
-from assembly_line_nav.ros.params import ConfigError, ParamReader, coerce
+from assembly_line_nav.ros.params import ConfigError, ParamReader, coerce, read_diagnostic_period
 from assembly_line_nav.sensing.encoder_protocol import SurfaceSpeedEstimator
 from assembly_line_nav.sensing.optical_flow_velocity import (
     DEFAULT_FOCAL_LENGTH_PX,
@@ -101,8 +101,7 @@ def read_link_config(reader: ParamReader, default_port: str) -> LinkConfig:
         backoff_min_s=backoff_min,
         backoff_max_s=get("reconnect_backoff_max_s", 5.0, float, low=backoff_min, unit="s"),
         silence_timeout_s=get("silence_timeout_s", 2.0, float, low=0.0, unit="s"),
-        diagnostic_period_s=get("diagnostic_period", 1.0, float, low=0.0, low_inclusive=False,
-                                unit="s"))
+        diagnostic_period_s=read_diagnostic_period(reader))
     return link
 
 

@@ -12,7 +12,12 @@ import yaml
 
 from assembly_line_nav.common.line_world import World, WorldConfigError
 from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, GeometryError, parse_urdf
-from assembly_line_nav.ros.params import REQUIRED, ConfigError
+from assembly_line_nav.ros.params import (
+    DEFAULT_DIAGNOSTIC_PERIOD_S,
+    REQUIRED,
+    ConfigError,
+    read_diagnostic_period,
+)
 from assembly_line_nav.sensing.line_motion_model import LineMotionConfig
 from assembly_line_nav.sensing.surface_estimation import EstimatorConfig
 from assembly_line_nav.sensing.surface_kalman import SurfaceFilterConfig
@@ -92,6 +97,7 @@ class EstimatorNodeConfig:
     scan_pose_topic: str = DEFAULT_SCAN_POSE_TOPIC   # '' : no start/stop test on the belt's
     #                                                  displacement
     line_edges_topic: str = ''   # '' : the map's line; else LineEdges (line_edge_estimator)
+    diagnostic_period_s: float = DEFAULT_DIAGNOSTIC_PERIOD_S
 
 
 def _read_fields(params, table, dataclass_type):
@@ -181,6 +187,7 @@ def read_config(params, robot_description, lookup_frames=None):
     base_frame = params.get('base_frame', DEFAULT_BASE_FRAME, str)
     use_odom_covariance = params.get('use_odom_covariance', True, bool)
     line_edges_topic = params.get('line_edges_topic', '', str, allow_empty=True)
+    diagnostic_period_s = read_diagnostic_period(params)
     params.check_unknown()
     try:
         estimator = EstimatorConfig(filter=SurfaceFilterConfig(**filter_values),
@@ -195,4 +202,4 @@ def read_config(params, robot_description, lookup_frames=None):
         rate_hz=rate, odom_topic=odom_topic, velocity_topic=velocity_topic,
         base_frame=base_frame, use_odom_covariance=use_odom_covariance,
         scan_pose_topic=scan_pose_topic,
-        line_edges_topic=line_edges_topic)
+        line_edges_topic=line_edges_topic, diagnostic_period_s=diagnostic_period_s)

@@ -12,7 +12,14 @@ import os
 from dataclasses import dataclass, field, fields, replace
 
 from assembly_line_nav.common.robot_geometry import OPTIC_NAMES
-from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, coerce
+from assembly_line_nav.ros.params import (
+    DEFAULT_DIAGNOSTIC_PERIOD_S,
+    REQUIRED,
+    ConfigError,
+    ParamReader,
+    coerce,
+    read_diagnostic_period,
+)
 from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 
 from .encoder_model import EncoderSpec
@@ -94,6 +101,7 @@ class NodeSettings:
     px4flow_scale_error: dict = field(default_factory=dict)     # e.g. 0.095: reads 9.5 % high
     px4flow_board_yaw_deg: dict = field(default_factory=dict)   # deg, board about its z axis
     robot_description_param: str = 'robot_description'
+    diagnostic_period_s: float = DEFAULT_DIAGNOSTIC_PERIOD_S   # s, /diagnostics
 
     def texture_quality_at(self, x, y):
         for p in self.texture_patches:
@@ -149,6 +157,7 @@ def settings_from_params(params, package_dir=''):
         px4flow_board_yaw_deg=_read_per_optic(reader, 'px4flow_board_yaw_deg',
                                               dict(low=-360.0, high=360.0, unit='deg')))
     values.update(_read_scalars(reader, d))
+    values['diagnostic_period_s'] = read_diagnostic_period(reader)
     for fault in faults:
         needs = 'encoder_device' if fault.device == 'surface_encoder' else 'px4flow_devices'
         if not values[needs]:
