@@ -411,7 +411,9 @@ class TestSurfaceEstimation(unittest.TestCase):
         # held, not extrapolated
         assert np.allclose(est.robot_state_at(1.25)[3:6], (0.3, 0.2, 0.1))
         assert est.robot_state_at(1.35) is None
-        assert est.update(1.35).stale.all()
+        # the output needs the pose only: off the line the floor is at rest, velocity or not
+        e = est.update(1.35)
+        assert e.odom_fresh and not e.on_line.any() and not e.stale.any()
         assert not est.add_robot_velocity(1.4, (math.nan, 0.0, 0.0))
 
     def test_flow_waits_for_the_late_velocity_and_is_paired_with_it_at_its_own_stamp(self):
@@ -455,7 +457,7 @@ class TestSurfaceEstimation(unittest.TestCase):
             est.add_robot_state(t, pose, (0.0, 0.0, 0.0))
             feed(est, t, pose, (0.0, 0.0, 0.0), 0.2)
             e = est.update(t)
-        assert e.stale.all() and not e.odom_fresh
+        assert e.stale.all() and e.odom_fresh      # the pose is fresh, the flow unusable
         lost = sum(s.rejected[NO_ROBOT_STATE] for s in est.sensors.values())
         assert lost >= 4 * 25                       # the flow older than 0.3 s behind 1.6 s
 

@@ -240,7 +240,10 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
         kept = [(truth, e.velocity[0, 0]) for t, truth, e in out if t <= first + 0.5]
         return (sum(v for _, v in kept) * 2 * DT, sum(truth for truth, _ in kept) * 2 * DT)
 
-    def run_estimator(self, motion=True, catch_up_s=0.3, flow_sigma=FLOW_SIGMA):
+    def run_estimator(self, motion=True, catch_up_s=0.3, flow_sigma=FLOW_SIGMA,
+                      velocity_gap=(math.inf, math.inf)):
+        """``velocity_gap``: (t0, t1) during which no separate velocity arrives (a stalled
+        scan matcher)."""
         est = make_estimator(velocity_from_odom=False,
                              motion=LineMotionConfig(enabled=motion, catch_up_s=catch_up_s))
         rng = np.random.default_rng(7)
@@ -252,7 +255,7 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
         for i, t in enumerate(times):
             pose = (x[i], 0.0, 0.0)
             est.add_robot_state(t, pose, (0.0, 0.0, 0.0))
-            if i >= 35:
+            if i >= 35 and not velocity_gap[0] <= t < velocity_gap[1]:
                 est.add_robot_velocity(times[i - 35], (speed[i - 35], 0.0, 0.0))
             for name in names:
                 est.add_measurement(name, t, rng.normal(0.0, flow_sigma, 2),
@@ -279,6 +282,20 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
         self.assertLess(abs(e.line_speed - truth), 0.01)
         self.assertNotAlmostEqual(e.line_speed_var, sigma ** 2)
         self.assertEqual(len(GEOMETRY.wheel_names), len(LINE.center) * 2)
+
+    def test_a_stalled_velocity_source_stales_no_wheel_while_the_ramp_is_followed(self):
+        """The ramp's model needs no new measurement: a 0.4 s stall of the separate velocity
+        right after the detection leaves every wheel trusted, on the ramp. The same stall with
+        the line at rest stales the wheels (nothing but the measurements says it still rests)."""
+        first = next(t for t, _, e in self.run_estimator() if e.line_state_moving)
+        gap = (first + 0.05, first + 0.45)
+        for t, truth, e in self.run_estimator(velocity_gap=gap):
+            if gap[0] <= t < gap[1]:
+                self.assertFalse(e.stale.any(), f't={t}')
+                self.assertLess(abs(e.velocity[0, 0] - truth), 0.03, f't={t}')
+        stalled_at_rest = [e for t, _, e in self.run_estimator(velocity_gap=(1.0, 1.4))
+                           if 1.2 <= t < 1.4]
+        self.assertTrue(all(e.stale.all() and e.odom_fresh for e in stalled_at_rest))
 
     def test_the_carried_displacement_is_caught_up(self):
         """The published speed's integral meets the belt's (its flow integral's random walk,

@@ -376,7 +376,7 @@ class SurfaceVelocityEstimatorNode:
         stale = [n for i, n in enumerate(est.wheel_names) if est.stale[i]]
         stat.add('stale', ' '.join(stale) or 'none')
         if not est.odom_fresh:
-            stat.summary(DiagnosticStatus.ERROR, 'no fresh robot pose/velocity: all stale')
+            stat.summary(DiagnosticStatus.ERROR, 'no fresh robot pose: all stale')
         elif stale:
             stat.summary(DiagnosticStatus.ERROR, 'wheel on the line without a fresh '
                          'measurement over the line: stale')

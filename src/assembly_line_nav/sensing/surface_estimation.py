@@ -196,7 +196,7 @@ class SurfaceEstimate:
     raw_speed: float            # m/s, the fused measurement of this update (nan if none)
     raw_speed_var: float
     line_direction: np.ndarray  # (2,) unit direction of the belt in base_footprint (nan if
-    odom_fresh: bool            # no robot pose)
+    odom_fresh: bool            # no robot pose); a robot pose within odom_timeout_s
     line_fresh: bool            # an accepted over-line measurement within measurement_timeout_s
     line_age_s: float           # age of the newest accepted over-line measurement (inf: never)
 
@@ -501,6 +501,16 @@ class SurfaceVelocityEstimator:
         velocity = self._velocity_at(t)
         return None if velocity is None else (*state[:3], *velocity)
 
+    def _output_state_at(self, t, pose):
+        """The robot state the output is placed with (``pose``: ``_odom_state_at(t)``), or None
+        without a pose. The twist only moves the wheels ahead by ``wheel_lead_s``: the separate
+        velocity while it is fresh, else the pose source's own twist (eq. 2b alone needs the
+        separate one)."""
+        if pose is None or self.config.velocity_from_odom:
+            return pose
+        velocity = self._velocity_at(t)
+        return pose if velocity is None else (*pose[:3], *velocity)
+
     def _odom_state_at(self, t):
         """Odometry state (pose and its twist) interpolated or briefly extrapolated at t."""
         if not self._odom_t:
@@ -709,25 +719,29 @@ class SurfaceVelocityEstimator:
         else:
             line_speed, speed_var = self.filter.speed, self.filter.variance(t)
             speed = line_speed if (moving or not cfg.gate_output_by_line_state) else 0.0
-        # measurements wait for the separate velocity: their age counts from its newest stamp
-        # (whose own age robot_state_at bounds by velocity_timeout_s)
-        ref_t = t if cfg.velocity_from_odom or not self._vel_t else min(t, self._vel_t[-1])
+        pose = self._odom_state_at(t)
+        velocity_fresh = cfg.velocity_from_odom or self._velocity_at(t) is not None
+        # measurements wait for the separate velocity: while it is fresh their age counts from
+        # its newest stamp; without it none can be used and the line's information ages from t
+        ref_t = t if cfg.velocity_from_odom or not velocity_fresh else min(t, self._vel_t[-1])
         line_age = math.inf if self._last_used_t is None else ref_t - self._last_used_t
         line_fresh = line_age <= cfg.measurement_timeout_s
         self._remember_published(t, speed)
-        robot = self.robot_state_at(t)
+        robot = self._output_state_at(t, pose)
         velocity, covariance, direction = self._wheel_output(robot, speed, speed_var)
         if robot is None:
             stale = np.ones(len(self.wheel_names), dtype=bool)
         else:
-            stale = self._on_line & (not line_fresh)
+            # a detected ramp is followed on its model (learned size and ramp time), which needs
+            # no new measurement until it hands over: late inputs during it stale nothing
+            stale = self._on_line & (not line_fresh) & (ramp is None)
         on_line = self._on_line.copy()
         return SurfaceEstimate(
             stamp=t, wheel_names=self.wheel_names, velocity=velocity, covariance=covariance,
             on_line=on_line, line_moving=on_line & moving, stale=stale,
             line_state_moving=moving, line_speed=line_speed, line_speed_var=speed_var,
             raw_speed=raw, raw_speed_var=raw_var, line_direction=direction,
-            odom_fresh=robot is not None, line_fresh=line_fresh, line_age_s=line_age)
+            odom_fresh=pose is not None, line_fresh=line_fresh, line_age_s=line_age)
 
     def _remember_published(self, t, speed):
         """Keep the published belt speed of the last 3 s (the catch-up's integral)."""
