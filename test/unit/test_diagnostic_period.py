@@ -66,8 +66,9 @@ class DiagnosticPeriod(unittest.TestCase):
         for node, read in READERS.items():
             for bad in (0.0, -1.0, 'abc', True):
                 with self.subTest(node=node, value=bad):
-                    refusals.assert_refused(self, lambda: read({'diagnostic_period': bad}),
-                                            '~diagnostic_period')
+                    refusals.assert_refused(
+                        self, lambda r=read, v=bad: r({'diagnostic_period': v}),
+                        '~diagnostic_period')
 
 
 if __name__ == '__main__':
