@@ -14,7 +14,9 @@ publish_rate_hz: 50.0
 # A wheel on the line is stale when the newest accepted measurement from a sensor over the line
 # is older than this, s. Defaults to 0.3.
 measurement_timeout_s: 0.3
-# Robot pose/velocity older than this makes every wheel stale, s. Defaults to 0.2.
+# A robot pose older than this makes every wheel stale, s. Defaults to 0.2. (A late separate
+# velocity, velocity_timeout_s, stales the wheels on the line only: the floor beside it is at
+# rest; and none while a detected ramp is followed on its model.)
 odom_timeout_s: 0.2
 # Add the odometry's twist covariance (mapped to each sensor) to the measurement covariance.
 use_odom_covariance: true

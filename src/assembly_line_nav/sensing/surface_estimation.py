@@ -28,8 +28,10 @@ so that the on/off steps of the line do not wait for the low pass. Each wheel wh
 point (its steering axis) lies over the line, with hysteresis, gets the belt velocity (zero
 while the line is at rest), the others zero with a small covariance. A wheel on the line is
 ``stale`` when no accepted measurement from a sensor over the line is younger than
-``measurement_timeout_s``, or when the robot's pose/velocity source is older than
-``odom_timeout_s`` (then every wheel is stale): the controller then stops the robot.
+``measurement_timeout_s`` (with a separate velocity source older than ``velocity_timeout_s`` no
+measurement can be used, and the age counts from now), and every wheel is stale when the robot's
+pose is older than ``odom_timeout_s``: the controller then stops the robot. While a detected ramp
+is followed on its model (below) no wheel goes stale for want of new measurements.
 
 The robot's velocity in eq. 2b normally comes with its pose (:meth:`add_robot_state`). With
 ``velocity_from_odom=False`` it comes from its own source instead (:meth:`add_robot_velocity`,
