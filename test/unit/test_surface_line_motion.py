@@ -241,9 +241,9 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
         return (sum(v for _, v in kept) * 2 * DT, sum(truth for truth, _ in kept) * 2 * DT)
 
     def run_estimator(self, motion=True, catch_up_s=0.3, flow_sigma=FLOW_SIGMA,
-                      velocity_gap=(math.inf, math.inf)):
-        """``velocity_gap``: (t0, t1) during which no separate velocity arrives (a stalled
-        scan matcher)."""
+                      velocity_gap=(math.inf, math.inf), pose_gap=(math.inf, math.inf)):
+        """``velocity_gap`` / ``pose_gap``: (t0, t1) during which no separate velocity / no
+        scan pose arrives (both: a stalled scan matcher)."""
         est = make_estimator(velocity_from_odom=False,
                              motion=LineMotionConfig(enabled=motion, catch_up_s=catch_up_s))
         rng = np.random.default_rng(7)
@@ -261,7 +261,9 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
                 est.add_measurement(name, t, rng.normal(0.0, flow_sigma, 2),
                                     np.eye(2) * FLOW_SIGMA ** 2)
             if i % 4 == 0:
-                est.add_scan_pose(t + 0.02, (x[i] + rng.normal(0.0, POSE_SIGMA), 0.0, 0.0))
+                pose_x = x[i] + rng.normal(0.0, POSE_SIGMA)
+                if not pose_gap[0] <= t < pose_gap[1]:
+                    est.add_scan_pose(t + 0.02, (pose_x, 0.0, 0.0))
             if i % 2 == 0:
                 out.append((t, speed[i], est.update(t)))
         return out
@@ -285,17 +287,28 @@ class EstimatorFollowsTheRamp(unittest.TestCase):
 
     def test_a_stalled_velocity_source_stales_no_wheel_while_the_ramp_is_followed(self):
         """The ramp's model needs no new measurement: a 0.4 s stall of the separate velocity
-        right after the detection leaves every wheel trusted, on the ramp. The same stall with
-        the line at rest stales the wheels (nothing but the measurements says it still rests)."""
+        and the scan poses (a stalled scan matcher) right after the detection leaves every wheel
+        trusted, on the ramp."""
         first = next(t for t, _, e in self.run_estimator() if e.line_state_moving)
         gap = (first + 0.05, first + 0.45)
-        for t, truth, e in self.run_estimator(velocity_gap=gap):
+        for t, truth, e in self.run_estimator(velocity_gap=gap, pose_gap=gap):
             if gap[0] <= t < gap[1]:
                 self.assertFalse(e.stale.any(), f't={t}')
                 self.assertLess(abs(e.velocity[0, 0] - truth), 0.03, f't={t}')
-        stalled_at_rest = [e for t, _, e in self.run_estimator(velocity_gap=(1.0, 1.4))
-                           if 1.2 <= t < 1.4]
-        self.assertTrue(all(e.stale.all() and e.odom_fresh for e in stalled_at_rest))
+
+    def test_the_start_stop_watch_keeps_the_wheels_trusted_while_the_velocity_is_late(self):
+        """At rest, with the velocity 0.4 s late but the scan poses coming, the watch on the
+        belt's displacement would see a start: no wheel is stale. Without the poses as well
+        nothing says the line still rests, and the wheels on it are."""
+        gap = (1.0, 1.4)
+        late_velocity = [e for t, _, e in self.run_estimator(velocity_gap=gap) if 1.2 <= t < 1.4]
+        self.assertTrue(late_velocity)
+        self.assertFalse(any(e.stale.any() for e in late_velocity))
+        self.assertTrue(all(abs(e.velocity[0, 0]) < 1e-9 for e in late_velocity))
+        both = [e for t, _, e in self.run_estimator(velocity_gap=gap, pose_gap=gap)
+                if 1.35 <= t < 1.4]
+        self.assertTrue(both)
+        self.assertTrue(all(e.stale.all() and e.odom_fresh for e in both))
 
     def test_the_carried_displacement_is_caught_up(self):
         """The published speed's integral meets the belt's (its flow integral's random walk,

@@ -111,8 +111,8 @@ def _read_follower(params):
 
 
 def read_config(params):
-    """:class:`FollowerNodeConfig` from a :class:`ParamReader` of the node's ``~`` namespace
-    ; then checks that nothing else was set (typos)."""
+    """:class:`FollowerNodeConfig` from a :class:`ParamReader` of the node's ``~`` namespace;
+    then checks that nothing else was set (typos)."""
     waypoints = params.get('waypoints', None, list)
     path_topic = params.get('path_topic', '', str, allow_empty=True)
     car_goal = params.get('car_goal', None, dict)

@@ -27,11 +27,13 @@ restarts at the detector's estimate of the speed since the change (zero when the
 so that the on/off steps of the line do not wait for the low pass. Each wheel whose contact
 point (its steering axis) lies over the line, with hysteresis, gets the belt velocity (zero
 while the line is at rest), the others zero with a small covariance. A wheel on the line is
-``stale`` when no accepted measurement from a sensor over the line is younger than
-``measurement_timeout_s`` (with a separate velocity source older than ``velocity_timeout_s`` no
-measurement can be used, and the age counts from now), and every wheel is stale when the robot's
-pose is older than ``odom_timeout_s``: the controller then stops the robot. While a detected ramp
-is followed on its model (below) no wheel goes stale for want of new measurements.
+``stale`` when neither an accepted measurement from a sensor over the line nor a sample of the
+start/stop watch on the belt's displacement (below; it needs no separate velocity) is younger
+than ``measurement_timeout_s`` (with a separate velocity source older than
+``velocity_timeout_s`` no measurement can be used, and their age counts from now), and every
+wheel is stale when the robot's pose is older than ``odom_timeout_s``: the controller then stops
+the robot. While a detected ramp is followed on its model (below) no wheel goes stale for want of
+new measurements.
 
 The robot's velocity in eq. 2b normally comes with its pose (:meth:`add_robot_state`). With
 ``velocity_from_odom=False`` it comes from its own source instead (:meth:`add_robot_velocity`,
@@ -199,7 +201,8 @@ class SurfaceEstimate:
     raw_speed_var: float
     line_direction: np.ndarray  # (2,) unit direction of the belt in base_footprint (nan if
     odom_fresh: bool            # no robot pose); a robot pose within odom_timeout_s
-    line_fresh: bool            # an accepted over-line measurement within measurement_timeout_s
+    line_fresh: bool            # an accepted over-line measurement, or a sample of the start/stop
+    #                             watch, within measurement_timeout_s
     line_age_s: float           # age of the newest accepted over-line measurement (inf: never)
 
 
@@ -727,7 +730,9 @@ class SurfaceVelocityEstimator:
         # its newest stamp; without it none can be used and the line's information ages from t
         ref_t = t if cfg.velocity_from_odom or not velocity_fresh else min(t, self._vel_t[-1])
         line_age = math.inf if self._last_used_t is None else ref_t - self._last_used_t
-        line_fresh = line_age <= cfg.measurement_timeout_s
+        # the start/stop watch on the belt's displacement needs no separate velocity: while it
+        # has a recent sample the line's state is known (a change would be detected)
+        line_fresh = min(line_age, self._watch_age(t)) <= cfg.measurement_timeout_s
         self._remember_published(t, speed)
         robot = self._output_state_at(t, pose)
         velocity, covariance, direction = self._wheel_output(robot, speed, speed_var)
@@ -744,6 +749,12 @@ class SurfaceVelocityEstimator:
             line_state_moving=moving, line_speed=line_speed, line_speed_var=speed_var,
             raw_speed=raw, raw_speed_var=raw_var, line_direction=direction,
             odom_fresh=pose is not None, line_fresh=line_fresh, line_age_s=line_age)
+
+    def _watch_age(self, t):
+        """Age (s) of the newest sample of the belt's displacement (inf: none, or the
+        start/stop test is off)."""
+        samples = self.tracker.belt.t if self.config.motion.enabled else ()
+        return t - samples[-1] if samples else math.inf
 
     def _remember_published(self, t, speed):
         """Keep the published belt speed of the last 3 s (the catch-up's integral)."""
