@@ -11,8 +11,9 @@ sensors: [optic_fl, optic_bl, optic_br, optic_fr]
 publish_rate_hz: 50.0
 
 # --- staleness: the controller stops the robot when a wheel on the line is stale
-# A wheel on the line is stale when the newest accepted measurement from a sensor over the line
-# is older than this, s. Defaults to 0.3.
+# A wheel on the line is stale when the newest accepted measurement from a sensor over the line,
+# and the newest sample of the start/stop watch (motion_*), are older than this, s. Defaults to
+# 0.3.
 measurement_timeout_s: 0.3
 # A robot pose older than this makes every wheel stale, s. Defaults to 0.2. (A late separate
 # velocity, velocity_timeout_s, stales the wheels on the line only: the floor beside it is at

@@ -48,7 +48,8 @@ line is flagged ``stale`` (the controller then stops).
     ``~publish_rate_hz`` (float, default 50): output rate, Hz (rospy.Timer on ROS time).
     ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
     ``~measurement_timeout_s`` (float, default 0.3): a wheel on the line is stale when the
-    newest accepted over-line measurement is older than this, s.
+    newest accepted over-line measurement and the start/stop watch's newest sample are older
+    than this, s.
     ``~odom_timeout_s`` (float, default 0.2): an older robot pose makes every wheel stale, s.
     ``~process_sigma_mps`` (float, default 0.00333): process noise (1 sigma) per
     ``~process_period_s`` (float, default 0.01), m/s and s: the paper's 3 sigma = 1 cm/s.
