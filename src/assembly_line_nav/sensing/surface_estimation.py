@@ -506,15 +506,15 @@ class SurfaceVelocityEstimator:
         velocity = self._velocity_at(t)
         return None if velocity is None else (*state[:3], *velocity)
 
-    def _output_state_at(self, t, pose):
-        """The robot state the output is placed with (``pose``: ``_odom_state_at(t)``), or None
-        without a pose. The twist only moves the wheels ahead by ``wheel_lead_s``: the separate
-        velocity while it is fresh, else the pose source's own twist (eq. 2b alone needs the
-        separate one)."""
-        if pose is None or self.config.velocity_from_odom:
+    @staticmethod
+    def _output_state(pose, separate):
+        """The robot state the output is placed with (``pose``: ``_odom_state_at(t)``;
+        ``separate``: ``_velocity_at(t)``, None when late or unused), or None without a pose.
+        The twist only moves the wheels ahead by ``wheel_lead_s``: the separate velocity while it
+        is fresh, else the pose source's own twist (eq. 2b alone needs the separate one)."""
+        if pose is None or separate is None:
             return pose
-        velocity = self._velocity_at(t)
-        return pose if velocity is None else (*pose[:3], *velocity)
+        return (*pose[:3], *separate)
 
     def _odom_state_at(self, t):
         """Odometry state (pose and its twist) interpolated or briefly extrapolated at t."""
@@ -725,16 +725,16 @@ class SurfaceVelocityEstimator:
             line_speed, speed_var = self.filter.speed, self.filter.variance(t)
             speed = line_speed if (moving or not cfg.gate_output_by_line_state) else 0.0
         pose = self._odom_state_at(t)
-        velocity_fresh = cfg.velocity_from_odom or self._velocity_at(t) is not None
+        separate = None if cfg.velocity_from_odom else self._velocity_at(t)
         # measurements wait for the separate velocity: while it is fresh their age counts from
         # its newest stamp; without it none can be used and the line's information ages from t
-        ref_t = t if cfg.velocity_from_odom or not velocity_fresh else min(t, self._vel_t[-1])
+        ref_t = t if separate is None else min(t, self._vel_t[-1])
         line_age = math.inf if self._last_used_t is None else ref_t - self._last_used_t
         # the start/stop watch on the belt's displacement needs no separate velocity: while it
         # has a recent sample the line's state is known (a change would be detected)
         line_fresh = min(line_age, self._watch_age(t)) <= cfg.measurement_timeout_s
         self._remember_published(t, speed)
-        robot = self._output_state_at(t, pose)
+        robot = self._output_state(pose, separate)
         velocity, covariance, direction = self._wheel_output(robot, speed, speed_var)
         if robot is None:
             stale = np.ones(len(self.wheel_names), dtype=bool)
