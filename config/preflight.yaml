@@ -10,16 +10,17 @@ topics:                            # [topic, minimum rate Hz]
   - [/scan_matcher/velocity, 20.0]
   - [/localization/odom, 40.0]            # at the odometry's rate
   - [/base/surface_velocity, 40.0]        # 50 Hz (surface_velocity_estimator)
-# PX4Flows [px4flow_node, its twist topic]: every firmware parameter the node sets
+# PX4Flows [sensor frame id, its twist topic]: found on /diagnostics by their status name
+# ("px4flow: PX4Flow optic_fl", whichever px4flow_node drives them); every firmware parameter the node sets
 # (config/px4flow.yaml firmware_params) read back as set, from its /diagnostics; and the twist
 # rate against the rate it configured (its "configured rate (Hz)", BFLOW_RATE), not a fixed
 # number: the firmware sends on the first camera frame more than 1/BFLOW_RATE after its last
 # message, so the rate is at most BFLOW_RATE (110 -> 100 Hz at 400 frames/s); quality-gated.
 px4flow_sensors:
-  - [/optic_fl/px4flow, /optic_fl/twist]
-  - [/optic_bl/px4flow, /optic_bl/twist]
-  - [/optic_br/px4flow, /optic_br/twist]
-  - [/optic_fr/px4flow, /optic_fr/twist]
+  - [optic_fl, /optic_fl/twist]
+  - [optic_bl, /optic_bl/twist]
+  - [optic_br, /optic_br/twist]
+  - [optic_fr, /optic_fr/twist]
 px4flow_rate_ratio: [0.8, 1.05]    # measured / configured rate
 frames:                            # [parent, child]: tf must resolve each
   - [base_footprint, optic_fl]

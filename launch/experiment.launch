@@ -64,18 +64,10 @@
   <!-- after every node's own configuration, the extra launch's included: a scenario section
        (surface_velocity_estimator:, scan_matcher:, ...) overrides what their launch files load -->
   <rosparam command="load" file="$(arg scenario)" subst_value="true"/>
-  <!-- the PX4Flows' output rate: what each px4flow_node sets (config/px4flow.yaml's
+  <!-- the PX4Flows' output rate: what the px4flow_node sets (config/px4flow.yaml's
        firmware_params BFLOW_RATE, 110: 100 Hz) unless this says otherwise (10: the firmware's
        default, 9.76 Hz); set after the extra launch, whose px4flow.launch loads the file, and
        after the scenario -->
-  <group if="$(eval px4flow_bflow_rate != '')">
-    <param name="/optic_fl/px4flow/firmware_params/BFLOW_RATE" type="double"
-           value="$(arg px4flow_bflow_rate)"/>
-    <param name="/optic_bl/px4flow/firmware_params/BFLOW_RATE" type="double"
-           value="$(arg px4flow_bflow_rate)"/>
-    <param name="/optic_br/px4flow/firmware_params/BFLOW_RATE" type="double"
-           value="$(arg px4flow_bflow_rate)"/>
-    <param name="/optic_fr/px4flow/firmware_params/BFLOW_RATE" type="double"
-           value="$(arg px4flow_bflow_rate)"/>
-  </group>
+  <param name="/px4flow/firmware_params/BFLOW_RATE" type="double"
+         value="$(arg px4flow_bflow_rate)" if="$(eval px4flow_bflow_rate != '')"/>
 </launch>

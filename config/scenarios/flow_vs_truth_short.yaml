@@ -29,7 +29,7 @@ line_sim:
   # 100 Hz). For the firmware's 10 Hz the nodes must set BFLOW_RATE 10: not from here
   # (experiment.launch includes extra_launch, whose px4flow.launch loads config/px4flow.yaml,
   # after this file), but from an extra_launch that sets
-  # /optic_xx/px4flow/firmware_params/BFLOW_RATE after including surface_sensing_sim.launch.
+  # /px4flow/firmware_params/BFLOW_RATE after including surface_sensing_sim.launch.
   px4flow_devices: true
   encoder_device: true             # the treadmill's ground-truth encoder
   # must equal device_dir of experiments/flow_vs_truth_sim.launch

@@ -6,7 +6,9 @@ import unittest
 from assembly_line_nav.common.robot_geometry import default_urdf_path
 from assembly_line_nav.ros.params import ParamReader
 from assembly_line_nav.sensing.driver_config import (
+    check_distinct_sensors,
     mount_height_from_description,
+    px4flow_sensor_params,
     read_encoder_config,
     read_px4flow_config,
 )
@@ -100,6 +102,100 @@ class Px4FlowConfigTest(unittest.TestCase):
         params.update(port="/dev/ttyACM0", frame_id="optic_fl")
         self.assertEqual(read_px4flow_config(ParamReader(params), "x", URDF).mount_height_source,
                          "robot_description")
+
+
+class Px4FlowSensorsTest(unittest.TestCase):
+    """One px4flow_node for several sensors (~sensors), as launch/px4flow.launch runs it."""
+
+    FOUR = ["optic_fl", "optic_bl", "optic_br", "optic_fr"]
+
+    def configs(self, params):
+        return [read_px4flow_config(ParamReader(p), name, URDF)
+                for name, _prefix, p in px4flow_sensor_params(params, "ns")]
+
+    def test_without_sensors_one_sensor_named_by_the_namespace(self):
+        self.assertEqual(px4flow_sensor_params({"min_quality": 60}, "optic_fl"),
+                         [("optic_fl", "", {"min_quality": 60})])
+
+    def test_shared_values_overlaid_by_each_sensors_group(self):
+        params = {"sensors": self.FOUR, "min_quality": 60,
+                  "firmware_params": {"BFLOW_RATE": 110.0, "USB_SEND_VIDEO": 0.0},
+                  "optic_br": {"port": "/dev/b", "min_quality": 120,
+                               "firmware_params": {"BFLOW_RATE": 55.0}}}
+        for k, name in enumerate(self.FOUR):
+            if name != "optic_br":
+                params[name] = {"port": f"/dev/tty{k}"}
+        split = px4flow_sensor_params(params, "ignored")
+        self.assertEqual([(n, prefix) for n, prefix, _ in split],
+                         [(n, n + "/") for n in self.FOUR])
+        cfgs = {c.frame_id: c for c in self.configs(params)}
+        self.assertEqual(sorted(cfgs), sorted(self.FOUR))     # frame_id defaults to the name
+        self.assertEqual(cfgs["optic_br"].link.port, "/dev/b")
+        self.assertEqual(cfgs["optic_br"].flow.min_quality, 120)
+        self.assertEqual(cfgs["optic_fl"].flow.min_quality, 60)
+        # a group inside a sensor's group overrides key by key
+        self.assertEqual(cfgs["optic_br"].firmware_params,
+                         {"BFLOW_RATE": 55.0, "USB_SEND_VIDEO": 0.0})
+        self.assertEqual(cfgs["optic_fl"].firmware_params["BFLOW_RATE"], 110.0)
+        # the shared dict is not changed by the overlay
+        self.assertEqual(params["firmware_params"]["BFLOW_RATE"], 110.0)
+        # each sensor's height is its own frame's in the robot description
+        for name, cfg in cfgs.items():
+            self.assertAlmostEqual(cfg.flow.mount_height_m,
+                                   mount_height_from_description(URDF, name)[0])
+
+    def test_bad_sensor_lists_and_groups_are_refused(self):
+        def refused(params, *words):
+            return refusals.assert_refused(self, lambda: self.configs(params), *words)
+
+        refused({"sensors": []}, "~sensors", "non-empty list")
+        refused({"sensors": "optic_fl"}, "~sensors")
+        refused({"sensors": ["optic fl"]}, "~sensors")
+        refused({"sensors": ["/optic_fl"]}, "~sensors")
+        refused({"sensors": ["optic_fl", "optic_fl"]}, "~sensors", "twice")
+        refused({"sensors": ["optic_fl"], "optic_fl": "/dev/ttyACM0"}, "~optic_fl",
+                "mapping")
+        refused({"sensors": self.FOUR, "port": "/dev/ttyACM0"}, "~port", "own")
+        refused({"sensors": self.FOUR, "frame_id": "optic_fl"}, "~frame_id", "own")
+        refused({"sensors": ["optic_fl"], "optic_fl": {"diagnostic_period": 0.5}},
+                "~optic_fl/diagnostic_period", "once")
+        # a group for a sensor not in the list is an unknown parameter of every sensor
+        refused({"sensors": ["optic_fl"], "optic_xx": {"port": "/dev/a"}}, "unknown",
+                "~optic_xx/port")
+
+    def test_two_sensors_on_one_port_or_frame_are_refused(self):
+        both = {"sensors": ["optic_fl", "optic_bl"]}
+        refusals.assert_refused(self, lambda: check_distinct_sensors(self.configs(both)),
+                                "~port", "/dev/ttyACM0", "more than one")
+        same_frame = dict(both, optic_fl={"port": "/dev/a"},
+                          optic_bl={"port": "/dev/b", "frame_id": "optic_fl"})
+        refusals.assert_refused(self, lambda: check_distinct_sensors(self.configs(same_frame)),
+                                "~frame_id", "optic_fl")
+        check_distinct_sensors(self.configs(dict(both, optic_fl={"port": "/dev/a"},
+                                                 optic_bl={"port": "/dev/b"})))
+
+    def test_the_shipped_launch_parameters_are_accepted(self):
+        import os
+        import xml.etree.ElementTree as ET
+
+        import yaml
+
+        from assembly_line_nav.common.package_paths import SOURCE_DIR
+        with open(os.path.join(SOURCE_DIR, "config", "px4flow.yaml"), encoding="utf-8") as f:
+            params = yaml.safe_load(f)
+        node = ET.parse(os.path.join(SOURCE_DIR, "launch", "px4flow.launch")).find("node")
+        for rp in node.findall("rosparam"):
+            if rp.get("param"):
+                params[rp.get("param")] = yaml.safe_load(rp.text)
+        for p in node.findall("param"):
+            group, _, key = p.get("name").rpartition("/")
+            (params.setdefault(group, {}) if group else params)[key] = p.get("value")
+        for k, name in enumerate(self.FOUR):     # the launch file's $(arg port_xx)
+            params[name]["port"] = f"/dev/ttyACM{k}"
+        params.pop("calibration_file")      # read by the node itself, beside the config
+        cfgs = self.configs(params)
+        self.assertEqual([c.frame_id for c in cfgs], self.FOUR)
+        check_distinct_sensors(cfgs)
 
 
 class EncoderConfigTest(unittest.TestCase):

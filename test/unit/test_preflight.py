@@ -88,7 +88,7 @@ def _driver_values(confirm=True):
 class TestPreflightPx4Flow(unittest.TestCase):
     def setUp(self):
         from assembly_line_nav.ros.preflight import parse_px4flow_checks
-        self.check = parse_px4flow_checks([['/optic_fl/px4flow', '/optic_fl/twist']],
+        self.check = parse_px4flow_checks([['optic_fl', '/optic_fl/twist']],
                                           [0.8, 1.05])[0]
 
     def results(self, values, rate_hz, window_s=3.0):
@@ -98,9 +98,16 @@ class TestPreflightPx4Flow(unittest.TestCase):
 
     def test_params_read_back_and_the_rate_against_the_configured_one(self):
         from assembly_line_nav.ros.preflight import px4flow_status_values
-        status = _Status('optic_fl/px4flow: PX4Flow optic_fl', _driver_values())
-        other = _Status('optic_bl/px4flow: PX4Flow optic_bl', [('x', 1)])
-        values = px4flow_status_values([other, status], [self.check])['/optic_fl/px4flow']
+        status = _Status('px4flow: PX4Flow optic_fl', _driver_values())
+        other = _Status('px4flow: PX4Flow optic_bl', [('x', 1)])
+        values = px4flow_status_values([other, status], [self.check])['optic_fl']
+        # one node per sensor (px4flow_node in the sensor's namespace) is found the same way
+        alone = _Status('optic_fl/px4flow: PX4Flow optic_fl', _driver_values())
+        self.assertEqual(px4flow_status_values([other, alone], [self.check]),
+                         {'optic_fl': values})
+        # a sensor whose name ends the same is another one
+        self.assertEqual(px4flow_status_values([_Status('px4flow: PX4Flow xoptic_fl', [])],
+                                               [self.check]), {})
         results = self.results(values, 100.0)
         self.assertTrue(all(r.ok for r in results), report(results))
         names = [r.name for r in results]
@@ -151,7 +158,8 @@ class TestPreflightPx4Flow(unittest.TestCase):
 
     def test_bad_configuration(self):
         from assembly_line_nav.ros.preflight import parse_px4flow_checks
-        for entries, ratio in (([['optic_fl/px4flow', '/t']], [0.8, 1.0]),
+        for entries, ratio in (([['/optic_fl/px4flow', '/t']], [0.8, 1.0]),
+                               ([['optic_fl', 't']], [0.8, 1.0]), ([['', '/t']], [0.8, 1.0]),
                                ([['/n']], [0.8, 1.0]), ([], [1.0, 0.8]), ([], [0.8])):
             with self.assertRaises(PreflightConfigError):
                 parse_px4flow_checks(entries, ratio)

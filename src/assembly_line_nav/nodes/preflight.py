@@ -19,8 +19,9 @@ before the first goal: ``roslaunch assembly_line_nav preflight.launch``.
     ``running`` must run and none of ``not_running`` (cob's twist_controller, issue 11).
     ``~single_parent_frames`` (list of str, default []): each must have exactly one tf parent
     over the window (/tf and /tf_static), e.g. base_footprint (not odom and odom_combined).
-    ``~px4flow_sensors`` (list of [node, twist_topic], default []): for each px4flow_node,
-    from its last ``/diagnostics`` status: every firmware parameter it sets must be read back
+    ``~px4flow_sensors`` (list of [sensor frame id, twist_topic], default []): for each PX4Flow,
+    from its last ``/diagnostics`` status (``<node>: PX4Flow <frame id>``, whichever
+    px4flow_node drives it): every firmware parameter the node sets must be read back
     as set (``param NAME`` confirmed), and its twist topic must arrive at the rate it
     configured (``configured rate (Hz)``, BFLOW_RATE; the firmware's 10 Hz if it sets none)
     times ``~px4flow_rate_ratio``.
@@ -28,7 +29,7 @@ before the first goal: ``roslaunch assembly_line_nav preflight.launch``.
     the configured rate must lie in it (the firmware sends on the first camera frame after
     1/BFLOW_RATE: BFLOW_RATE 110 gives 100 Hz at 400 frames/s).
     ``~px4flow_require_calibration`` (bool, default false; true in config/cob/preflight.yaml,
-    the robot): each px4flow_node must apply an optic calibration that is not the identity
+    the robot): each sensor's px4flow_node must apply an optic calibration that is not the identity
     (``calibration scale`` / ``calibration yaw (deg)`` on its /diagnostics; ``make calibrate``).
 
 :ROS Subscribers:
@@ -145,7 +146,7 @@ def frame_results(buffer, frames):
 
 
 class Px4FlowWatch:
-    """The px4flow_nodes' last /diagnostics values and their twist arrivals (thread-safe)."""
+    """The PX4Flow sensors' last /diagnostics values and their twist arrivals (thread-safe)."""
 
     def __init__(self, checks, lock, require_calibration=False):
         self.checks = checks
@@ -166,10 +167,10 @@ class Px4FlowWatch:
     def results(self, window_s):
         with self.lock:
             results = [r for c in self.checks for r in
-                       px4flow_results(c, self.values.get(c.node), self.arrivals[c.topic],
+                       px4flow_results(c, self.values.get(c.sensor), self.arrivals[c.topic],
                                        window_s)]
             if self.require_calibration:
-                results += [calibration_result(c, self.values.get(c.node)) for c in self.checks]
+                results += [calibration_result(c, self.values.get(c.sensor)) for c in self.checks]
         return results
 
 

@@ -1,4 +1,4 @@
-"""px4flow_node: one downward PX4Flow optic-flow sensor over serial (USB CDC or UART).
+"""px4flow_node: downward PX4Flow optic-flow sensors over serial (USB CDC or UART).
 
 Reads MAVLink OPTICAL_FLOW / OPTICAL_FLOW_RAD frames with the package's own parser
 (:mod:`assembly_line_nav.sensing.mavlink_flow`), converts the flow to the velocity of the ground
@@ -7,14 +7,25 @@ sensor's frame. Axis convention: see :mod:`~assembly_line_nav.sensing.optical_fl
 (optic frame
 x forward, y right, z down; the sensor's flow_x axis along +x, flow_y along +y). Survives
 unplugging: the port is reopened with exponential backoff, the node never exits for a link
-error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.launch).
+error.
+
+One node drives one sensor, named by its namespace (``rosrun ... __ns:=optic_fl``), or every
+sensor listed in ``~sensors``, each in a read thread of its own: launch/px4flow.launch runs one
+node for all four, which saves three processes' ROS overhead on the robot's two cores (the
+README has the measurement). The sensors are independent: one unplugged sensor does not stall
+the others.
 
 :ROS Parameters:
+    ``~sensors`` (list of str, default unset = one sensor, named by the node's namespace): the
+    sensors this node drives. Each sensor's parameters are the ones below, shared at ``~``
+    and overridden in its group ``~<name>/`` (``~optic_fl/port``); ``~port`` and
+    ``~frame_id`` are per sensor only, ``~diagnostic_period`` is shared only. Its topics are
+    ``<name>/twist`` and ``<name>/opt_flow``.
     ``~port`` (str, default ``/dev/ttyACM0``): serial device; prefer ``/dev/serial/by-path``
     names, all PX4Flows report the same USB serial number.
     ``~baud`` (int, default 115200): baud rate (ignored by USB CDC).
-    ``~frame_id`` (str, default: last component of the node's namespace, e.g. ``optic_fl``):
-    frame of the published twist; no leading slash.
+    ``~frame_id`` (str, default: the sensor's name in ``~sensors``, else the last component of
+    the node's namespace, e.g. ``optic_fl``): frame of the published twist; no leading slash.
     ``robot_description`` (str, searched upwards): the sensor's height above the floor is the
     height of the tf frame ``~frame_id`` above ``base_footprint`` in it; a description without
     that frame (cob's) takes it from tf (``launch/optic_frames.launch``, up to 10 s at start-up).
@@ -58,10 +69,12 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     node with one line and exit status 2.
 
 :ROS Subscribers:
-    ``/clock`` under ``/use_sim_time`` only: the receive time of each read is the simulation
-    time at that instant (:mod:`~assembly_line_nav.common.sim_clock`), not the last /clock.
+    ``/clock`` under ``/use_sim_time`` only (one subscriber for all the sensors): the receive
+    time of each read is the simulation time at that instant
+    (:mod:`~assembly_line_nav.common.sim_clock`), not the last /clock.
 
 :ROS Publishers:
+    Per sensor, in its namespace (``<name>/`` with ``~sensors``):
     ``twist`` (geometry_msgs/TwistWithCovarianceStamped, frame ``~frame_id``): linear.x/y =
     velocity of the ground relative to the sensor, m/s; covariance row-major, x/y variance from
     the noise model, 1e6 for the unmeasured z and angular terms. Stamped at the middle of the
@@ -71,7 +84,9 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     Only frames that pass the quality gate and have a known period.
     ``opt_flow`` (assembly_line_nav/OpticalFlowRaw): the raw fields of every flow frame
     (OPTICAL_FLOW_RAD is expressed as equivalent deci-pixels), same stamp, for bags.
-    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): link state, rate, CRC errors, garbage
+    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray), one status per sensor named ``PX4Flow
+    <frame_id>`` (after the node's name), hardware id ``PX4Flow on <port>``: link state, rate,
+    CRC errors, garbage
     bytes, length errors, unknown ids, sequence gaps and repeats, last quality, gated frames,
     duplicates dropped, image frames, the clock offset, and per firmware parameter
     ``param NAME`` its state (confirmed / waiting / refused), the value wanted and the value
@@ -79,9 +94,11 @@ error. Run one instance per sensor, in the sensor's namespace (launch/px4flow.la
     any velocity, WARN for no frames, low quality, parameters not confirmed, an image stream
     still on, or a sequence number that does not advance.
 
-Threads and signals: everything runs in the main thread's read loop. SIGINT/SIGTERM only set a
-:class:`~assembly_line_nav.sensing.stop_request.StopRequest` (rospy's handler is disabled, and
-no shutdown hook touches the port): the loop ends, the port is closed, then rospy shuts down.
+Threads and signals: each sensor's reader, parser and diagnostics live in its own read loop's
+thread (:func:`~assembly_line_nav.ros.serial_node.spin_drivers`); the main thread waits.
+SIGINT/SIGTERM only set a :class:`~assembly_line_nav.sensing.stop_request.StopRequest`
+(rospy's handler is disabled, and no shutdown hook touches a port): the loops end, the ports
+are closed, then rospy shuts down. A loop that raises ends the node with exit status 1.
 """
 
 from __future__ import annotations
@@ -95,8 +112,14 @@ from assembly_line_nav.msg import OpticalFlowRaw
 from assembly_line_nav.ros.node import node_main
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frame
-from assembly_line_nav.ros.serial_node import SerialDriverNode
-from assembly_line_nav.sensing.driver_config import Px4FlowConfig, read_px4flow_config
+from assembly_line_nav.ros.serial_node import SerialDriverNode, spin_drivers, subscribe_sim_clock
+from assembly_line_nav.sensing.driver_config import (
+    Px4FlowConfig,
+    check_distinct_sensors,
+    px4flow_sensor_params,
+    px4flow_status_name,
+    read_px4flow_config,
+)
 from assembly_line_nav.sensing.optic_calibration import (
     describe,
     diagnostic_values,
@@ -107,29 +130,41 @@ from assembly_line_nav.sensing.px4flow_driver import FlowSample, Px4FlowDriver
 from assembly_line_nav.sensing.stop_request import StopRequest
 
 
-def read_config():
-    """(Px4FlowConfig, calibration file, its SensorCalibration), validated; ConfigError."""
+def read_configs():
+    """[(Px4FlowConfig, topic prefix, calibration file, its SensorCalibration)], one per
+    sensor, validated; ConfigError (naming the sensor when there are several)."""
     key = rospy.search_param("robot_description")
     description = rospy.get_param(key) if key else None
     ns_tail = rospy.get_namespace().strip("/").split("/")[-1]
-    reader = ParamReader.from_ros()
-    calibration_file = reader.get("calibration_file", "", str, allow_empty=True)
-    cfg = read_px4flow_config(reader, ns_tail, description, lookup_frame)
-    return cfg, calibration_file, read_node_calibration(calibration_file, cfg.frame_id)
+    sensors = px4flow_sensor_params(rospy.get_param("~", {}), ns_tail)
+    out = []
+    for name, prefix, params in sensors:
+        try:
+            reader = ParamReader(params)
+            calibration_file = reader.get("calibration_file", "", str, allow_empty=True)
+            cfg = read_px4flow_config(reader, name, description, lookup_frame)
+            calibration = read_node_calibration(calibration_file, cfg.frame_id)
+        except ConfigError as exc:
+            raise (ConfigError(f"sensor {name}: {exc}") if prefix else exc) from None
+        out.append((cfg, prefix, calibration_file, calibration))
+    check_distinct_sensors([c[0] for c in out])
+    return out
 
 
 class Px4FlowNode(SerialDriverNode):
-    def __init__(self, cfg: Px4FlowConfig, calibration, calibration_text=""):
+    def __init__(self, cfg: Px4FlowConfig, calibration, calibration_text="", topic_prefix="",
+                 sim_clock=None):
         driver = Px4FlowDriver(cfg.flow, cfg.accept_v2, cfg.stale_timeout_s,
                                firmware_params=cfg.firmware_params,
                                param_retry_s=cfg.param_retry_s, flow_message=cfg.flow_message,
                                clock_window_s=cfg.clock_window_s)
-        super().__init__(cfg.frame_id, cfg.link, driver,
-                         f"PX4Flow on {cfg.link.port}", "PX4Flow " + cfg.frame_id)
+        super().__init__(cfg.frame_id, cfg.link, driver, f"PX4Flow on {cfg.link.port}",
+                         px4flow_status_name(cfg.frame_id), sim_clock=sim_clock)
         self.cfg = cfg
         self.calibration, self.calibration_text = calibration, calibration_text
-        self.twist_pub = rospy.Publisher("twist", TwistWithCovarianceStamped, queue_size=10)
-        self.raw_pub = rospy.Publisher("opt_flow", OpticalFlowRaw, queue_size=50)
+        self.twist_pub = rospy.Publisher(topic_prefix + "twist", TwistWithCovarianceStamped,
+                                         queue_size=10)
+        self.raw_pub = rospy.Publisher(topic_prefix + "opt_flow", OpticalFlowRaw, queue_size=50)
 
     def handle(self, data, wall):
         if data:
@@ -185,14 +220,19 @@ def main():
     stop = StopRequest()
     stop.install()
     try:
-        cfg, calibration_file, calibration = read_config()
+        configs = read_configs()
     except ConfigError as exc:
         exit_on_config_error(exc)
-    node = Px4FlowNode(cfg, calibration, describe(calibration, calibration_file))
-    rospy.loginfo("px4flow_node %s: calibration %s", cfg.frame_id, node.calibration_text)
-    rospy.loginfo("px4flow_node %s: reading %s at %d baud, h=%.3f m (%s), f=%.1f px, "
-                  "min quality %d, firmware parameters set on connect: %s", cfg.frame_id,
-                  cfg.link.port, cfg.link.baud, cfg.flow.mount_height_m,
-                  cfg.mount_height_source, cfg.flow.focal_length_px, cfg.flow.min_quality,
-                  cfg.firmware_params or "none")
-    node.spin(stop)
+    sim_clock = subscribe_sim_clock()
+    nodes = []
+    for cfg, prefix, calibration_file, calibration in configs:
+        node = Px4FlowNode(cfg, calibration, describe(calibration, calibration_file), prefix,
+                           sim_clock)
+        rospy.loginfo("px4flow_node %s: calibration %s", cfg.frame_id, node.calibration_text)
+        rospy.loginfo("px4flow_node %s: reading %s at %d baud, h=%.3f m (%s), f=%.1f px, "
+                      "min quality %d, firmware parameters set on connect: %s, topics %s",
+                      cfg.frame_id, cfg.link.port, cfg.link.baud, cfg.flow.mount_height_m,
+                      cfg.mount_height_source, cfg.flow.focal_length_px, cfg.flow.min_quality,
+                      cfg.firmware_params or "none", node.twist_pub.resolved_name)
+        nodes.append(node)
+    spin_drivers(nodes, stop)

@@ -30,21 +30,6 @@ def wait_for_clock(poll_s=0.01):
         time.sleep(poll_s)
 
 
-def spin_until_stopped(step, close, stop):
-    """Call ``step()`` until ``stop.requested`` (SIGINT/SIGTERM, see sensing.stop_request) or a
-    ROS shutdown, then ``close()`` (so a port is never closed under a running read) and shut
-    rospy down. A publish on a topic already closed by the shutdown ends the loop quietly."""
-    try:
-        while not (stop.requested or rospy.is_shutdown()):
-            step()
-    except rospy.ROSException:
-        if not rospy.is_shutdown():
-            raise
-    finally:
-        close()
-        rospy.signal_shutdown(stop.signal_name or 'ROS shutdown')
-
-
 def diagnostic_updater_for(hardware_id, period_s):
     """The node's diagnostic_updater.Updater, reporting every ``period_s`` (s, the node's
     ``~diagnostic_period`` as its configuration read it).

@@ -8,6 +8,7 @@ topic that stopped half way).
 import math
 from dataclasses import dataclass
 
+from assembly_line_nav.sensing.driver_config import px4flow_status_name
 from assembly_line_nav.sensing.optic_calibration import DIAGNOSTIC_SCALE_KEY, DIAGNOSTIC_YAW_KEY
 
 
@@ -180,23 +181,25 @@ PX4FLOW_BOOT_RATE_HZ = 10.0
 
 @dataclass(frozen=True)
 class Px4FlowCheck:
-    """A px4flow_node (``node``, e.g. ``/optic_fl/px4flow``) and the twist topic it publishes:
-    its firmware parameters must be read back as set, and ``topic`` must arrive at the rate the
-    node configured, within ``rate_ratio`` = (low, high) of it."""
+    """A PX4Flow sensor (``sensor``: its frame id, e.g. ``optic_fl``) and the twist topic the
+    px4flow_node publishes for it: its firmware parameters must be read back as set, and
+    ``topic`` must arrive at the rate the node configured, within ``rate_ratio`` = (low, high)
+    of it. The sensor's status on /diagnostics is found by its name, whichever node drives
+    it (one for all four sensors, launch/px4flow.launch, or one each)."""
 
-    node: str
+    sensor: str
     topic: str
     rate_ratio: tuple = (0.8, 1.05)
 
-    @property
-    def status_prefix(self):
-        """The start of the node's status names on /diagnostics (``optic_fl/px4flow: ``)."""
-        return self.node.strip('/') + ': '
+    def matches(self, status_name):
+        """Whether a /diagnostics status (``px4flow: PX4Flow optic_fl``) is this sensor's."""
+        return status_name.endswith(': ' + px4flow_status_name(self.sensor))
 
 
 def parse_px4flow_checks(entries, rate_ratio):
-    """``~px4flow_sensors`` ([[node, twist topic], ...]) and ``~px4flow_rate_ratio``
-    ([low, high]: measured / configured rate) to :class:`Px4FlowCheck`."""
+    """``~px4flow_sensors`` ([[sensor frame id, twist topic], ...]) and
+    ``~px4flow_rate_ratio`` ([low, high]: measured / configured rate) to
+    :class:`Px4FlowCheck`."""
     ok = (isinstance(rate_ratio, (list, tuple)) and len(rate_ratio) == 2
           and all(isinstance(r, (int, float)) and not isinstance(r, bool) and math.isfinite(r)
                   for r in rate_ratio) and 0 < rate_ratio[0] < rate_ratio[1])
@@ -206,23 +209,25 @@ def parse_px4flow_checks(entries, rate_ratio):
     out = []
     for entry in entries or []:
         ok = (isinstance(entry, (list, tuple)) and len(entry) == 2
-              and all(isinstance(e, str) and e.startswith('/') for e in entry))
+              and all(isinstance(e, str) and e for e in entry)
+              and not entry[0].startswith('/') and entry[1].startswith('/'))
         if not ok:
-            raise PreflightConfigError(f'~px4flow_sensors entries are [/node, /twist_topic] '
-                                       f'(absolute names), got {entry!r}')
+            raise PreflightConfigError(f'~px4flow_sensors entries are [sensor frame id, '
+                                       f'/twist_topic], e.g. [optic_fl, /optic_fl/twist], '
+                                       f'got {entry!r}')
         out.append(Px4FlowCheck(entry[0], entry[1], (float(rate_ratio[0]),
                                                       float(rate_ratio[1]))))
     return out
 
 
 def px4flow_status_values(msg_status, checks):
-    """{node: {key: value}} of the px4flow_node statuses in one DiagnosticArray's ``status``
-    list (objects with ``name`` and ``values`` of ``key``/``value``)."""
+    """{sensor: {key: value}} of the PX4Flow sensors' statuses in one DiagnosticArray's
+    ``status`` list (objects with ``name`` and ``values`` of ``key``/``value``)."""
     out = {}
     for status in msg_status:
         for check in checks:
-            if status.name.startswith(check.status_prefix):
-                out[check.node] = {kv.key: kv.value for kv in status.values}
+            if check.matches(status.name):
+                out[check.sensor] = {kv.key: kv.value for kv in status.values}
     return out
 
 
@@ -245,8 +250,7 @@ def calibration_result(check, values):
     ``calibration yaw (deg)`` on /diagnostics) must be a real one: not none, and not the
     identity that config/optic_calibration.yaml holds until ``make calibrate`` has run on the
     robot. ``values``: the node's last /diagnostics key/values (None: none seen)."""
-    name = check.node.strip('/').split('/')[0]
-    label = f'px4flow {name} calibration'
+    label = f'px4flow {check.sensor} calibration'
     if values is None:
         return CheckResult(label, 'loaded', 'no diagnostics', False)
     scale = _float_or_none(values.get(DIAGNOSTIC_SCALE_KEY))
@@ -270,7 +274,7 @@ def px4flow_results(check, values, arrivals, window_s):
     """Judge one sensor: each ``param NAME`` confirmed (the value read back is the one set)
     and the twist rate over the window within ``rate_ratio`` of the configured rate.
     ``values``: its last /diagnostics key/values (None: none seen)."""
-    name = check.node.strip('/').split('/')[0]
+    name = check.sensor
     if values is None:
         return [CheckResult(f'px4flow {name} params', 'read back', 'no diagnostics', False),
                 CheckResult(f'px4flow {name} rate', 'configured', 'no diagnostics', False)]

@@ -15,7 +15,13 @@ import re
 from dataclasses import dataclass
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
-from assembly_line_nav.ros.params import ConfigError, ParamReader, coerce, read_diagnostic_period
+from assembly_line_nav.ros.params import (
+    DIAGNOSTIC_PERIOD_PARAM as DIAGNOSTIC_PERIOD,
+    ConfigError,
+    ParamReader,
+    coerce,
+    read_diagnostic_period,
+)
 from assembly_line_nav.sensing.encoder_protocol import SurfaceSpeedEstimator
 from assembly_line_nav.sensing.optical_flow_velocity import (
     DEFAULT_FOCAL_LENGTH_PX,
@@ -28,6 +34,11 @@ from assembly_line_nav.sensing.px4flow_params import FIRMWARE_PARAMS
 from assembly_line_nav.sensing.surface_kalman import PAPER_MEASUREMENT_SIGMA_MPS
 
 FRAME_ID_RE = re.compile(r"^[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*$")
+#: A sensor's name in ``~sensors``: one ROS name component (its topics' namespace).
+SENSOR_NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+#: The px4flow_node's status on /diagnostics is named this plus the sensor's frame id
+#: (diagnostic_updater puts the node's name and ': ' in front); preflight finds it by that.
+PX4FLOW_STATUS_PREFIX = "PX4Flow "
 #: The highest plausible mounting height of a downward optic-flow sensor, m.
 MAX_MOUNT_HEIGHT_M = 2.0
 #: What px4flow_node sets on every connect unless ~firmware_params says otherwise (the same
@@ -162,6 +173,74 @@ def read_firmware_params(reader: ParamReader) -> dict:
         else:
             out[name] = coerce(key, value, float)
     return out
+
+
+def px4flow_status_name(frame_id: str) -> str:
+    """The name of a sensor's status in the px4flow_node's /diagnostics (after the node's)."""
+    return PX4FLOW_STATUS_PREFIX + frame_id
+
+
+def _overlay(shared: dict, own: dict) -> dict:
+    """``shared`` with ``own``'s values in its place; nested groups are overlaid key by key."""
+    out = dict(shared)
+    for key, value in own.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _overlay(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def px4flow_sensor_params(params: dict, default_name: str) -> list[tuple[str, str, dict]]:
+    """[(sensor name, topic prefix, its private parameters)] of one px4flow_node.
+
+    Without ``~sensors`` the node drives one sensor named ``default_name`` (its namespace's last
+    part) with every parameter, and publishes ``twist``/``opt_flow`` in its own namespace.
+    With ``~sensors`` (a list of names) it drives each one, in a thread of its own: a sensor's
+    parameters are the shared ones (every key that is not a sensor's name) overlaid by its group
+    ``~<name>/...`` (``~optic_fl/port``; ``~port`` and ``~frame_id`` only there), its
+    ``~frame_id`` defaults to its name (the caller passes the name as the default), and it
+    publishes ``<name>/twist`` and ``<name>/opt_flow``. One process then serves all four
+    sensors, which saves three processes' ROS overhead (measured in the README). The report
+    period is the process's: ``~diagnostic_period`` cannot be set per sensor.
+    """
+    if not isinstance(params, dict):
+        raise ConfigError(f"the private parameters must be a mapping, got {params!r}")
+    if "sensors" not in params:
+        return [(default_name, "", params)]
+    names = params["sensors"]
+    if (not isinstance(names, list) or not names
+            or not all(isinstance(n, str) and SENSOR_NAME_RE.match(n) for n in names)):
+        raise ConfigError("~sensors must be a non-empty list of sensor names (letters, digits, "
+                          f"'_'; e.g. [optic_fl, optic_bl]), got {names!r}")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"~sensors names a sensor twice: {names!r}")
+    shared = {k: v for k, v in params.items() if k != "sensors" and k not in names}
+    for key in ("port", "frame_id"):
+        if key in shared:
+            raise ConfigError(f"~{key}: with ~sensors each sensor has its own "
+                              f"(~{names[0]}/{key}, ...)")
+    out = []
+    for name in names:
+        own = params.get(name, {})
+        if not isinstance(own, dict):
+            raise ConfigError(f"~{name} must be a mapping of {name}'s parameters "
+                              f"(~{name}/port, ...), got {own!r}")
+        if DIAGNOSTIC_PERIOD in own:
+            raise ConfigError(f"~{name}/{DIAGNOSTIC_PERIOD}: the sensors of one node report "
+                              f"together; set ~{DIAGNOSTIC_PERIOD} once")
+        out.append((name, name + "/", _overlay(shared, own)))
+    return out
+
+
+def check_distinct_sensors(configs: list[Px4FlowConfig]) -> None:
+    """ConfigError when two sensors of one node share a port or a frame."""
+    for what, values in (("~port", [c.link.port for c in configs]),
+                         ("~frame_id", [c.frame_id for c in configs])):
+        twice = sorted({v for v in values if values.count(v) > 1})
+        if twice:
+            raise ConfigError(f"{what} {', '.join(twice)} is given to more than one sensor "
+                              "of ~sensors")
 
 
 def read_px4flow_config(reader: ParamReader, default_frame_id: str,
