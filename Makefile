@@ -178,10 +178,10 @@ bench: setup $(HALL_MAP)
 	@$(WSRUN) for b in bench/bench_*.py; do [ $$b = bench/bench_scan_matcher_node.py ] && continue; echo "== $$b"; taskset -c 0 $(PY) $$b; done
 	echo "== bench/bench_scan_matcher_node.py"; $(PY) bench/bench_scan_matcher_node.py --mode both
 
-# Optic-flow calibration (issue 11 item 5) beside the running stack (bringup.launch: px4flow_nodes
+# Optic-flow calibration (issue 11 item 5) beside the running stack (bringup.launch: px4flow_node
 # and the scan matcher): drive on static floor, forward, sideways and turning, for RECORD_S
 # seconds; the node writes CALIBRATION (the file bringup loads) or refuses, saying what to drive.
-# APPLIED is the calibration the px4flow_nodes have loaded meanwhile (by default the file being
+# APPLIED is the calibration the px4flow_node have loaded meanwhile (by default the file being
 # replaced, which bringup loads; APPLIED= if they run without one). In simulation:
 # make experiment SCENARIO=optic_calibration.
 CALIBRATION ?= $(ROOT)/config/optic_calibration.yaml

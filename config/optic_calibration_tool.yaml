@@ -1,11 +1,11 @@
 # The optic_calibration node (src/assembly_line_nav/nodes/optic_calibration.py; issue 11 item 5):
 # records a short drive on STATIC floor, fits each PX4Flow's scale (effective focal length /
 # focal_length_px) and board yaw against the robot's reference velocity, writes the calibration
-# file the px4flow_nodes load (~calibration_file). SI units. Unknown keys, wrong types and
+# file the px4flow_node load (~calibration_file). SI units. Unknown keys, wrong types and
 # out-of-range values stop the node at start-up (exit status 2); a drive that cannot calibrate
 # writes nothing and exits 1 with one line per sensor saying what to drive.
 
-# The optic frames; each px4flow_node publishes <sensor>/twist.
+# The optic frames; the px4flow_node publishes <sensor>/twist for each.
 sensors: [optic_fl, optic_bl, optic_br, optic_fr]
 
 # The robot's velocity: the scan matcher's (TwistWithCovarianceStamped in base_frame) on the
@@ -27,7 +27,7 @@ record_s: 40.0
 # still moves while it settles.
 use_sensor_clock: true
 
-# The calibration the px4flow_nodes applied while recording ('' = none); the fit composes
+# The calibration the px4flow_node applied while recording ('' = none); the fit composes
 # with it, so a robot can be re-calibrated with its old calibration loaded.
 applied_calibration_file: ''
 

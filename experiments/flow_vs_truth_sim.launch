@@ -1,6 +1,6 @@
 <launch>
   <!-- The flow_vs_truth experiment's sensing (config/scenarios/flow_vs_truth.yaml includes it
-       with launch_args extra_launch): the four px4flow_nodes and the surface_velocity_estimator
+       with launch_args extra_launch): the px4flow_node and the surface_velocity_estimator
        on line_sim's simulated PX4Flow ptys (launch/surface_sensing_sim.launch), and the
        ground_truth_encoder on the simulated treadmill encoder (line_sim ~encoder_device).
        device_dir must equal the scenario's line_sim/device_dir: a directory of its own, so that

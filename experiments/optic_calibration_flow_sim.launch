@@ -1,12 +1,12 @@
 <launch>
   <!-- The sensing of the optic_calibration suite's flow_vs_truth parts
        (config/scenarios/optic_calibration_reference.yaml; optic_calibration_check_sim.launch
-       with a calibration): the four px4flow_nodes on line_sim's simulated PX4Flow ptys loading
+       with a calibration): the px4flow_node on line_sim's simulated PX4Flow ptys loading
        `calibration` ('' = none) and the surface_velocity_estimator on ground truth
        (launch/surface_sensing.launch). device_dir must equal the scenarios'
        line_sim/device_dir. -->
   <arg name="device_dir" default="/tmp/assembly_line_nav_devices_optic_calibration_flow"/>
-  <arg name="calibration" default="" doc="the px4flow_nodes' ~calibration_file"/>
+  <arg name="calibration" default="" doc="the px4flow_node's ~calibration_file"/>
   <include file="$(find assembly_line_nav)/launch/px4flow.launch">
     <arg name="port_fl" value="$(arg device_dir)/optic_fl"/>
     <arg name="port_bl" value="$(arg device_dir)/optic_bl"/>

@@ -1,6 +1,6 @@
 <launch>
   <!-- The optic_calibration_drive experiment's sensing (config/scenarios/optic_calibration_drive.yaml
-       includes it with launch_args extra_launch): the four px4flow_nodes on line_sim's simulated
+       includes it with launch_args extra_launch): the px4flow_node on line_sim's simulated
        PX4Flow ptys, uncalibrated, and the optic_calibration node (launch/optic_calibration.launch)
        against the ground truth, recording record_s (less than the scenario's duration_s, so that
        it writes before the run ends). device_dir must equal the scenario's line_sim/device_dir. -->
@@ -16,7 +16,7 @@
   </include>
   <include file="$(find assembly_line_nav)/launch/optic_calibration.launch">
     <arg name="output" value="$(arg output)"/>
-    <arg name="applied" value=""/>   <!-- the px4flow_nodes above run uncalibrated -->
+    <arg name="applied" value=""/>   <!-- the px4flow_node above run uncalibrated -->
     <arg name="reference_topic" value="/ground_truth/odom"/>
     <arg name="reference_type" value="odometry"/>
     <arg name="record_s" value="$(arg record_s)"/>

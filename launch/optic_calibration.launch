@@ -2,13 +2,13 @@
   <!-- Optic-flow calibration (issue 11 item 5): the optic_calibration node records while the
        robot drives on STATIC floor (forward, sideways, turning on the spot), then writes each
        PX4Flow's scale and board yaw to `output` and exits (0 written, 1 refused: the log says
-       what to drive). Start it beside the running stack (bringup.launch: px4flow_nodes, scan
-       matcher); `make calibrate` runs it. Restart the px4flow_nodes (bringup) to load the
+       what to drive). Start it beside the running stack (bringup.launch: px4flow_node, scan
+       matcher); `make calibrate` runs it. Restart the px4flow_node (bringup) to load the
        result. -->
   <arg name="output" default="$(find assembly_line_nav)/config/optic_calibration.yaml"
        doc="the calibration file written (bringup's optic_calibration loads it)"/>
   <arg name="applied" default="$(arg output)"
-       doc="the calibration file the px4flow_nodes have loaded while recording: by default the
+       doc="the calibration file the px4flow_node have loaded while recording: by default the
             one being replaced (bringup's optic_calibration); '' = none"/>
   <arg name="reference_topic" default="/scan_matcher/velocity"/>
   <arg name="reference_type" default="twist" doc="twist | odometry"/>

@@ -1,9 +1,9 @@
 <launch>
-  <!-- Optic-flow surface sensing: four px4flow_nodes (launch/px4flow.launch) and the
+  <!-- Optic-flow surface sensing: the px4flow_node (launch/px4flow.launch) and the
        surface_velocity_estimator, which publishes /base/surface_velocity for the controller.
        The robot description (robot_state_publisher, for the optic frames) comes from
        launch/description.launch, started by the caller. -->
-  <arg name="px4flow" default="true" doc="start the four px4flow_nodes"/>
+  <arg name="px4flow" default="true" doc="start the px4flow_node"/>
   <arg name="port_fl" default="/dev/ttyACM0" doc="serial device of the front-left sensor"/>
   <arg name="port_bl" default="/dev/ttyACM1" doc="serial device of the back-left sensor"/>
   <arg name="port_br" default="/dev/ttyACM2" doc="serial device of the back-right sensor"/>
@@ -20,7 +20,7 @@
   <arg name="output_topic" default="/base/surface_velocity"/>
   <arg name="world_file" default="$(find assembly_line_nav)/config/worlds/assembly_hall.yaml"/>
   <arg name="config" default="$(find assembly_line_nav)/config/surface_velocity_estimator.yaml"/>
-  <arg name="optic_calibration" default="" doc="the px4flow_nodes' calibration file ('' = none)"/>
+  <arg name="optic_calibration" default="" doc="the px4flow_node's calibration file ('' = none)"/>
   <arg name="output" default="log"/>
 
   <include file="$(find assembly_line_nav)/launch/px4flow.launch" if="$(arg px4flow)">

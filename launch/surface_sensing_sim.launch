@@ -1,5 +1,5 @@
 <launch>
-  <!-- Optic-flow sensing in simulation: surface_sensing.launch with the px4flow_nodes reading
+  <!-- Optic-flow sensing in simulation: surface_sensing.launch with the px4flow_node reading
        line_sim's SimulatedPX4Flow ptys (line_sim ~px4flow_devices: true). Scenarios include it
        with launch_args extra_launch (see config/scenarios/*_sensed.yaml). The pose and eq. 2b's
        velocity default to ground truth (/ground_truth/odom, no separate velocity); the

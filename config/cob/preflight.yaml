@@ -5,6 +5,6 @@ controllers:
   namespace: /base                       # ros_canopen's controller manager
   running: [joint_state_controller, wheel_velocity_controller]   # launch/cob_base.launch
   not_running: [twist_controller, odometry_controller]          # cob's, spawned by its bringup
-# each px4flow_node must apply the robot's optic calibration (make calibrate), not the identity
+# each sensor's px4flow_node must apply the robot's optic calibration (make calibrate), not the identity
 # config/optic_calibration.yaml ships with (issue 11 item 7)
 px4flow_require_calibration: true

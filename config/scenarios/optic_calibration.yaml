@@ -8,7 +8,7 @@
 #   optic_calibration_reference  a short flow_vs_truth (hold on the line, 2 x start/run/stop)
 #                                with ideal sensors: the error-free RMSE
 #   optic_calibration_check      the same with the errors and the calibration loaded by the
-#                                px4flow_nodes: calibrated.rmse_ratio = its RMSE / the reference's
+#                                px4flow_node: calibrated.rmse_ratio = its RMSE / the reference's
 #   optic_calibration_uncalibrated the same without the calibration (uncalibrated.rmse_ratio):
 #                                what the calibration corrects
 # Targets: scale within 1 %, yaw within 1 degree, RMSE within 10 % of the error-free one.

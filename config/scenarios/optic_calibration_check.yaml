@@ -1,7 +1,7 @@
 # optic_calibration_check: part of the optic_calibration suite (see optic_calibration.yaml).
 # optic_calibration_reference's short flow_vs_truth with the simulated errors of
 # optic_calibration_drive (+9.5 % scale on every sensor, optic_br's board at 93 deg) and the
-# calibration that part wrote loaded by the px4flow_nodes (~calibration_file):
+# calibration that part wrote loaded by the px4flow_node (~calibration_file):
 # calibrated.rmse_ratio = its rmse_on_mps / the reference's. Run optic_calibration_drive and
 # optic_calibration_reference first (the suite does). Format: experiments/README.md.
 experiment:
@@ -18,7 +18,7 @@ experiment:
     calibrated.rmse_ratio: 1.10    # within 10 % of the error-free RMSE
   launch_args:
     sensing: estimated
-    # the same sensing, the px4flow_nodes loading results/optic_calibration_drive/optic_calibration.yaml
+    # the same sensing, the px4flow_node loading results/optic_calibration_drive/optic_calibration.yaml
     extra_launch: $(find assembly_line_nav)/experiments/optic_calibration_check_sim.launch
 
 line_sim:

@@ -1,7 +1,7 @@
 # optic_calibration_drive: part of the optic_calibration suite (see optic_calibration.yaml). The
 # robot drives four laps of a 1.2 m square on static floor (1.9 m off the line, which does not
 # move), turning 90 degrees along every side (twice one way round, twice the other), while the
-# optic_calibration node records the four px4flow_nodes' twists and /ground_truth/odom, then
+# optic_calibration node records the px4flow_node's twists and /ground_truth/odom, then
 # fits and writes the calibration. Format: experiments/README.md.
 experiment:
   description: "Calibration drive on static floor: 4 laps of a 1.2 m square, turning"

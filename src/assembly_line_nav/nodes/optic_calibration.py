@@ -1,5 +1,5 @@
 """optic_calibration: records a short drive on static floor, then fits each PX4Flow's scale and
-board yaw (sensing/optic_calibration.py) and writes the calibration file the px4flow_nodes load
+board yaw (sensing/optic_calibration.py) and writes the calibration file the px4flow_node load
 (``~calibration_file`` of launch/px4flow.launch). Issue 11 item 5.
 
 Drive the robot on static floor (not on a moving line) forward, sideways and turning on the
@@ -22,7 +22,7 @@ logs one line per refused sensor saying what to do and exits 1. A bad parameter 
   ``~output_file`` (str, required): where to write the calibration (YAML).
   ``~use_sensor_clock`` (bool, true): re-stamp the twists from the sensor's clock (the
   ``time_usec`` of ``<sensor>/opt_flow``, published with the same stamp).
-  ``~applied_calibration_file`` (str, ''): the calibration the px4flow_nodes applied while
+  ``~applied_calibration_file`` (str, ''): the calibration the px4flow_node applied while
   recording (their ``~calibration_file``; '' = none): the result is composed with it.
   ``~fit/{min_lag_s -0.2, max_lag_s 0.3, lag_step_s 0.005, lag_window_s 0.0, outlier_k 4.0,
   outlier_rounds 4, max_outlier_fraction 0.2, min_samples 100, min_axis_rms_mps 0.05,

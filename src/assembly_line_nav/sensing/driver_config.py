@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from assembly_line_nav.common.robot_geometry import GeometryError, parse_urdf
 from assembly_line_nav.ros.params import (
-    DIAGNOSTIC_PERIOD_PARAM as DIAGNOSTIC_PERIOD,
+    DIAGNOSTIC_PERIOD_PARAM,
     ConfigError,
     ParamReader,
     coerce,
@@ -226,9 +226,9 @@ def px4flow_sensor_params(params: dict, default_name: str) -> list[tuple[str, st
         if not isinstance(own, dict):
             raise ConfigError(f"~{name} must be a mapping of {name}'s parameters "
                               f"(~{name}/port, ...), got {own!r}")
-        if DIAGNOSTIC_PERIOD in own:
-            raise ConfigError(f"~{name}/{DIAGNOSTIC_PERIOD}: the sensors of one node report "
-                              f"together; set ~{DIAGNOSTIC_PERIOD} once")
+        if DIAGNOSTIC_PERIOD_PARAM in own:
+            raise ConfigError(f"~{name}/{DIAGNOSTIC_PERIOD_PARAM}: the sensors of one node "
+                              f"report together; set ~{DIAGNOSTIC_PERIOD_PARAM} once")
         out.append((name, name + "/", _overlay(shared, own)))
     return out
 
