@@ -12,6 +12,13 @@ that ends between two samples loses at most one period). At the end it prints, p
 in seconds, its share of a core over its own lifetime and over the run, largest first, and the
 machine's load average before and after. The command's own output passes through; the exit
 status is the command's.
+
+It also sums, over the threads of each node, the time they spent runnable but waiting for a
+core (the kernel's per-thread ``/proc/<pid>/task/<tid>/schedstat``, second field; a thread
+that ends keeps its last sample): ``rq wait s`` in all, and ``wait/CPU``, seconds waited per
+second run. On an idle machine ``wait/CPU`` is near 0; when the cores are oversubscribed every
+node waits, and a wait/CPU of 5 means a message's handling takes about six times its CPU time.
+This tells a node starved of CPU from one that is waiting on its inputs.
 """
 import argparse
 import json
@@ -61,6 +68,18 @@ def read_namespace(pid):
     return ''
 
 
+def read_runqueue_wait_s(pid):
+    """{tid: seconds the thread has waited runnable for a core} of every thread of ``pid``."""
+    out = {}
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{tid}/schedstat') as f:
+                out[tid] = int(f.read().split()[1]) * 1e-9
+        except (FileNotFoundError, ProcessLookupError):
+            continue        # the thread ended between the listing and the read
+    return out
+
+
 def read_cpu_s(pid):
     """utime + stime of the process (all its threads) in seconds."""
     with open(f'/proc/{pid}/stat') as f:
@@ -73,7 +92,7 @@ class Sampler:
     its exec still has roslaunch's (so a pid's node name is the last one it had)."""
 
     def __init__(self):
-        self.seen = {}          # pid -> dict(name, cpu_s, first_s, last_s)
+        self.seen = {}          # pid -> dict(name, cpu_s, first_s, last_s, waits {tid: s})
 
     def sample(self, now):
         for entry in os.listdir('/proc'):
@@ -89,36 +108,45 @@ class Sampler:
                     name = node_name(argv, read_namespace(pid))
                 rec = self.seen.get(pid)
                 if rec is None:
-                    rec = self.seen[pid] = dict(name=name, cpu_s=0.0, first_s=now, last_s=now)
+                    rec = self.seen[pid] = dict(name=name, cpu_s=0.0, first_s=now, last_s=now,
+                                                waits={})
                 rec['name'] = name
                 rec['cpu_s'] = read_cpu_s(pid)
+                rec['waits'].update(read_runqueue_wait_s(pid))
                 rec['last_s'] = now
             except (FileNotFoundError, ProcessLookupError, PermissionError):
                 continue    # ended between the listing and the read: its last sample stands
 
     def per_node(self):
-        """{node name: (cpu_s, life_s)} summed over its processes (a respawned node adds up)."""
+        """{node name: (cpu_s, life_s, runqueue wait s)} summed over its processes (a respawned
+        node adds up)."""
         out = {}
         for rec in self.seen.values():
-            cpu, life = out.get(rec['name'], (0.0, 0.0))
-            out[rec['name']] = (cpu + rec['cpu_s'], life + rec['last_s'] - rec['first_s'])
+            cpu, life, wait = out.get(rec['name'], (0.0, 0.0, 0.0))
+            out[rec['name']] = (cpu + rec['cpu_s'], life + rec['last_s'] - rec['first_s'],
+                                wait + sum(rec['waits'].values()))
         return out
 
 
 def report(nodes, wall_s, loads):
-    total = sum(cpu for cpu, _ in nodes.values())
+    total = sum(cpu for cpu, _, _ in nodes.values())
+    waited = sum(wait for _, _, wait in nodes.values())
     print(f'\nCPU per node over the run ({wall_s:.1f} s wall; load average {loads[0]:.1f} '
-          f'before, {loads[1]:.1f} after; {total:.1f} s CPU = {total / wall_s:.2f} cores)')
-    print(f'{"node":44s} {"CPU s":>8s} {"% core (life)":>14s} {"% core (run)":>13s}')
-    for name, (cpu, life) in sorted(nodes.items(), key=lambda kv: -kv[1][0]):
+          f'before, {loads[1]:.1f} after; {total:.1f} s CPU = {total / wall_s:.2f} cores; '
+          f'{waited:.1f} s waited for a core)')
+    print(f'{"node":44s} {"CPU s":>8s} {"% core (life)":>14s} {"% core (run)":>13s} '
+          f'{"rq wait s":>10s} {"wait/CPU":>9s}')
+    for name, (cpu, life, wait) in sorted(nodes.items(), key=lambda kv: -kv[1][0]):
         own = 100.0 * cpu / life if life > 0 else float('nan')
-        print(f'{name:44s} {cpu:8.2f} {own:14.1f} {100.0 * cpu / wall_s:13.1f}')
+        ratio = wait / cpu if cpu > 0 else float('nan')
+        print(f'{name:44s} {cpu:8.2f} {own:14.1f} {100.0 * cpu / wall_s:13.1f} {wait:10.2f} '
+              f'{ratio:9.2f}')
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--period', type=float, default=0.5, help='s between samples (0.5)')
-    ap.add_argument('--json', help='also write {node: {cpu_s, life_s}} here')
+    ap.add_argument('--json', help='also write {node: {cpu_s, life_s, runqueue_wait_s}} here')
     ap.add_argument('command', nargs=argparse.REMAINDER, help='-- COMMAND [ARGS...]')
     args = ap.parse_args(argv)
     command = args.command[1:] if args.command[:1] == ['--'] else args.command
@@ -141,8 +169,8 @@ def main(argv=None):
     report(nodes, wall, (load0, os.getloadavg()[0]))
     if args.json:
         with open(args.json, 'w') as f:
-            json.dump({n: dict(cpu_s=cpu, life_s=life) for n, (cpu, life) in nodes.items()},
-                      f, indent=1)
+            json.dump({n: dict(cpu_s=cpu, life_s=life, runqueue_wait_s=wait)
+                       for n, (cpu, life, wait) in nodes.items()}, f, indent=1)
     return proc.returncode
 
 
