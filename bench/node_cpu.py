@@ -19,6 +19,10 @@ that ends keeps its last sample): ``rq wait s`` in all, and ``wait/CPU``, second
 second run. On an idle machine ``wait/CPU`` is near 0; when the cores are oversubscribed every
 node waits, and a wait/CPU of 5 means a message's handling takes about six times its CPU time.
 This tells a node starved of CPU from one that is waiting on its inputs.
+
+On a virtual machine the host can take cores away: the header gives the share of the machine's
+time that was stolen (``/proc/stat``'s steal column) and idle over the run. A run with much
+steal says little about the stack (on 2026-12-17 a hold run had up to 46 % stolen in a second).
 """
 import argparse
 import json
@@ -80,6 +84,15 @@ def read_runqueue_wait_s(pid):
     return out
 
 
+def read_machine_times():
+    """(steal, idle, total) jiffies of all cores since boot (``/proc/stat``'s ``cpu`` line)."""
+    with open('/proc/stat') as f:
+        fields = [int(v) for v in f.readline().split()[1:]]
+    idle = fields[3] + fields[4]                    # idle + iowait
+    steal = fields[7] if len(fields) > 7 else 0
+    return steal, idle, sum(fields[:8])
+
+
 def read_cpu_s(pid):
     """utime + stime of the process (all its threads) in seconds."""
     with open(f'/proc/{pid}/stat') as f:
@@ -128,12 +141,16 @@ class Sampler:
         return out
 
 
-def report(nodes, wall_s, loads):
+def report(nodes, wall_s, loads, machine):
+    """``machine``: (steal, idle, total) jiffies over the run."""
     total = sum(cpu for cpu, _, _ in nodes.values())
     waited = sum(wait for _, _, wait in nodes.values())
+    steal, idle, all_jiffies = machine
+    share = (lambda j: 100.0 * j / all_jiffies) if all_jiffies > 0 else (lambda j: float('nan'))
     print(f'\nCPU per node over the run ({wall_s:.1f} s wall; load average {loads[0]:.1f} '
           f'before, {loads[1]:.1f} after; {total:.1f} s CPU = {total / wall_s:.2f} cores; '
-          f'{waited:.1f} s waited for a core)')
+          f'{waited:.1f} s waited for a core; the machine {share(idle):.0f} % idle, '
+          f'{share(steal):.0f} % stolen by the host)')
     print(f'{"node":44s} {"CPU s":>8s} {"% core (life)":>14s} {"% core (run)":>13s} '
           f'{"rq wait s":>10s} {"wait/CPU":>9s}')
     for name, (cpu, life, wait) in sorted(nodes.items(), key=lambda kv: -kv[1][0]):
@@ -156,6 +173,7 @@ def main(argv=None):
         ap.error(f'--period must be > 0 s, got {args.period}')
     sampler = Sampler()
     load0 = os.getloadavg()[0]
+    machine0 = read_machine_times()
     t0 = time.monotonic()
     proc = subprocess.Popen(command)
     try:
@@ -165,8 +183,9 @@ def main(argv=None):
     except KeyboardInterrupt:
         proc.wait()
     wall = time.monotonic() - t0
+    machine = tuple(b - a for a, b in zip(machine0, read_machine_times()))
     nodes = sampler.per_node()
-    report(nodes, wall, (load0, os.getloadavg()[0]))
+    report(nodes, wall, (load0, os.getloadavg()[0]), machine)
     if args.json:
         with open(args.json, 'w') as f:
             json.dump({n: dict(cpu_s=cpu, life_s=life, runqueue_wait_s=wait)
