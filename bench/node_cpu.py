@@ -32,6 +32,13 @@ import subprocess
 import sys
 import time
 
+try:
+    import assembly_line_nav  # noqa: F401  (the built workspace)
+except ImportError:   # not sourced: the pure modules straight from the source tree
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'src'))
+
+from assembly_line_nav.common.machine_load import read_cpu_times, shares_pct
+
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 NAME_ARG = re.compile(r'^__name:=(.+)$')
 #: processes without a __name:= that are part of a ROS run, named by their script
@@ -84,15 +91,6 @@ def read_runqueue_wait_s(pid):
     return out
 
 
-def read_machine_times():
-    """(steal, idle, total) jiffies of all cores since boot (``/proc/stat``'s ``cpu`` line)."""
-    with open('/proc/stat') as f:
-        fields = [int(v) for v in f.readline().split()[1:]]
-    idle = fields[3] + fields[4]                    # idle + iowait
-    steal = fields[7] if len(fields) > 7 else 0
-    return steal, idle, sum(fields[:8])
-
-
 def read_cpu_s(pid):
     """utime + stime of the process (all its threads) in seconds."""
     with open(f'/proc/{pid}/stat') as f:
@@ -142,15 +140,13 @@ class Sampler:
 
 
 def report(nodes, wall_s, loads, machine):
-    """``machine``: (steal, idle, total) jiffies over the run."""
+    """``machine``: machine_load.shares_pct over the run."""
     total = sum(cpu for cpu, _, _ in nodes.values())
     waited = sum(wait for _, _, wait in nodes.values())
-    steal, idle, all_jiffies = machine
-    share = (lambda j: 100.0 * j / all_jiffies) if all_jiffies > 0 else (lambda j: float('nan'))
     print(f'\nCPU per node over the run ({wall_s:.1f} s wall; load average {loads[0]:.1f} '
           f'before, {loads[1]:.1f} after; {total:.1f} s CPU = {total / wall_s:.2f} cores; '
-          f'{waited:.1f} s waited for a core; the machine {share(idle):.0f} % idle, '
-          f'{share(steal):.0f} % stolen by the host)')
+          f'{waited:.1f} s waited for a core; the machine {machine["machine_idle_pct"]:.0f} % '
+          f'idle, {machine["host_stolen_pct"]:.0f} % stolen by the host)')
     print(f'{"node":44s} {"CPU s":>8s} {"% core (life)":>14s} {"% core (run)":>13s} '
           f'{"rq wait s":>10s} {"wait/CPU":>9s}')
     for name, (cpu, life, wait) in sorted(nodes.items(), key=lambda kv: -kv[1][0]):
@@ -173,7 +169,7 @@ def main(argv=None):
         ap.error(f'--period must be > 0 s, got {args.period}')
     sampler = Sampler()
     load0 = os.getloadavg()[0]
-    machine0 = read_machine_times()
+    machine0 = read_cpu_times()
     t0 = time.monotonic()
     proc = subprocess.Popen(command)
     try:
@@ -183,7 +179,7 @@ def main(argv=None):
     except KeyboardInterrupt:
         proc.wait()
     wall = time.monotonic() - t0
-    machine = tuple(b - a for a, b in zip(machine0, read_machine_times()))
+    machine = shares_pct(machine0, read_cpu_times())
     nodes = sampler.per_node()
     report(nodes, wall, (load0, os.getloadavg()[0]), machine)
     if args.json:

@@ -29,6 +29,7 @@ import time
 import yaml
 
 from assembly_line_nav.common.line_world import World
+from assembly_line_nav.common.machine_load import read_cpu_times, shares_pct
 from assembly_line_nav.evaluation.report import (
     CONTROLLERS,
     DEFAULT_SUMMARY_KEYS,
@@ -184,15 +185,20 @@ def run_scenario(scenario_path, scenario, args):
     ok = True
     for controller in controllers:
         record = os.path.join(out_dir, f'log_{controller}.npz')
+        machine = {}
         if args.evaluate_only:
             wall, good, msg = float('nan'), os.path.exists(record), 'no log'
         else:
             print(f'[{name}] running {controller} (real-time factor {rtf:g}) ...', flush=True)
+            cpu0 = read_cpu_times()
             record, wall, good, msg = launch_run(scenario_path, scenario, controller, out_dir,
                                                  args.seed, rtf, timeout)
+            machine = shares_pct(cpu0, read_cpu_times())
+            print(f'[{name}] {controller}: the machine {machine["machine_idle_pct"]:g} % idle, '
+                  f'{machine["host_stolen_pct"]:g} % stolen by the host', flush=True)
         if not good:
             print(f'[{name}] {controller} run failed: {msg}', file=sys.stderr)
-            result['runs'][controller] = {'ok': False, 'message': msg}
+            result['runs'][controller] = {'ok': False, 'message': msg, **machine}
             ok = False
             continue
         log = RunLog.load(record)
@@ -204,7 +210,7 @@ def run_scenario(scenario_path, scenario, args):
             'sim_time_s': sim_time,
             'achieved_real_time_factor': diag.get('real-time factor (achieved)'),
             'missed_lockstep_commands': diag.get('missed lockstep commands'),
-            'refused_wheel_commands': diag.get('refused wheel commands')}
+            'refused_wheel_commands': diag.get('refused wheel commands'), **machine}
         if not log.meta.get('complete'):
             ok = False
             print(f'[{name}] {controller} log is incomplete (sim time {sim_time:.2f} s)',
