@@ -181,7 +181,7 @@ bench: setup $(HALL_MAP)
 # Optic-flow calibration (issue 11 item 5) beside the running stack (bringup.launch: px4flow_node
 # and the scan matcher): drive on static floor, forward, sideways and turning, for RECORD_S
 # seconds; the node writes CALIBRATION (the file bringup loads) or refuses, saying what to drive.
-# APPLIED is the calibration the px4flow_node have loaded meanwhile (by default the file being
+# APPLIED is the calibration the px4flow_node has loaded meanwhile (by default the file being
 # replaced, which bringup loads; APPLIED= if they run without one). In simulation:
 # make experiment SCENARIO=optic_calibration.
 CALIBRATION ?= $(ROOT)/config/optic_calibration.yaml

@@ -1,7 +1,7 @@
 # The optic_calibration node (src/assembly_line_nav/nodes/optic_calibration.py; issue 11 item 5):
 # records a short drive on STATIC floor, fits each PX4Flow's scale (effective focal length /
 # focal_length_px) and board yaw against the robot's reference velocity, writes the calibration
-# file the px4flow_node load (~calibration_file). SI units. Unknown keys, wrong types and
+# file the px4flow_node loads (~calibration_file). SI units. Unknown keys, wrong types and
 # out-of-range values stop the node at start-up (exit status 2); a drive that cannot calibrate
 # writes nothing and exits 1 with one line per sensor saying what to drive.
 

@@ -16,7 +16,7 @@
   </include>
   <include file="$(find assembly_line_nav)/launch/optic_calibration.launch">
     <arg name="output" value="$(arg output)"/>
-    <arg name="applied" value=""/>   <!-- the px4flow_node above run uncalibrated -->
+    <arg name="applied" value=""/>   <!-- the px4flow_node above runs uncalibrated -->
     <arg name="reference_topic" value="/ground_truth/odom"/>
     <arg name="reference_type" value="odometry"/>
     <arg name="record_s" value="$(arg record_s)"/>

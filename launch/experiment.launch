@@ -14,7 +14,7 @@
   <arg name="wall_timeout" default="30" doc="s wall, the recorder gives up if sim time stalls"/>
   <arg name="extra_launch" default="" doc="optional launch file to include (estimators, ...)"/>
   <arg name="px4flow_bflow_rate" default=""
-       doc="BFLOW_RATE the px4flow_node set (Hz asked; '' = config/px4flow.yaml's 110)"/>
+       doc="BFLOW_RATE the px4flow_node sets (Hz asked; '' = config/px4flow.yaml's 110)"/>
   <arg name="scan_listeners" default="0"
        doc="time also stands still until each laser scan has this many subscribers (1 with the
             scan matcher: it subscribes once its map is loaded, so that its start-up, seconds at

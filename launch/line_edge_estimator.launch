@@ -1,6 +1,6 @@
 <launch>
   <!-- Online estimation of the belt's edges (issue 12): line_edge_estimator from the four
-       px4flow_node' twists, the fused pose and the scan matcher's velocity; publishes
+       px4flow_node's twists, the fused pose and the scan matcher's velocity; publishes
        /line_edges (assembly_line_nav/LineEdges) and rviz markers. The robot description
        (optic frames) comes from the caller (launch/description.launch or the robot's). Set
        surface_velocity_estimator's and localization_fusion's ~line_edges_topic to /line_edges to

@@ -8,7 +8,7 @@
   <arg name="output" default="$(find assembly_line_nav)/config/optic_calibration.yaml"
        doc="the calibration file written (bringup's optic_calibration loads it)"/>
   <arg name="applied" default="$(arg output)"
-       doc="the calibration file the px4flow_node have loaded while recording: by default the
+       doc="the calibration file the px4flow_node has loaded while recording: by default the
             one being replaced (bringup's optic_calibration); '' = none"/>
   <arg name="reference_topic" default="/scan_matcher/velocity"/>
   <arg name="reference_type" default="twist" doc="twist | odometry"/>

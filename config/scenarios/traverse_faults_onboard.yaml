@@ -3,7 +3,7 @@
 # line, the back-right one sends only broken frames as the back wheels enter, and the
 # back-left one hangs while the back pair is the only one over the line. At every moment one
 # sensor over the line still works, so the estimator must carry on with what is left: the
-# px4flow_node reconnect, the corrupt frames are counted and skipped, and no wheel goes stale.
+# px4flow_node reconnects, the corrupt frames are counted and skipped, and no wheel goes stale.
 # Format: experiments/README.md.
 experiment:
   description: "traverse_onboard with optic-flow sensors unplugged, corrupt and hung in turn"

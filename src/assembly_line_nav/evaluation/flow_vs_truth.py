@@ -4,7 +4,7 @@ The robot holds a pose with all four wheels on the line while the line rests, st
 stops again (``line_sim.line_speed.schedule``). The log holds the estimator's outputs (the
 filtered belt velocity ``line_velocity``, the fused unfiltered measurement ``line_velocity_raw``,
 the per-wheel ``/base/surface_velocity`` with its ``line_moving`` and ``stale`` flags), the
-px4flow_node' twists, the treadmill encoder and the ground truth (``/ground_truth/line_velocity``).
+px4flow_node's twists, the treadmill encoder and the ground truth (``/ground_truth/line_velocity``).
 
 Definitions (all times sim seconds, evaluated from ``evaluation_params.start_s`` on):
 

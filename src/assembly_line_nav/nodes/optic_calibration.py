@@ -1,5 +1,5 @@
 """optic_calibration: records a short drive on static floor, then fits each PX4Flow's scale and
-board yaw (sensing/optic_calibration.py) and writes the calibration file the px4flow_node load
+board yaw (sensing/optic_calibration.py) and writes the calibration file the px4flow_node loads
 (``~calibration_file`` of launch/px4flow.launch). Issue 11 item 5.
 
 Drive the robot on static floor (not on a moving line) forward, sideways and turning on the

@@ -132,7 +132,7 @@ from assembly_line_nav.sensing.stop_request import StopRequest
 
 def read_configs():
     """[(Px4FlowConfig, topic prefix, calibration file, its SensorCalibration)], one per
-    sensor, validated; ConfigError (naming the sensor when there are several)."""
+    sensor, validated; ConfigError (naming the sensor under ``~sensors``)."""
     key = rospy.search_param("robot_description")
     description = rospy.get_param(key) if key else None
     ns_tail = rospy.get_namespace().strip("/").split("/")[-1]
