@@ -15,6 +15,8 @@
   <arg name="initial_pose" default="" doc="[x m, y m, yaw rad] of base_footprint in map at start-up
        (empty: [0, 0, 0]); later, /initialpose (rviz 2D Pose Estimate)"/>
   <arg name="compensate" default="true" doc="Algorithm 1 (false: the nominal controller)"/>
+  <arg name="realtime_priority" default="0" doc="SCHED_FIFO priority 1-99 of the on-board
+       loop's nodes (launch/realtime.launch; needs an rtprio limit); 0 = the normal scheduler"/>
   <arg name="optic_calibration" default="$(find assembly_line_nav)/config/optic_calibration.yaml"
        doc="each PX4Flow's scale and board yaw (make calibrate writes it; '' = none)"/>
   <arg name="port_fl" default="/dev/serial/by-path/pci-0000:00:14.0-usb-0:1:1.0"/>
@@ -95,6 +97,10 @@
        (map -> odom) -->
   <param name="/odometry/odom_frame" value="$(arg odom_frame)"/>
   <param name="/scan_matcher/odom_frame" value="$(arg odom_frame)"/>
+
+  <include file="$(find assembly_line_nav)/launch/realtime.launch">
+    <arg name="priority" value="$(arg realtime_priority)"/>
+  </include>
 
   <node pkg="assembly_line_nav" type="rviz_markers" name="rviz_markers">
     <param name="world_file" value="$(arg world_file)"/>

@@ -19,6 +19,11 @@
        doc="time also stands still until each laser scan has this many subscribers (1 with the
             scan matcher: it subscribes once its map is loaded, so that its start-up, seconds at
             real time, is not a start-up delay; scenarios delay it with ~start_after_s)"/>
+  <arg name="realtime_priority" default="0"
+       doc="SCHED_FIFO priority of the simulator, the path follower and the on-board loop's
+            nodes (launch/realtime.launch); 0 = the normal scheduler. The on-board scenarios
+            set 20: at real time on 2 cores they wait for cores otherwise. Only at a real-time
+            factor > 0: flat out, a real-time simulator would hold a core"/>
   <arg name="lockstep_command" default="true"
        doc="the controller's cycle at t waits for the follower's twist from the pose at t; false
             when the follower does not answer each cycle's ground truth (with line_sim's
@@ -70,4 +75,14 @@
        after the scenario -->
   <param name="/px4flow/firmware_params/BFLOW_RATE" type="double"
          value="$(arg px4flow_bflow_rate)" if="$(eval px4flow_bflow_rate != '')"/>
+  <!-- the world and the robot's loop at one real-time priority: the simulator is preempted
+       by none of them (below them it saw its pty writes delayed, and held worse) -->
+  <group if="$(eval int(realtime_priority) > 0)">
+    <include file="$(find assembly_line_nav)/launch/realtime.launch">
+      <arg name="priority" value="$(arg realtime_priority)"/>
+      <arg name="path_follower" value="true"/>
+      <arg name="wheel_command_bridge" value="false"/>
+    </include>
+    <param name="/line_sim/realtime_priority" type="int" value="$(arg realtime_priority)"/>
+  </group>
 </launch>

@@ -17,6 +17,7 @@ experiment:
     extra_launch: $(find assembly_line_nav)/experiments/onboard_sim.launch
     scan_listeners: 1              # time waits for the scan matcher (its map loaded)
     lockstep_command: false        # nor does the controller wait for each cycle's twist
+    realtime_priority: 20          # SCHED_FIFO for the loop and the world (launch/realtime.launch)
 
 line_sim:
   px4flow_devices: true

@@ -159,6 +159,8 @@ class Px4FlowSensorsTest(unittest.TestCase):
         refused({"sensors": self.FOUR, "frame_id": "optic_fl"}, "~frame_id", "own")
         refused({"sensors": ["optic_fl"], "optic_fl": {"diagnostic_period": 0.5}},
                 "~optic_fl/diagnostic_period", "once")
+        refused({"sensors": ["optic_fl"], "optic_fl": {"realtime_priority": 20}},
+                "~optic_fl/realtime_priority", "one process", "once")
         # a group for a sensor not in the list is an unknown parameter of every sensor
         refused({"sensors": ["optic_fl"], "optic_xx": {"port": "/dev/a"}}, "unknown",
                 "~optic_xx/port")

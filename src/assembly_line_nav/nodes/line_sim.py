@@ -96,8 +96,9 @@ from assembly_line_nav.common.package_paths import SOURCE_DIR
 from assembly_line_nav.common.robot_geometry import OPTIC_NAMES, GeometryError
 from assembly_line_nav.msg import SurfaceVelocityArray, WheelCommands, WheelSurfaceVelocity
 from assembly_line_nav.ros.conversions import quaternion_msg
-from assembly_line_nav.ros.node import diagnostic_updater_for, node_main
+from assembly_line_nav.ros.node import diagnostic_updater_for, node_main, set_realtime_priority
 from assembly_line_nav.ros.params import ConfigError, exit_on_config_error
+from assembly_line_nav.ros.scheduling import split_realtime_priority
 from assembly_line_nav.sim.device_set import ENCODER_NAME, DeviceSet, device_factory, optic_heights
 from assembly_line_nav.sim.line_simulation import LineSimulation
 from assembly_line_nav.sim.lockstep import (
@@ -509,10 +510,15 @@ def main():
     rospy.init_node('line_sim')
     try:
         # every ~parameter through one ParamReader, ending with its check_unknown()
-        settings = settings_from_params(rospy.get_param('~', {}), _package_dir())
+        params = rospy.get_param('~', {})
+        if not isinstance(params, dict):
+            raise ConfigError(f'the private parameters must be a mapping, got {params!r}')
+        priority, params = split_realtime_priority(params)
+        settings = settings_from_params(params, _package_dir())
         sim, profile = build_simulation(settings)
     except ConfigError as exc:
         exit_on_config_error(exc)
+    set_realtime_priority(priority)
     node = LineSimNode(sim, settings)
     rospy.on_shutdown(node.close_devices)
     rospy.loginfo('line_sim: %s, robot at (%.2f, %.2f, %.1f deg), line %.2f m/s, RTF %g',

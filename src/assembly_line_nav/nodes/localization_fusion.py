@@ -56,8 +56,9 @@ from assembly_line_nav.ros.conversions import (
     quaternion_msg,
     yaw_of,
 )
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, set_realtime_priority
 from assembly_line_nav.ros.params import REQUIRED, ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.scheduling import read_realtime_priority
 
 
 def read_fusion_config(params):
@@ -239,7 +240,11 @@ class FusionNode:
 def main():
     rospy.init_node('localization_fusion')
     try:
-        FusionNode(*read_config(ParamReader.from_ros()))
+        params = ParamReader.from_ros()
+        priority = read_realtime_priority(params)
+        config = read_config(params)
+        set_realtime_priority(priority)
+        FusionNode(*config)
     except (ConfigError, GeometryError) as exc:
         exit_on_config_error(exc)
     rospy.spin()

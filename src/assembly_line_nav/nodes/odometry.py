@@ -53,8 +53,9 @@ from assembly_line_nav.localization.rectified_odometry import OdometryConfig, Re
 from assembly_line_nav.localization.wheel_odometry import SurfaceAtWheels
 from assembly_line_nav.msg import SurfaceVelocityArray
 from assembly_line_nav.ros.conversions import diagnostic_array, quaternion_msg
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, set_realtime_priority
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.scheduling import read_realtime_priority
 
 
 def read_config(params):
@@ -239,7 +240,11 @@ class OdometryNode:
 def main():
     rospy.init_node('odometry')
     try:
-        OdometryNode(*read_config(ParamReader.from_ros()))
+        params = ParamReader.from_ros()
+        priority = read_realtime_priority(params)
+        config = read_config(params)
+        set_realtime_priority(priority)
+        OdometryNode(*config)
     except (ConfigError, GeometryError) as exc:
         exit_on_config_error(exc)
     rospy.spin()

@@ -77,8 +77,9 @@ from assembly_line_nav.control.path_following import (
 from assembly_line_nav.msg import CarGoal as CarGoalMsg
 from assembly_line_nav.msg import Cars
 from assembly_line_nav.ros.conversions import quaternion_msg, yaw_of
-from assembly_line_nav.ros.node import diagnostic_updater_for, node_main
+from assembly_line_nav.ros.node import diagnostic_updater_for, node_main, set_realtime_priority
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.scheduling import read_realtime_priority
 
 POSE_MESSAGES = {'odometry': Odometry, 'pose_with_covariance': PoseWithCovarianceStamped}
 
@@ -251,7 +252,11 @@ class PathFollowerNode:
 def main():
     rospy.init_node('path_follower')
     try:
-        PathFollowerNode(read_config(ParamReader.from_ros()))
+        params = ParamReader.from_ros()
+        priority = read_realtime_priority(params)
+        config = read_config(params)
+        set_realtime_priority(priority)
+        PathFollowerNode(config)
     except ConfigError as exc:
         exit_on_config_error(exc)
     rospy.spin()

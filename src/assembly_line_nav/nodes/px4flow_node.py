@@ -109,9 +109,10 @@ import rospy
 from geometry_msgs.msg import TwistWithCovarianceStamped
 
 from assembly_line_nav.msg import OpticalFlowRaw
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, set_realtime_priority
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frame
+from assembly_line_nav.ros.scheduling import split_realtime_priority
 from assembly_line_nav.ros.serial_node import SerialDriverNode, spin_drivers, subscribe_sim_clock
 from assembly_line_nav.sensing.driver_config import (
     Px4FlowConfig,
@@ -131,12 +132,17 @@ from assembly_line_nav.sensing.stop_request import StopRequest
 
 
 def read_configs():
-    """[(Px4FlowConfig, topic prefix, calibration file, its SensorCalibration)], one per
-    sensor, validated; ConfigError (naming the sensor under ``~sensors``)."""
+    """(``~realtime_priority``, [(Px4FlowConfig, topic prefix, calibration file, its
+    SensorCalibration)], one per sensor), validated; ConfigError (naming the sensor under
+    ``~sensors``). The priority is the process's, like the report period."""
     key = rospy.search_param("robot_description")
     description = rospy.get_param(key) if key else None
     ns_tail = rospy.get_namespace().strip("/").split("/")[-1]
-    sensors = px4flow_sensor_params(rospy.get_param("~", {}), ns_tail)
+    params = rospy.get_param("~", {})
+    if not isinstance(params, dict):
+        raise ConfigError(f"the private parameters must be a mapping, got {params!r}")
+    priority, params = split_realtime_priority(params)
+    sensors = px4flow_sensor_params(params, ns_tail)
     out = []
     for name, prefix, params in sensors:
         try:
@@ -148,7 +154,7 @@ def read_configs():
             raise (ConfigError(f"sensor {name}: {exc}") if prefix else exc) from None
         out.append((cfg, prefix, calibration_file, calibration))
     check_distinct_sensors([c[0] for c in out])
-    return out
+    return priority, out
 
 
 class Px4FlowNode(SerialDriverNode):
@@ -220,9 +226,10 @@ def main():
     stop = StopRequest()
     stop.install()
     try:
-        configs = read_configs()
+        priority, configs = read_configs()
     except ConfigError as exc:
         exit_on_config_error(exc)
+    set_realtime_priority(priority)
     sim_clock = subscribe_sim_clock()
     nodes = []
     for cfg, prefix, calibration_file, calibration in configs:

@@ -152,10 +152,11 @@ from assembly_line_nav.ros.conversions import (
     rotation_of,
     yaw_of,
 )
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, set_realtime_priority
 from assembly_line_nav.ros.odometry_pose import OdometryBytesError, planar_odometry
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import load_geometry
+from assembly_line_nav.ros.scheduling import read_realtime_priority
 from assembly_line_nav.ros.selective_tf import SelectiveTransformListener
 
 #: Scanner mounts looked up and cached at most (a stream of new frame ids is refused).
@@ -796,9 +797,12 @@ class ScanMatcherNode:
 def main():
     rospy.init_node('scan_matcher')
     try:
-        cfg = read_config(ParamReader.from_ros())
+        params = ParamReader.from_ros()
+        priority = read_realtime_priority(params)
+        cfg = read_config(params)
     except ConfigError as exc:
         exit_on_config_error(exc)
+    set_realtime_priority(priority)
     # under /use_sim_time the clock reads 0 until /clock arrives; wait on the wall clock (a
     # ROS-time sleep would block for as long as a simulation holds its clock at start-up)
     while not rospy.is_shutdown() and rospy.get_time() == 0.0:

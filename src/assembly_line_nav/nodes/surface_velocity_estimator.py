@@ -129,9 +129,15 @@ from assembly_line_nav.msg import (
     WheelSurfaceVelocity,
 )
 from assembly_line_nav.ros.conversions import line_of_edges, yaw_of
-from assembly_line_nav.ros.node import diagnostic_updater_for, node_main, wait_for_clock
+from assembly_line_nav.ros.node import (
+    diagnostic_updater_for,
+    node_main,
+    set_realtime_priority,
+    wait_for_clock,
+)
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
 from assembly_line_nav.ros.robot_description import lookup_frames
+from assembly_line_nav.ros.scheduling import read_realtime_priority
 from assembly_line_nav.sensing.estimator_params import read_config
 from assembly_line_nav.sensing.surface_estimation import (
     IMPLAUSIBLE,
@@ -455,10 +461,12 @@ class SurfaceVelocityEstimatorNode:
 def main():
     rospy.init_node('surface_velocity_estimator')
     try:
-        cfg = read_config(ParamReader.from_ros(), rospy.get_param('robot_description', None),
-                          lookup_frames)
+        params = ParamReader.from_ros()
+        priority = read_realtime_priority(params)
+        cfg = read_config(params, rospy.get_param('robot_description', None), lookup_frames)
     except ConfigError as exc:
         exit_on_config_error(exc)
+    set_realtime_priority(priority)
     wait_for_clock()
     SurfaceVelocityEstimatorNode(cfg)
     rospy.spin()

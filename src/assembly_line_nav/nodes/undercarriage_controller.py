@@ -72,8 +72,9 @@ from assembly_line_nav.control.controller_params import read_config
 from assembly_line_nav.control.lockstep import LockstepGate
 from assembly_line_nav.control.undercarriage_controller import UndercarriageController
 from assembly_line_nav.msg import SurfaceVelocityArray, WheelCommands
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, set_realtime_priority
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.scheduling import read_realtime_priority
 
 STATUS_LEVEL = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR}
 
@@ -259,8 +260,11 @@ class UndercarriageControllerNode:
 def main():
     rospy.init_node('twist_controller')
     try:
-        node_config = read_config(ParamReader.from_ros())
+        params = ParamReader.from_ros()
+        priority = read_realtime_priority(params)
+        node_config = read_config(params)
         geometry = load_geometry()
+        set_realtime_priority(priority)
         UndercarriageControllerNode(node_config, geometry)
     except (ConfigError, GeometryError) as exc:
         exit_on_config_error(exc)

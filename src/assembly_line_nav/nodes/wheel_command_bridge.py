@@ -35,8 +35,9 @@ from assembly_line_nav.control.drive_interface import (
     joint_order,
 )
 from assembly_line_nav.msg import WheelCommands
-from assembly_line_nav.ros.node import node_main
+from assembly_line_nav.ros.node import node_main, set_realtime_priority
 from assembly_line_nav.ros.params import ConfigError, ParamReader, exit_on_config_error
+from assembly_line_nav.ros.scheduling import read_realtime_priority
 
 
 def read_config(params, lookup):
@@ -100,7 +101,11 @@ class WheelCommandBridge:
 def main():
     rospy.init_node('wheel_command_bridge')
     try:
-        WheelCommandBridge(*read_config(ParamReader.from_ros(), rospy.get_param))
+        params = ParamReader.from_ros()
+        priority = read_realtime_priority(params)
+        config = read_config(params, rospy.get_param)
+        set_realtime_priority(priority)
+        WheelCommandBridge(*config)
     except ConfigError as exc:
         exit_on_config_error(exc)
     rospy.spin()

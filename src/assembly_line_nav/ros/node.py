@@ -6,6 +6,7 @@ import diagnostic_updater
 import rospy
 
 from assembly_line_nav.ros.params import DIAGNOSTIC_PERIOD_PARAM
+from assembly_line_nav.ros.scheduling import apply_realtime_priority
 
 
 def node_main(main):
@@ -43,3 +44,11 @@ def diagnostic_updater_for(hardware_id, period_s):
     updater = diagnostic_updater.Updater()
     updater.setHardwareID(hardware_id)
     return updater
+
+
+def set_realtime_priority(priority):
+    """Put this node's process under ``~realtime_priority`` (read at start-up with the rest of
+    its parameters by :func:`assembly_line_nav.ros.scheduling.read_realtime_priority`): before
+    the node makes its subscribers, so that their threads inherit it. Logs what it did; 0 does
+    nothing, and a refusal by the OS is a warning (ros/scheduling.py)."""
+    return apply_realtime_priority(priority, rospy.get_name(), rospy.loginfo, rospy.logwarn)

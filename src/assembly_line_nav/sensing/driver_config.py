@@ -22,6 +22,7 @@ from assembly_line_nav.ros.params import (
     coerce,
     read_diagnostic_period,
 )
+from assembly_line_nav.ros.scheduling import REALTIME_PRIORITY_PARAM
 from assembly_line_nav.sensing.encoder_protocol import SurfaceSpeedEstimator
 from assembly_line_nav.sensing.optical_flow_velocity import (
     DEFAULT_FOCAL_LENGTH_PX,
@@ -226,9 +227,11 @@ def px4flow_sensor_params(params: dict, default_name: str) -> list[tuple[str, st
         if not isinstance(own, dict):
             raise ConfigError(f"~{name} must be a mapping of {name}'s parameters "
                               f"(~{name}/port, ...), got {own!r}")
-        if DIAGNOSTIC_PERIOD_PARAM in own:
-            raise ConfigError(f"~{name}/{DIAGNOSTIC_PERIOD_PARAM}: the sensors of one node "
-                              f"report together; set ~{DIAGNOSTIC_PERIOD_PARAM} once")
+        for key, why in ((DIAGNOSTIC_PERIOD_PARAM, "report together"),
+                         (REALTIME_PRIORITY_PARAM, "share one process")):
+            if key in own:
+                raise ConfigError(f"~{name}/{key}: the sensors of one node {why}; set ~{key} "
+                                  "once")
         out.append((name, name + "/", _overlay(shared, own)))
     return out
 
