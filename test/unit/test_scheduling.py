@@ -13,6 +13,7 @@ from assembly_line_nav.ros.scheduling import (
     apply_realtime_priority,
     read_realtime_priority,
     set_fifo_scheduling,
+    set_normal_scheduling,
     split_realtime_priority,
 )
 
@@ -81,6 +82,13 @@ class SetTest(unittest.TestCase):
         self.assertEqual(self.run_set(tasks), 3)
         self.assertEqual([c[0] for c in tasks.calls], [10, 12])
 
+    def test_back_to_the_normal_scheduler(self):
+        from unittest import mock
+        tasks = FakeTasks([[10, 11]])
+        with mock.patch('assembly_line_nav.ros.scheduling.os.listdir', tasks.listdir):
+            self.assertEqual(set_normal_scheduling(setter=tasks.setter), 2)
+        self.assertEqual(tasks.calls, [(10, os.SCHED_OTHER, 0), (11, os.SCHED_OTHER, 0)])
+
     def test_a_refusal_is_raised(self):
         with self.assertRaises(PermissionError):
             self.run_set(FakeTasks([[10, 11]], refuse={10, 11}))
@@ -110,7 +118,7 @@ class SetTest(unittest.TestCase):
 
 CHILD = textwrap.dedent('''
     import os, sys, threading
-    from assembly_line_nav.ros.scheduling import set_fifo_scheduling
+    from assembly_line_nav.ros.scheduling import set_fifo_scheduling, set_normal_scheduling
 
     def policies():
         out = {}
@@ -139,8 +147,10 @@ CHILD = textwrap.dedent('''
     w.start()
     w.join()
     now = policies()
+    set_normal_scheduling()
+    after = policies()
     stop.set()
-    print(n, before, sorted(set(now.values())), late, os.SCHED_FIFO)
+    print(n, before, sorted(set(now.values())), late, os.SCHED_FIFO, sorted(set(after.values())))
 ''')
 
 
@@ -157,7 +167,8 @@ class RealProcessTest(unittest.TestCase):
         self.assertGreaterEqual(int(before), 4)
         self.assertEqual(int(n), int(before))
         fifo = os.SCHED_FIFO
-        self.assertEqual(rest, f'[({fifo}, 7)] [({fifo}, 7)] {fifo}')
+        other = os.SCHED_OTHER
+        self.assertEqual(rest, f'[({fifo}, 7)] [({fifo}, 7)] {fifo} [({other}, 0)]')
 
 
 if __name__ == '__main__':

@@ -20,6 +20,9 @@ command arrives the wheels are held at zero. Deterministic for a given ``~seed``
     ``~settle_time`` (s, 0.2): wheels held while the robot settles; the first stamp is this.
     ``~real_time_factor`` (float, 1.0; 0 = as fast as possible).
     ``~diagnostic_period`` (s, 1.0): period of the /diagnostics report (sim time).
+    ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of
+    the node, 0 = the normal scheduler (ros/scheduling.py; experiment.launch sets it). Only
+    with ``~real_time_factor`` > 0: flat out, the simulator would hold a core.
     ``~lockstep`` (bool, true): wait for the WheelCommands matching each joint_states stamp.
     ``~command_timeout`` (s wall, 0.5): longest wait for it; a miss is counted on /diagnostics.
     ``~max_waiting_misses`` (int, 10): after this many misses in a row, stop waiting until the

@@ -25,6 +25,8 @@ the counters under ``self.lock``; messages are converted and checked outside it.
   ``~fusion/*``: pose_fusion.FusionConfig (max_odom_age_s 0.2, max_scan_velocity_age_s 0.5,
   history_s 2, wheel_margin_m 0.05, no_source_std_mps 0.5, min_twist_std_mps 0.002,
   min_twist_std_radps 0.002, gate_chi2 50, max_rejections 10).
+  ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of the
+  node, 0 = the normal scheduler (ros/scheduling.py; launch/realtime.launch sets it).
   Unknown parameters (at any depth), wrong types and out-of-range values stop the node (exit 2).
 :ROS Subscribers:
   ``odom`` (nav_msgs/Odometry, rectified when possible: the tick), ``odom_rectified_twist``

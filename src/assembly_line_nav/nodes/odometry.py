@@ -26,6 +26,8 @@ under ``self.lock``; the callbacks convert their message outside it.
   ``~surface_timeout_s`` (s, 0.25): older surface velocity is not used.
   ``~unrectified_std_mps`` (m/s, 0.3): twist std added to ``odom`` while no surface velocity is
   available (an honest uncertainty for generic consumers, not a flag).
+  ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of the
+  node, 0 = the normal scheduler (ros/scheduling.py; launch/realtime.launch sets it).
   Unknown parameters, wrong types, NaN and values <= 0 stop the node (exit status 2).
 :ROS Subscribers:
   ``joint_states`` (sensor_msgs/JointState), ``surface_velocity``

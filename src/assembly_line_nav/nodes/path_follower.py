@@ -39,6 +39,8 @@ controller runs.
     ``~actual_path_max_poses`` (int, 600): the driven path keeps the newest this many poses
     (5 min at 0.5 s), and is only built into a message while someone subscribes.
     ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
+    ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of
+    the node, 0 = the normal scheduler (ros/scheduling.py; launch/realtime.launch sets it).
 
 :ROS Subscribers:
     ``~pose_topic`` (see above); ``~path_topic`` (nav_msgs/Path, optional);

@@ -19,8 +19,8 @@ the others.
     ``~sensors`` (list of str, default unset = one sensor, named by the node's namespace): the
     sensors this node drives. Each sensor's parameters are the ones below, shared at ``~``
     and overridden in its group ``~<name>/`` (``~optic_fl/port``); ``~port`` and
-    ``~frame_id`` are per sensor only, ``~diagnostic_period`` is shared only. Its topics are
-    ``<name>/twist`` and ``<name>/opt_flow``.
+    ``~frame_id`` are per sensor only, ``~diagnostic_period`` and ``~realtime_priority`` are
+    shared only. Its topics are ``<name>/twist`` and ``<name>/opt_flow``.
     ``~port`` (str, default ``/dev/ttyACM0``): serial device; prefer ``/dev/serial/by-path``
     names, all PX4Flows report the same USB serial number.
     ``~baud`` (int, default 115200): baud rate (ignored by USB CDC).
@@ -65,6 +65,9 @@ the others.
     ``optical_flow``. The other one of the cycle is counted as a duplicate and dropped.
     ``~clock_window_s`` (float, default 2.0): window of the sensor-to-host clock filter, s.
     ``~diagnostic_period`` (float, default 1.0): period of the /diagnostics report, s.
+    ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of
+    the process (all its sensors), 0 = the normal scheduler (ros/scheduling.py;
+    launch/realtime.launch sets it).
     Every parameter is checked at start-up (type, range, unknown names): a bad one stops the
     node with one line and exit status 2.
 

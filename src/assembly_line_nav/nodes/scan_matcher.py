@@ -85,6 +85,8 @@ callbacks (``scan_other``: odom prior, counters, hand-over), the tf callback and
 ``cpu_<part>_ms_per_pair`` (per matched pair of scans) and in the shutdown log line; what the
 process spends beyond them is rospy (deserialization), the tf listener and other threads. The
 tf listener (ros.selective_tf) deserializes only /tf messages that carry odom -> base_frame.
+    ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of
+    the node, 0 = the normal scheduler (ros/scheduling.py; launch/realtime.launch sets it).
 
 :ROS Subscribers:
   ``~scan_topics`` (sensor_msgs/LaserScan), ``initialpose``

@@ -84,6 +84,8 @@ line is flagged ``stale`` (the controller then stops).
     ``~line_edges_topic`` (str, default empty: the map's line from ``~world_file``): the belt's
     edges estimated online (assembly_line_nav/LineEdges, line_edge_estimator); each message
     replaces the line the wheels' and sensors' on-line tests use.
+    ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of
+    the node, 0 = the normal scheduler (ros/scheduling.py; launch/realtime.launch sets it).
 
 :Threads: rospy runs each subscriber's callbacks, the timer and the diagnostics in threads of
     their own. One lock (``_lock``) guards the core and the node's counters; callbacks convert

@@ -32,6 +32,8 @@ to run, and two runs of one scenario differ.
   and is counted on /diagnostics (not at the first stamp, which the simulator repeats while the
   nodes come up). With either wait on, the joint-state watchdog measures ROS
   (sim) time, in which the simulator never lets time pass without joint states.
+  ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of the
+  node, 0 = the normal scheduler (ros/scheduling.py; launch/realtime.launch sets it).
 :ROS Subscribers:
   ``~command`` (geometry_msgs/Twist): desired twist of base_footprint (not with
   ``~lockstep/command``).

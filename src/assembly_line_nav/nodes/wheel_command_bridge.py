@@ -11,6 +11,8 @@ A watchdog sends zeros when wheel commands stop; zeros are sent on shutdown.
   ``/base/wheel_velocity_controller/joints`` (the controller's own definition, loaded into
   the controller manager's namespace /base by launch/cob_base.launch). Exactly one of the two.
   ``~timeout_s`` (float, 0.2): no wheel command for this long -> zero velocities, s (> 0).
+  ``~realtime_priority`` (int, 0..99, default 0): SCHED_FIFO priority of every thread of the
+  node, 0 = the normal scheduler (ros/scheduling.py; launch/realtime.launch sets it).
   A wrong type, an empty or repeated joint list, both or neither of ``~joints`` and
   ``~joints_param``, an unset ``~joints_param`` target or an unknown name stops the node
   with one line naming it (exit status 2).

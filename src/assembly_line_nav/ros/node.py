@@ -6,7 +6,7 @@ import diagnostic_updater
 import rospy
 
 from assembly_line_nav.ros.params import DIAGNOSTIC_PERIOD_PARAM
-from assembly_line_nav.ros.scheduling import apply_realtime_priority
+from assembly_line_nav.ros.scheduling import apply_realtime_priority, set_normal_scheduling
 
 
 def node_main(main):
@@ -50,5 +50,10 @@ def set_realtime_priority(priority):
     """Put this node's process under ``~realtime_priority`` (read at start-up with the rest of
     its parameters by :func:`assembly_line_nav.ros.scheduling.read_realtime_priority`): before
     the node makes its subscribers, so that their threads inherit it. Logs what it did; 0 does
-    nothing, and a refusal by the OS is a warning (ros/scheduling.py)."""
-    return apply_realtime_priority(priority, rospy.get_name(), rospy.loginfo, rospy.logwarn)
+    nothing, and a refusal by the OS is a warning (ros/scheduling.py). Once set, the process
+    goes back to the normal scheduler as rospy shuts down (a shutdown hook, registered before
+    the node's own; see :func:`assembly_line_nav.ros.scheduling.set_normal_scheduling`)."""
+    applied = apply_realtime_priority(priority, rospy.get_name(), rospy.loginfo, rospy.logwarn)
+    if applied:
+        rospy.on_shutdown(set_normal_scheduling)
+    return applied

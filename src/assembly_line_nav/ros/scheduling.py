@@ -55,6 +55,22 @@ def set_fifo_scheduling(priority: int, task_dir: str = TASK_DIR,
     (nothing is changed then: the first thread set is the first refused)."""
     if not 1 <= priority <= MAX_REALTIME_PRIORITY:
         raise ValueError(f'a SCHED_FIFO priority is 1..{MAX_REALTIME_PRIORITY}, got {priority}')
+    return _set_every_thread(os.SCHED_FIFO, priority, task_dir, setter)
+
+
+def set_normal_scheduling(task_dir: str = TASK_DIR, setter=os.sched_setscheduler) -> int:
+    """Put every thread of this process back under the normal scheduler (SCHED_OTHER; always
+    permitted); returns how many it set.
+
+    A node does this when it shuts down: rospy's XML-RPC thread then polls its closed server
+    socket without blocking until the process exits. Under SCHED_OTHER that costs a few
+    milliseconds; at a real-time priority it held a core for the 15 s until roslaunch killed
+    the node (measured: one node of the loop in most runs at 20), and every thread of equal
+    priority on that core waited behind it."""
+    return _set_every_thread(os.SCHED_OTHER, 0, task_dir, setter)
+
+
+def _set_every_thread(policy, priority, task_dir, setter):
     param = os.sched_param(priority)
     done = set()
     while True:
@@ -63,7 +79,7 @@ def set_fifo_scheduling(priority: int, task_dir: str = TASK_DIR,
             return len(done)
         for tid in new:
             try:
-                setter(tid, os.SCHED_FIFO, param)
+                setter(tid, policy, param)
             except ProcessLookupError:   # the thread ended since the listing
                 pass
             done.add(tid)
