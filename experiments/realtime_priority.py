@@ -49,13 +49,19 @@ def main(argv=None):
     ap.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
     ap.add_argument('--priorities', type=int, nargs='+', default=[20, 0])
     ap.add_argument('--out', default=os.path.join(ROOT, 'results', 'realtime_priority'))
+    ap.add_argument('--plot-only', action='store_true',
+                    help='no runs: table and plot from the runs already in --out')
     args = ap.parse_args(argv)
 
     results = {p: [] for p in args.priorities}
     for seed in args.seeds:
         for p in args.priorities:
             out = os.path.join(args.out, f'priority_{p}_seed_{seed}')
-            m = run_one(args.scenario, seed, p, out)
+            if args.plot_only:
+                with open(os.path.join(out, args.scenario, 'metrics.json')) as f:
+                    m = json.load(f)
+            else:
+                m = run_one(args.scenario, seed, p, out)
             key = SCORE[m['evaluation']]
             run = m['runs']['compensated']
             value = m['compensated'][key]
@@ -74,7 +80,9 @@ def main(argv=None):
         print('plot: only for hold scenarios (drift against time)')
         return
     with open(os.path.join(ROOT, 'config', 'scenarios', args.scenario + '.yaml')) as f:
-        goal = hold.goal_pose(yaml.safe_load(f))
+        scenario = yaml.safe_load(f)
+    goal = hold.goal_pose(scenario)
+    target = scenario['experiment'].get('targets', {}).get('max_drift_m')
     plt = plotting.plt
     fig, axes = plt.subplots(1, len(results), figsize=(6.0 * len(results), 4.0), sharey=True,
                              squeeze=False)
@@ -83,6 +91,8 @@ def main(argv=None):
             log = RunLog.load(log_path)
             ax.plot(log.t, 100 * hold.drift(log, goal)[0], lw=1.0,
                     label=f'seed {seed}: {100 * value:.2f} cm')
+        if target:
+            ax.axhline(100 * target, color='k', ls='--', lw=0.8, label='target')
         ax.set_title('normal scheduler' if p == 0 else f'SCHED_FIFO priority {p}')
         ax.set_xlabel('sim time (s)')
         ax.grid(alpha=0.3)
