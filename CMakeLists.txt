@@ -68,7 +68,7 @@ if(CATKIN_ENABLE_TESTING)
   # Every launch file resolves: packages, node executables, includes and args.
   # (demo_rviz.launch needs rviz, which only `make screenshot` installs.)
   foreach(_launch car_tracker controller description experiment ground_truth_encoder line_edge_estimator
-      localization preflight px4flow record sim surface_sensing surface_sensing_sim)
+      localization preflight px4flow realtime record sim surface_sensing surface_sensing_sim)
     roslaunch_add_file_check(launch/${_launch}.launch IGNORE_UNSET_ARGS)
   endforeach()
   # On the robot, cob_base.launch runs ros_control's spawner (controller_manager), which Debian
