@@ -152,6 +152,32 @@ class Displacement(unittest.TestCase):
         self.assertEqual(belt.process(0.045), 1)
 
 
+    def test_a_pose_its_flow_has_not_reached_is_dropped_not_a_break(self):
+        """A late flow (the pose gave up waiting) loses that pose only: B runs on from the pose
+        before it, continuous, instead of starting over."""
+        belt = BeltDisplacement(LineMotionConfig())
+        v_belt = 0.1
+        for i in range(60):                       # 0 .. 0.59 s, a pose every 40 ms
+            t = i * DT
+            belt.add_flow('fl', t, 0.0, 1e-6)
+            if i % 4 == 0:
+                belt.add_pose(t, {'fl': v_belt * t})
+            belt.process(t)
+        n = len(belt.arrays()[0])
+        belt.add_pose(0.64, {'fl': v_belt * 0.64})   # the flow stops at 0.59 s for a while
+        self.assertEqual(belt.process(0.64 + belt.config.pose_wait_s + 0.01), 0)
+        self.assertEqual(belt.gaps, 0)            # the old rule: a break, B started over
+        self.assertEqual(belt.skipped, 1)
+        for i in range(60, 72):                   # the late flow arrives, no gap in its stamps
+            belt.add_flow('fl', i * DT, 0.0, 1e-6)
+        belt.add_pose(0.68, {'fl': v_belt * 0.68})
+        self.assertEqual(belt.process(0.75), 1)
+        t, z, _ = belt.arrays()
+        self.assertEqual(belt.gaps, 0)
+        self.assertEqual(len(t), n + 1)           # one sample more, from the pose before
+        self.assertAlmostEqual(z[-1] - z[0], v_belt * (t[-1] - t[0]), places=9)
+
+
 class StartDetection(unittest.TestCase):
     def test_a_start_is_found_within_0_35_s_and_backdated(self):
         for seed in range(5):

@@ -398,11 +398,13 @@ class SurfaceVelocityEstimatorNode:
         with self._lock:
             tracker, poses = self.core.tracker, self.core.scan_poses
             ramp, learner = tracker.ramp, tracker.learner
-            values = (poses, len(tracker.belt.t), tracker.belt.gaps, tracker.detections,
+            values = (poses, len(tracker.belt.t), tracker.belt.gaps, tracker.belt.skipped,
+                      tracker.detections,
                       tracker.last_statistic, learner.on_speed, learner.start_ramp_s,
                       learner.stop_ramp_s, learner.cycles)
             mode = 'filter' if ramp is None else f'{ramp.kind} ramp from {ramp.t0:.3f} s'
-        names = ('scan poses', 'displacement samples', 'displacement gaps', 'detections',
+        names = ('scan poses', 'displacement samples', 'displacement gaps',
+                 'poses ahead of the flow (dropped)', 'detections',
                  'test statistic (nats)', 'learned on-speed (m/s)', 'learned start ramp (s)',
                  'learned stop ramp (s)', 'learned cycles')
         for key, value in zip(names, values):

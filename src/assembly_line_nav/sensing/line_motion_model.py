@@ -239,6 +239,7 @@ class BeltDisplacement:
         self.z = deque()
         self.q = deque()       # variance of the flow integral's step ending at each sample
         self.gaps = 0
+        self.skipped = 0       # poses dropped because no sensor's flow had reached them
 
     def add_flow(self, name, t, along_mps, var_mps2):
         """Flow of the ground relative to sensor ``name`` at t, along the line in map (m/s),
@@ -303,12 +304,23 @@ class BeltDisplacement:
             made += self._sample(t, positions)
         return made
 
+    def _flow_behind(self, name, t):
+        entry = self._flow.get(name)
+        return entry is not None and bool(entry[0]) and entry[0][-1] < t
+
     def _sample(self, t, positions):
         here = {}
         for name, pos in positions.items():
             integral = self._integral(name, t)
             if integral is not None:
                 here[name] = (pos + integral[0], integral[1], integral[2])
+        if positions and not here and all(self._flow_behind(n, t) for n in positions):
+            # the pose gave up waiting (pose_wait_s) while every sensor's flow was still short
+            # of its stamp (a late flow, not a gap in it): drop the pose and step from the last
+            # one when the next comes; the flow integrals stay continuous meanwhile. Taking it
+            # as a break restarted B, and a start or stop in the next second went undetected.
+            self.skipped += 1
+            return 0
         last, self._last_pose = self._last_pose, (t, here)
         if last is None or t <= last[0]:
             return 0
