@@ -65,7 +65,7 @@ def set_normal_scheduling(task_dir: str = TASK_DIR, setter=os.sched_setscheduler
     A node does this when it shuts down: rospy's XML-RPC thread then polls its closed server
     socket without blocking until the process exits. Under SCHED_OTHER that costs a few
     milliseconds; at a real-time priority it held a core for the 15 s until roslaunch killed
-    the node (measured: one node of the loop in most runs at 20), and every thread of equal
+    the node (one node of the loop did so in 14 of 24 runs at 20), and every thread of equal
     priority on that core waited behind it."""
     return _set_every_thread(os.SCHED_OTHER, 0, task_dir, setter)
 
