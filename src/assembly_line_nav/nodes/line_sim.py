@@ -513,10 +513,7 @@ def main():
     rospy.init_node('line_sim')
     try:
         # every ~parameter through one ParamReader, ending with its check_unknown()
-        params = rospy.get_param('~', {})
-        if not isinstance(params, dict):
-            raise ConfigError(f'the private parameters must be a mapping, got {params!r}')
-        priority, params = split_realtime_priority(params)
+        priority, params = split_realtime_priority(rospy.get_param('~', {}))
         settings = settings_from_params(params, _package_dir())
         sim, profile = build_simulation(settings)
     except ConfigError as exc:

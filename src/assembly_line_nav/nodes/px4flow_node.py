@@ -141,10 +141,7 @@ def read_configs():
     key = rospy.search_param("robot_description")
     description = rospy.get_param(key) if key else None
     ns_tail = rospy.get_namespace().strip("/").split("/")[-1]
-    params = rospy.get_param("~", {})
-    if not isinstance(params, dict):
-        raise ConfigError(f"the private parameters must be a mapping, got {params!r}")
-    priority, params = split_realtime_priority(params)
+    priority, params = split_realtime_priority(rospy.get_param("~", {}))
     sensors = px4flow_sensor_params(params, ns_tail)
     out = []
     for name, prefix, params in sensors:

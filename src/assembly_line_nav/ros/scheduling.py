@@ -40,12 +40,13 @@ def read_realtime_priority(reader: ParamReader) -> int:
     return reader.get(REALTIME_PRIORITY_PARAM, 0, int, low=0, high=MAX_REALTIME_PRIORITY)
 
 
-def split_realtime_priority(params: dict) -> tuple[int, dict]:
+def split_realtime_priority(params) -> tuple[int, dict]:
     """(``~realtime_priority``, the other parameters) of a node's private parameter dict, for a
-    node that reads the rest with readers of its own (one per sensor, a simulator's settings)."""
+    node that reads the rest with readers of its own (one per sensor, a simulator's settings);
+    ConfigError when ``params`` is not a mapping, as :class:`ParamReader` says it."""
+    reader = ParamReader(params)
     rest = {k: v for k, v in params.items() if k != REALTIME_PRIORITY_PARAM}
-    own = {k: v for k, v in params.items() if k == REALTIME_PRIORITY_PARAM}
-    return read_realtime_priority(ParamReader(own)), rest
+    return read_realtime_priority(reader), rest
 
 
 def set_fifo_scheduling(priority: int, task_dir: str = TASK_DIR,

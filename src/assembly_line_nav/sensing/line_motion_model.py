@@ -287,12 +287,22 @@ class BeltDisplacement:
         return (values[i - 1] + a * (values[i] - values[i - 1]),
                 variances[i - 1] + a * (variances[i] - variances[i - 1]), segs[i])
 
+    def _newest_flow(self, name):
+        """Stamp of sensor ``name``'s newest flow, or None before its first."""
+        entry = self._flow.get(name)
+        return entry[0][-1] if entry is not None and entry[0] else None
+
+    def _flow_short_of(self, name, t):
+        """Sensor ``name`` has flow, but not yet up to t."""
+        newest = self._newest_flow(name)
+        return newest is not None and newest < t
+
     def _ready(self, t_pose, positions, now):
         if now - t_pose > self.config.pose_wait_s:
             return True
         for name in positions:
-            entry = self._flow.get(name)
-            if entry is None or not entry[0] or entry[0][-1] < t_pose:
+            newest = self._newest_flow(name)
+            if newest is None or newest < t_pose:
                 return False
         return True
 
@@ -304,17 +314,13 @@ class BeltDisplacement:
             made += self._sample(t, positions)
         return made
 
-    def _flow_behind(self, name, t):
-        entry = self._flow.get(name)
-        return entry is not None and bool(entry[0]) and entry[0][-1] < t
-
     def _sample(self, t, positions):
         here = {}
         for name, pos in positions.items():
             integral = self._integral(name, t)
             if integral is not None:
                 here[name] = (pos + integral[0], integral[1], integral[2])
-        if positions and not here and all(self._flow_behind(n, t) for n in positions):
+        if positions and not here and all(self._flow_short_of(n, t) for n in positions):
             # the pose gave up waiting (pose_wait_s) while every sensor's flow was still short
             # of its stamp (a late flow, not a gap in it): drop the pose and step from the last
             # one when the next comes; the flow integrals stay continuous meanwhile. Taking it
